@@ -1,0 +1,4 @@
+defaults:
+  - constant_schema
+  - _self_
+value: 0.0

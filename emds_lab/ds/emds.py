@@ -1,0 +1,95 @@
+"""The EMDS itself: ``xdot = M(x, s) f(x)`` with ``M = (1 + h kappa) R(h phi mu_R)``, ``h = h_s(s)``."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ._arrays import as_activation, as_points, as_signal
+from .activation import Activation, ConstantActivation
+from .maps import IdentityMap
+from .modulation import Modulation
+from .original import OriginalDynamics
+
+
+class EMDS:
+    """Externally Modulated Dynamical System.
+
+    The whole model is one line, :meth:`velocity_at_h`: modulation times original dynamics.
+    LMDS is the special case ``activation = ConstantActivation(1.0)``; "ignoring the signal"
+    is any constant activation.
+
+    Parameters
+    ----------
+    od : OriginalDynamics
+        The stable original dynamics f(x).
+    modulation : Modulation, optional
+        Defaults to the identity (no reshaping).
+    activation : Activation, optional
+        h_s(s); defaults to ``ConstantActivation(1.0)`` (LMDS).
+    """
+
+    def __init__(
+        self,
+        od: OriginalDynamics,
+        modulation: Modulation | None = None,
+        activation: Activation | None = None,
+    ) -> None:
+        self.od = od
+        self.dim = od.dim
+        self.modulation = modulation if modulation is not None else Modulation(IdentityMap(od.dim))
+        if self.modulation.dim != od.dim:
+            raise ValueError(
+                f"modulation has dimension {self.modulation.dim} but the original dynamics "
+                f"have dimension {od.dim}"
+            )
+        self.activation = activation if activation is not None else ConstantActivation(1.0)
+
+    @property
+    def attractor(self) -> np.ndarray:
+        return self.od.attractor
+
+    def h(self, s: np.ndarray | float) -> np.ndarray | float:
+        """h_s(s) in [0, 1]."""
+        return self.activation(s)
+
+    def matrix(self, x: np.ndarray, s: np.ndarray | float) -> np.ndarray:
+        """M(x, s), shape (d, d) or (n, d, d)."""
+        X, single = as_points(x, self.dim)
+        H = self._activation_batch(s, X.shape[0])
+        M = self.modulation.matrix(X, H, self.od.attractor)
+        return M[0] if single else M
+
+    def velocity(self, x: np.ndarray, s: np.ndarray | float) -> np.ndarray:
+        """xdot = M(x, s) f(x).
+
+        Parameters
+        ----------
+        x : array, shape (d,) or (n, d)
+        s : float, array (m,) (shared by all points) or (n, m)
+
+        Returns
+        -------
+        xdot : array, same shape as x
+        """
+        X, single = as_points(x, self.dim)
+        V = self.velocity_at_h(X, self._activation_batch(s, X.shape[0]))
+        return V[0] if single else V
+
+    def velocity_at_h(self, x: np.ndarray, h: np.ndarray | float) -> np.ndarray:
+        """xdot = M(x, h) f(x) with the activation h (float or (n,)) given directly."""
+        X, single = as_points(x, self.dim)
+        F = self.od(X)
+        M = self.modulation.matrix(X, as_activation(h, X.shape[0]), self.od.attractor)
+        V = np.einsum("nij,nj->ni", M, F)
+        return V[0] if single else V
+
+    def _activation_batch(self, s: np.ndarray | float, n: int) -> np.ndarray:
+        S = as_signal(s, n)
+        if S.shape[0] > 1 and np.all(S == S[0]):
+            return np.full(n, float(self.activation(S[0])))
+        return np.atleast_1d(np.asarray(self.activation(S), dtype=float))
+
+
+def lmds(od: OriginalDynamics, modulation: Modulation) -> EMDS:
+    """LMDS: the EMDS that never inhibits the modulation (h = 1)."""
+    return EMDS(od, modulation, ConstantActivation(1.0))

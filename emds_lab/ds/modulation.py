@@ -1,0 +1,102 @@
+"""The modulation matrix ``M(x, h) = (1 + h kappa(x)) R(h phi(x) mu_R)``."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ._arrays import as_activation, as_points
+from .locality import smoothstep
+from .maps import ReshapingMap
+from .rotations import rodrigues, rotation_matrix_2d
+
+
+class Modulation:
+    """Full-rank modulation built from a reshaping map and an activation h in [0, 1].
+
+    ``kappa`` is clamped to ``[kappa_min, kappa_max]`` with ``kappa_min > -1``, so the
+    speed factor ``1 + h kappa`` lies in ``[1 + kappa_min, 1 + kappa_max]`` and
+    ``det M = (1 + h kappa)^d > 0``: M is full rank for every x and h, which is what keeps
+    the stability properties of the original dynamics (paper, section III-B).
+
+    Parameters
+    ----------
+    reshaping_map : ReshapingMap
+    kappa_min, kappa_max : float
+        Clamp of the speed modulation; ``-1 < kappa_min <= 0 <= kappa_max``.
+    identity_radius : float
+        If > 0, M is forced to I within this distance of the attractor and blends back
+        continuously (smoothstep) to the full modulation at twice that distance, by
+        gating h. This keeps the attractor locally asymptotically stable for any map.
+    relative_to_attractor : bool
+        Evaluate the map at ``x - attractor`` instead of ``x``: the modulation then moves
+        with the attractor (used when a task moves the attractor, e.g. to the filter mean).
+    """
+
+    def __init__(
+        self,
+        reshaping_map: ReshapingMap,
+        kappa_min: float = -0.9,
+        kappa_max: float = 10.0,
+        identity_radius: float = 0.0,
+        relative_to_attractor: bool = False,
+    ) -> None:
+        if not -1.0 < kappa_min <= 0.0:
+            raise ValueError(f"kappa_min must lie in (-1, 0] so M stays full rank, got {kappa_min}")
+        if kappa_max < 0.0:
+            raise ValueError(f"kappa_max must be >= 0, got {kappa_max}")
+        if identity_radius < 0.0:
+            raise ValueError(f"identity_radius must be >= 0, got {identity_radius}")
+        self.map = reshaping_map
+        self.dim = reshaping_map.dim
+        self.kappa_min = float(kappa_min)
+        self.kappa_max = float(kappa_max)
+        self.identity_radius = float(identity_radius)
+        self.relative_to_attractor = bool(relative_to_attractor)
+
+    def effective_activation(
+        self, X: np.ndarray, h: np.ndarray, attractor: np.ndarray | None
+    ) -> np.ndarray:
+        """h gated to 0 inside the identity ball around the attractor, shape (n,)."""
+        if self.identity_radius <= 0.0 or attractor is None:
+            return h
+        r = np.linalg.norm(X - attractor, axis=1)
+        return h * smoothstep(r / self.identity_radius - 1.0)
+
+    def parameters(
+        self, X: np.ndarray, h: np.ndarray, attractor: np.ndarray | None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The modulation parameters actually applied: (speed factor (n,), rotation (n,) or (n, 3))."""
+        Xm = X - attractor if (self.relative_to_attractor and attractor is not None) else X
+        h = self.effective_activation(X, h, attractor)
+        kappa = np.clip(self.map.speed(Xm), self.kappa_min, self.kappa_max)
+        rot = self.map.rotation(Xm)
+        rot = h * rot if rot.ndim == 1 else h[:, None] * rot
+        return 1.0 + h * kappa, rot
+
+    def matrix(
+        self, x: np.ndarray, h: np.ndarray | float, attractor: np.ndarray | None = None
+    ) -> np.ndarray:
+        """M(x, h).
+
+        Parameters
+        ----------
+        x : array, shape (n, d) or (d,)
+        h : float or array, shape (n,)
+            Activation in [0, 1].
+        attractor : array, shape (d,), optional
+
+        Returns
+        -------
+        M : array, shape (n, d, d), or (d, d) for a single point.
+        """
+        X, single = as_points(x, self.dim)
+        H = as_activation(h, X.shape[0])
+        speed, rot = self.parameters(X, H, attractor)
+        if self.dim == 2:
+            R = rotation_matrix_2d(rot)
+        elif self.dim == 3:
+            R = rodrigues(rot)
+        else:
+            R = np.broadcast_to(np.eye(self.dim), (X.shape[0], self.dim, self.dim))
+        M = speed[:, None, None] * R
+        return M[0] if single else M

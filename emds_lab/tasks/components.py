@@ -1,0 +1,108 @@
+"""Builders that turn config nodes into model objects.
+
+Each builder takes plain values (lists, floats) exactly as they stand in YAML and returns an
+object of :mod:`emds_lab.ds` or :mod:`emds_lab.signals`. YAML names a builder (or a class)
+with ``_target_``; its schema, in :mod:`emds_lab.tasks.schemas`, says which keys it takes.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from emds_lab.ds import (
+    BumpLocality,
+    GaussianLocality,
+    GPActivation,
+    IdentityMap,
+    LinearDS,
+    Modulation,
+    ProgrammedMap,
+)
+
+
+def linear_od(A, attractor, max_speed=None) -> LinearDS:
+    """``xdot = -A (x - x*)``; a scalar A means ``A * I``."""
+    attractor = np.asarray(attractor, dtype=float)
+    A = np.asarray(A, dtype=float)
+    if A.ndim == 0:
+        A = A * np.eye(attractor.size)
+    return LinearDS(A, attractor, max_speed=max_speed)
+
+
+def _locality(locality: dict, dim: int):
+    kind = locality.get("kind", "bump")
+    center = locality.get("center") or [0.0] * dim
+    if len(center) != dim:
+        raise ValueError(f"modulation.locality.center must have {dim} values, got {center}")
+    if kind == "bump":
+        return BumpLocality(center, locality["radius"], locality.get("inner_radius", 0.0))
+    if kind == "gaussian":
+        return GaussianLocality(center, locality["radius"])
+    if kind == "none":
+        return lambda X: np.ones(np.shape(X)[0])
+    raise ValueError(f"modulation.locality.kind must be 'bump', 'gaussian' or 'none', got {kind!r}")
+
+
+def programmed_modulation(
+    dim: int,
+    phi_c_deg: float = 0.0,
+    speed_factor: float = 1.0,
+    axis=None,
+    locality: dict | None = None,
+    kappa_min: float = -0.9,
+    kappa_max: float = 10.0,
+    identity_radius: float = 0.0,
+    relative_to_attractor: bool = False,
+) -> Modulation:
+    """The paper's section III-D maps: ``phi = l(x) phi_c``, ``kappa = l(x) (k - 1)``."""
+    reshaping = ProgrammedMap(
+        dim, np.deg2rad(phi_c_deg), _locality(locality or {"kind": "bump", "radius": 1.0}, dim),
+        speed_factor=speed_factor, axis=axis,
+    )
+    return Modulation(reshaping, kappa_min, kappa_max, identity_radius, relative_to_attractor)
+
+
+def identity_modulation(dim: int) -> Modulation:
+    """M = I: the original dynamics unchanged."""
+    return Modulation(IdentityMap(dim))
+
+
+def load_samples(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
+    """Read teacher samples: an ``.npz`` with arrays ``s`` (n,) or (n, m) and ``h`` (n,)."""
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"hs_model.samples: no file {path}")
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            missing = {"s", "h"} - set(data.files)
+            if missing:
+                raise ValueError(f"{path}: missing arrays {sorted(missing)}; expected 's' and 'h'")
+            s, h = np.asarray(data["s"], dtype=float), np.asarray(data["h"], dtype=float)
+    except (OSError, ValueError) as err:
+        raise ValueError(f"{path}: not a readable samples file ({err})") from err
+    s = s[:, None] if s.ndim == 1 else s
+    if s.ndim != 2 or h.ndim != 1 or s.shape[0] != h.shape[0]:
+        raise ValueError(f"{path}: expected s (n, m) and h (n,), got {s.shape} and {h.shape}")
+    return s, h
+
+
+def gp_activation(
+    samples: str | None = None,
+    s: list | None = None,
+    h: list | None = None,
+    length_scale=0.1,
+    signal_std: float = 1.0,
+    noise_std: float = 0.05,
+    prior_mean: float = 0.0,
+    optimize: bool = False,
+) -> GPActivation:
+    """GP h_s fitted from a samples file (``samples``) or inline ``s`` / ``h`` lists."""
+    if samples is not None:
+        S, H = load_samples(samples)
+    elif s is not None and h is not None:
+        S, H = np.asarray(s, dtype=float), np.asarray(h, dtype=float)
+    else:
+        raise ValueError("hs_model (gp) needs either 'samples' (an .npz file) or inline 's' and 'h'")
+    return GPActivation(length_scale, signal_std, noise_std, prior_mean, optimize).fit(S, H)

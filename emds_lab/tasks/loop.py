@@ -1,0 +1,154 @@
+"""The one closed loop that every task runs.
+
+::
+
+    obs    = plant.observe()
+    belief = estimator.update(obs)              (optional)
+    s      = signal.update(obs.t, obs, belief)
+    task.on_step(step)                           (e.g. move the attractor to the belief)
+    h      = h_s(s);  xdot_des = M(x, h) f(x)
+    plant.command(xdot_des); plant.step()
+    observers: log, progress
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Callable, Protocol
+
+import numpy as np
+
+from emds_lab.ds import EMDS
+from emds_lab.types import Belief, Estimator, Observation, Plant, Signal
+
+
+@dataclass
+class LoopParts:
+    """The pluggable parts of the loop."""
+
+    plant: Plant
+    ds: EMDS
+    signal: Signal
+    estimator: Estimator | None = None
+
+
+@dataclass
+class Step:
+    """Everything known at one step of the loop (handed to hooks and observers)."""
+
+    k: int
+    obs: Observation
+    belief: Belief | None
+    s: np.ndarray
+    h: float = 0.0
+    xdot_des: np.ndarray | None = None
+    attractor: np.ndarray | None = None
+    extra: dict[str, float] = field(default_factory=dict)
+
+
+class StepObserver(Protocol):
+    def on_step(self, step: Step) -> None: ...
+
+
+@dataclass
+class Trajectory:
+    """The recorded loop state, one row per step.
+
+    Attributes
+    ----------
+    t : array, shape (T,)
+    x, xdot, xdot_des, attractor : array, shape (T, d)
+    s : array, shape (T, m)
+    h : array, shape (T,)
+    extra : dict of arrays, shape (T,)
+    """
+
+    t: np.ndarray
+    x: np.ndarray
+    xdot: np.ndarray
+    xdot_des: np.ndarray
+    s: np.ndarray
+    h: np.ndarray
+    attractor: np.ndarray
+    extra: dict[str, np.ndarray]
+
+    @classmethod
+    def from_steps(cls, steps: list[Step]) -> Trajectory:
+        keys = sorted({k for st in steps for k in st.extra})
+        return cls(
+            t=np.array([st.obs.t for st in steps]),
+            x=np.array([st.obs.x for st in steps]),
+            xdot=np.array([st.obs.xdot for st in steps]),
+            xdot_des=np.array([st.xdot_des for st in steps]),
+            s=np.array([st.s for st in steps]),
+            h=np.array([st.h for st in steps]),
+            attractor=np.array([st.attractor for st in steps]),
+            extra={k: np.array([st.extra.get(k, np.nan) for st in steps]) for k in keys},
+        )
+
+
+class StepHook(Protocol):
+    def on_step(self, step: Step, parts: LoopParts) -> None: ...
+
+
+def run_loop(
+    parts: LoopParts,
+    duration: float,
+    x0: np.ndarray | None = None,
+    hook: StepHook | None = None,
+    observers: list[StepObserver] = (),
+    should_stop: Callable[[Step], bool] | None = None,
+) -> Trajectory:
+    """Run the loop for ``duration`` seconds of plant time.
+
+    Parameters
+    ----------
+    parts : LoopParts
+    duration : float
+        Seconds; the loop runs ``round(duration / plant.dt)`` steps and records one more
+        row at the final state.
+    x0 : array, shape (d,), optional
+        Initial state handed to ``plant.reset``.
+    hook : object with ``on_step(step, parts)``, optional
+        Task logic run after s is known and before the DS is evaluated.
+    observers : list of objects with ``on_step(step)``
+        Called after the DS is evaluated (logging, progress).
+    should_stop : callable, optional
+        Ends the run early when it returns True.
+    """
+    plant, ds, signal, estimator = parts.plant, parts.ds, parts.signal, parts.estimator
+    n_steps = int(round(duration / plant.dt))
+    signal.reset()
+    obs = plant.reset(x0)
+    if estimator is not None:
+        estimator.reset()
+    steps: list[Step] = []
+    for k in range(n_steps + 1):
+        belief = estimator.update(obs) if estimator is not None else None
+        s = np.atleast_1d(np.asarray(signal.update(obs.t, obs, belief), dtype=float))
+        step = Step(k=k, obs=obs, belief=belief, s=s)
+        if hook is not None:
+            hook.on_step(step, parts)
+        step.h = float(ds.h(s))
+        step.xdot_des = ds.velocity_at_h(obs.x, step.h)
+        step.attractor = ds.attractor.copy()
+        steps.append(step)
+        for observer in observers:
+            observer.on_step(step)
+        if k == n_steps or (should_stop is not None and should_stop(step)):
+            break
+        plant.command(step.xdot_des)
+        if hasattr(plant, "hold_field"):  # plants that integrate the DS themselves (RK4)
+            plant.hold_field(lambda x, h=step.h: ds.velocity_at_h(x, h))
+        plant.step()
+        obs = plant.observe()
+    return Trajectory.from_steps(steps)
+
+
+def jsonable(value: Any) -> Any:
+    """numpy scalars and arrays to plain Python (for JSON)."""
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, np.generic):
+        return value.item()
+    return value

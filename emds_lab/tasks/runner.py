@@ -1,0 +1,126 @@
+"""Run one task from a composed config: build, loop, log to MCAP, metrics, plots."""
+
+from __future__ import annotations
+
+import json
+import logging
+import subprocess
+import traceback
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from hydra.utils import instantiate
+from omegaconf import DictConfig, OmegaConf
+
+import emds_lab
+from emds_lab.log.writer import MCAPLogHandler, RunLogger
+
+from .base import Task, resolved_yaml
+from .loop import LoopParts, Step, Trajectory, jsonable, run_loop
+from .schemas import ConfigError, validate
+
+log = logging.getLogger(__name__)
+
+STATE_TOPIC = "/loop/state"
+METRICS_TOPIC = "/metrics"
+
+
+@dataclass
+class RunResult:
+    metrics: dict[str, Any]
+    trajectory: Trajectory
+    run_dir: Path | None
+
+
+class LoopLogger:
+    """Observer that writes the loop state every ``state_every`` steps and the task's scene
+    every ``scene_every`` steps."""
+
+    def __init__(self, logger: RunLogger, task: Task, parts: LoopParts,
+                 state_every: int = 1, scene_every: int = 20) -> None:
+        self.logger, self.task, self.parts = logger, task, parts
+        self.state_every, self.scene_every = max(1, state_every), max(1, scene_every)
+
+    def on_step(self, step: Step) -> None:
+        if step.k % self.state_every == 0:
+            msg = {"t": step.obs.t, "x": step.obs.x, "xdot": step.obs.xdot,
+                   "xdot_des": step.xdot_des, "s": step.s, "h": step.h,
+                   "attractor": step.attractor}
+            if step.extra:
+                msg["extra"] = step.extra
+            self.logger.write(STATE_TOPIC, "emds_lab.LoopState", msg, step.obs.t)
+        if step.k % self.scene_every == 0:
+            self.task.log_scene(self.logger, step, self.parts)
+
+
+def git_commit() -> str:
+    """The commit of the emds_lab checkout, or '' outside a git checkout."""
+    try:
+        out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=Path(emds_lab.__file__).parent,
+                             capture_output=True, text=True, timeout=5)
+        return out.stdout.strip() if out.returncode == 0 else ""
+    except (OSError, subprocess.SubprocessError):
+        return ""
+
+
+def run_task(cfg: DictConfig, run_dir: str | Path | None, write_log: bool | None = None) -> RunResult:
+    """Run the task a config describes.
+
+    Parameters
+    ----------
+    cfg : DictConfig
+        A composed config (``emds-lab`` composes it with Hydra; tests use ``compose``).
+    run_dir : path or None
+        Where ``run.mcap``, ``metrics.json`` and plots go; None runs without writing files.
+    write_log : bool, optional
+        Overrides ``cfg.log.enabled``.
+    """
+    validate(cfg)
+    run_dir = Path(run_dir) if run_dir is not None else None
+    if run_dir is not None:
+        run_dir.mkdir(parents=True, exist_ok=True)
+    rng = np.random.default_rng(int(cfg.seed))
+    task: Task = instantiate(cfg.task, _convert_="all")
+    write_log = bool(cfg.log.enabled) if write_log is None else write_log
+    logger = RunLogger(run_dir / "run.mcap", flush_interval_s=cfg.log.flush_interval_s) \
+        if (write_log and run_dir is not None) else None
+    handler = None
+    if logger is not None:
+        logger.add_metadata("config", {"yaml": resolved_yaml(cfg)})
+        logger.add_metadata("run", {"seed": str(cfg.seed), "task": task.name,
+                                    "emds_lab_version": emds_lab.__version__,
+                                    "git_commit": git_commit()})
+        handler = MCAPLogHandler(logger)
+        logging.getLogger("emds_lab").addHandler(handler)
+    parts = None
+    try:
+        parts = task.build(cfg, rng)
+        observers = [LoopLogger(logger, task, parts, cfg.log.state_every, cfg.log.scene_every)] \
+            if logger is not None else []
+        traj = run_loop(parts, task.duration, task.initial_state(), hook=task,
+                        observers=observers, should_stop=task.should_stop)
+        metrics = {k: jsonable(v) for k, v in task.metrics(traj, parts).items()}
+        if logger is not None:
+            logger.write(METRICS_TOPIC, "emds_lab.Metrics", metrics, float(traj.t[-1]))
+        if run_dir is not None:
+            (run_dir / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
+            for path in task.plots(traj, run_dir, cfg):
+                log.info("wrote %s", path)
+        return RunResult(metrics, traj, run_dir)
+    except Exception as err:
+        log.error("run failed: %s", err)
+        if run_dir is not None:
+            (run_dir / "error.txt").write_text(traceback.format_exc())
+        raise
+    finally:
+        if parts is not None:
+            task.close(parts)
+        if handler is not None:
+            logging.getLogger("emds_lab").removeHandler(handler)
+        if logger is not None:
+            logger.close()
+
+
+__all__ = ["ConfigError", "RunResult", "run_task", "STATE_TOPIC", "METRICS_TOPIC"]
