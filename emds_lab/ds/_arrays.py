@@ -59,6 +59,7 @@ def as_activation(h: np.ndarray | float, n: int, name: str = "h") -> np.ndarray:
         H = np.full(n, float(H[0]))
     elif H.size != n:
         raise ValueError(f"{name} must be a scalar or have {n} values, got shape {np.shape(h)}")
-    if np.any(~np.isfinite(H)) or np.any(H < 0.0) or np.any(H > 1.0):
-        raise ValueError(f"{name} must lie in [0, 1], got min {H.min()}, max {H.max()}")
+    lo, hi = H.min(), H.max()
+    if not (lo >= 0.0 and hi <= 1.0):  # also rejects NaN
+        raise ValueError(f"{name} must lie in [0, 1], got min {lo}, max {hi}")
     return H

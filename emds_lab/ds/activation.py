@@ -164,9 +164,12 @@ class GPActivation:
     def _kernel(self) -> Any:
         ls = np.atleast_1d(np.asarray(self.length_scale, dtype=float))
         ls = float(ls[0]) if ls.size == 1 else ls
-        return ConstantKernel(self.signal_std**2, "fixed" if not self.optimize else (1e-4, 1e4)) * RBF(
-            ls, "fixed" if not self.optimize else (1e-5, 1e5)
-        ) + WhiteKernel(self.noise_std**2, "fixed" if not self.optimize else (1e-10, 1e2))
+        # exact variances when rebuilt from a saved state (std -> variance is not bit-exact)
+        signal_var, noise_var = getattr(self, "_variances", (self.signal_std**2, self.noise_std**2))
+        fixed = not self.optimize
+        return ConstantKernel(signal_var, "fixed" if fixed else (1e-4, 1e4)) * RBF(
+            ls, "fixed" if fixed else (1e-5, 1e5)
+        ) + WhiteKernel(noise_var, "fixed" if fixed else (1e-10, 1e2))
 
     def fit(self, S: np.ndarray, H: np.ndarray) -> GPActivation:
         """Fit on samples.
@@ -223,7 +226,10 @@ class GPActivation:
 
     def get_params_state(self) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
         """JSON-able parameters and arrays that rebuild this fitted model exactly."""
-        params = {"prior_mean": float(self.prior_mean), "optimize": bool(self.optimize)}
+        k = self.gp_.kernel_
+        params = {"prior_mean": float(self.prior_mean), "optimize": bool(self.optimize),
+                  "signal_variance": float(k.k1.k1.constant_value),
+                  "noise_variance": float(k.k2.noise_level)}
         params.update(self.fitted_hyperparameters())
         return params, {"S": self.S_train_, "H": self.H_train_}
 
@@ -237,6 +243,8 @@ class GPActivation:
             noise_std=params["noise_std"], prior_mean=params.get("prior_mean", 0.0),
             optimize=False,
         )
+        if "signal_variance" in params and "noise_variance" in params:
+            model._variances = (float(params["signal_variance"]), float(params["noise_variance"]))
         model.fit(arrays["S"], arrays["H"])
         model.optimize = bool(params.get("optimize", False))
         return model

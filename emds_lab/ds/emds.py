@@ -56,7 +56,7 @@ class EMDS:
         """M(x, s), shape (d, d) or (n, d, d)."""
         X, single = as_points(x, self.dim)
         H = self._activation_batch(s, X.shape[0])
-        M = self.modulation.matrix(X, H, self.od.attractor)
+        M = self.modulation.matrix_checked(X, H, self.od.attractor)
         return M[0] if single else M
 
     def velocity(self, x: np.ndarray, s: np.ndarray | float) -> np.ndarray:
@@ -79,7 +79,7 @@ class EMDS:
         """xdot = M(x, h) f(x) with the activation h (float or (n,)) given directly."""
         X, single = as_points(x, self.dim)
         F = self.od(X)
-        M = self.modulation.matrix(X, as_activation(h, X.shape[0]), self.od.attractor)
+        M = self.modulation.matrix_checked(X, as_activation(h, X.shape[0]), self.od.attractor)
         V = np.einsum("nij,nj->ni", M, F)
         return V[0] if single else V
 

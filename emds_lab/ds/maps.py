@@ -19,6 +19,8 @@ class ReshapingMap(Protocol):
     ``rotation(X)`` with X of shape (n, d) returns the signed angle phi(x), shape (n,), when
     d = 2, or the rotation vector phi(x) mu_R(x), shape (n, 3), when d = 3.
     ``speed(X)`` returns kappa(x), shape (n,) (unclamped: the Modulation clamps it).
+    A map may also define ``evaluate(X) -> (rotation, speed)`` to share work between the
+    two; :class:`~emds_lab.ds.modulation.Modulation` uses it when present.
     """
 
     dim: int
@@ -83,6 +85,13 @@ class ProgrammedMap:
 
     def speed(self, X: np.ndarray) -> np.ndarray:
         return self.locality(X) * (self.speed_factor - 1.0)
+
+    def evaluate(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(rotation(X), speed(X)) with the locality evaluated once."""
+        l = self.locality(X)  # noqa: E741
+        angle = l * self.phi_c
+        rot = angle[:, None] * self.axis if self.dim == 3 else angle
+        return rot, l * (self.speed_factor - 1.0)
 
 
 class IdentityMap:

@@ -68,8 +68,9 @@ class Modulation:
         """The modulation parameters actually applied: (speed factor (n,), rotation (n,) or (n, 3))."""
         Xm = X - attractor if (self.relative_to_attractor and attractor is not None) else X
         h = self.effective_activation(X, h, attractor)
-        kappa = np.clip(self.map.speed(Xm), self.kappa_min, self.kappa_max)
-        rot = self.map.rotation(Xm)
+        evaluate = getattr(self.map, "evaluate", None)
+        rot, kappa = evaluate(Xm) if evaluate else (self.map.rotation(Xm), self.map.speed(Xm))
+        kappa = np.clip(kappa, self.kappa_min, self.kappa_max)
         rot = h * rot if rot.ndim == 1 else h[:, None] * rot
         return 1.0 + h * kappa, rot
 
@@ -90,7 +91,11 @@ class Modulation:
         M : array, shape (n, d, d), or (d, d) for a single point.
         """
         X, single = as_points(x, self.dim)
-        H = as_activation(h, X.shape[0])
+        M = self.matrix_checked(X, as_activation(h, X.shape[0]), attractor)
+        return M[0] if single else M
+
+    def matrix_checked(self, X: np.ndarray, H: np.ndarray, attractor: np.ndarray | None) -> np.ndarray:
+        """:meth:`matrix` for inputs already checked: X (n, d), H (n,) in [0, 1]."""
         speed, rot = self.parameters(X, H, attractor)
         if self.dim == 2:
             R = rotation_matrix_2d(rot)
@@ -98,5 +103,4 @@ class Modulation:
             R = rodrigues(rot)
         else:
             R = np.broadcast_to(np.eye(self.dim), (X.shape[0], self.dim, self.dim))
-        M = speed[:, None, None] * R
-        return M[0] if single else M
+        return speed[:, None, None] * R

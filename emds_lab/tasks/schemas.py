@@ -237,8 +237,9 @@ def validate(cfg: DictConfig) -> None:
                 except OmegaConfBaseException as err:
                     key = getattr(err, "full_key", None) or getattr(err, "key", None)
                     where = f"{path}.{key}" if key and path else (key or path)
+                    reason = str(getattr(err, "msg", err)).splitlines()[0]
                     raise ConfigError(
-                        f"config key '{where}': {err.msg if hasattr(err, 'msg') else err} "
+                        f"config key '{where}': {reason} "
                         f"(component {target}; valid keys: "
                         f"{', '.join(k for k in schema.__dataclass_fields__ if k != '_target_')})"
                     ) from None

@@ -1,0 +1,1 @@
+"""emds_lab.signals"""

@@ -1,0 +1,62 @@
+"""emds-lab-replay on real runs: summary, plot from the log alone, deterministic --check,
+salvage of a truncated log, and refusal of foreign targets."""
+
+import json
+
+import pytest
+
+from emds_lab.log import read_run
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory):
+    from tests.conftest import run_cli
+
+    d = tmp_path_factory.mktemp("replay") / "fig1b"
+    proc = run_cli("emds_lab.cli.main", "task=fig1b", f"hydra.run.dir={d}")
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    return d
+
+
+def test_check_reruns_to_zero_difference(cli, run_dir):
+    proc = cli("emds_lab.cli.replay", str(run_dir), "--check", "--json")
+    assert proc.returncode == 0, proc.stderr
+    out = json.loads(proc.stdout)
+    assert out["check"]["max_abs_diff"] == 0.0
+    assert out["check"]["rows_compared"] == 1001
+
+
+def test_plot_redraws_from_the_log(cli, run_dir, tmp_path):
+    proc = cli("emds_lab.cli.replay", str(run_dir / "run.mcap"), "--plot", str(tmp_path))
+    assert proc.returncode == 0, proc.stderr
+    assert (tmp_path / "fig1b.png").stat().st_size > 10_000
+
+
+def test_truncated_log_is_salvaged_and_checked(cli, run_dir, tmp_path):
+    data = (run_dir / "run.mcap").read_bytes()
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(data[: len(data) // 2])
+    log = read_run(cut)
+    assert log.salvaged and 0 < log.n_messages
+    proc = cli("emds_lab.cli.replay", str(cut), "--summary", "--json")
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads(proc.stdout)["salvaged"] is True
+
+
+def test_non_mcap_file_gives_a_clear_error(cli, tmp_path):
+    bad = tmp_path / "notes.mcap"
+    bad.write_text("just text")
+    proc = cli("emds_lab.cli.replay", str(bad))
+    assert proc.returncode == 2
+    assert "notes.mcap" in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_check_refuses_foreign_targets(tmp_path, run_dir):
+    from emds_lab.tasks.replay import check_run
+    from emds_lab.tasks.schemas import ConfigError
+
+    log = read_run(run_dir)
+    log.metadata["config"]["yaml"] = log.metadata["config"]["yaml"].replace(
+        "emds_lab.signals.profiles.SmoothStepSignal", "os.system")
+    with pytest.raises(ConfigError, match="os.system"):
+        check_run(log)
