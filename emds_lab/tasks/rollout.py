@@ -82,7 +82,7 @@ class RolloutTask(Task):
         ]), t)
         hue = float(np.clip(step.s[0], 0.0, 1.0))
         logger.write("/scene", "foxglove.SceneUpdate", fg.scene_update([
-            fg.scene_entity(t, "world", "state", spheres=[fg.spheres([p3(x)], 0.03, (hue, 0.2, 1 - hue, 1))]),
+            fg.scene_entity(t, "world", "state", spheres=fg.spheres([p3(x)], 0.03, (hue, 0.2, 1 - hue, 1))),
         ]), t)
 
     def metrics(self, traj: Trajectory, parts: LoopParts | None = None) -> dict[str, Any]:

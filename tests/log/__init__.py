@@ -1,0 +1,1 @@
+"""Tests of emds_lab.log and the replay CLI."""
