@@ -152,6 +152,13 @@ class KinematicPlantConf:
 
 
 @dataclass
+class PyBulletPlantConf:
+    _target_: str = "emds_lab.sim.plant.PyBulletPlant.from_config"
+    world: Any = None  # emds_lab.sim.world.WorldConfig keys (checked there, by name)
+    plant: Any = None  # emds_lab.sim.plant.PlantConfig keys (checked there, by name)
+
+
+@dataclass
 class RolloutTaskConf:
     _target_: str = "emds_lab.tasks.rollout.RolloutTask"
     name: str = "rollout"
@@ -181,6 +188,8 @@ class Config:
     hs_model: Any = MISSING
     plant: Any = MISSING
     estimator: Any = None
+    object: Any = None  # the object of the robot tasks (emds_lab.sim.world.ObjectConfig keys)
+    teacher: Any = None
     log: LogConf = field(default_factory=LogConf)
 
 
@@ -201,6 +210,7 @@ GROUP_SCHEMAS: list[tuple[str, str, type]] = [
     ("signal", "smooth_step", SmoothStepSignalConf),
     ("signal", "table", TableSignalConf),
     ("plant", "kinematic", KinematicPlantConf),
+    ("plant", "pybullet", PyBulletPlantConf),
     ("task", "rollout", RolloutTaskConf),
 ]
 
