@@ -16,7 +16,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from emds_lab.ds import EMDS
 
-from .loop import LoopParts, Step, Trajectory
+from .loop import LoopParts, Step, Trajectory, run_loop
 from .schemas import ConfigError
 
 
@@ -54,6 +54,8 @@ class Task:
         self.name = name
         self.duration = float(duration)
         self.options = options
+        self.run_dir: Path | None = None  # set by the runner (None: no files)
+        self.logger: Any = None  # the run's RunLogger, or None
 
     # --- assembly ------------------------------------------------------------------------
     def build(self, cfg: DictConfig, rng: np.random.Generator) -> LoopParts:
@@ -67,6 +69,25 @@ class Task:
 
     def initial_state(self) -> np.ndarray | None:
         return None
+
+    def execute(self, cfg: DictConfig, rng: np.random.Generator,
+                observers: list[Any]) -> tuple[dict[str, Any], Trajectory | None]:
+        """Run the task: by default build the parts and run the one loop.
+
+        Returns the metrics and the trajectory (None for tasks without a loop, such as
+        the learning tasks). ``observers`` are called at every step (``on_step(step)``)
+        after being bound to the parts with ``bind(task, parts)`` if they have it.
+        """
+        parts = self.build(cfg, rng)
+        try:
+            for observer in observers:
+                if hasattr(observer, "bind"):
+                    observer.bind(self, parts)
+            traj = run_loop(parts, self.duration, self.initial_state(), hook=self,
+                            observers=observers, should_stop=self.should_stop)
+            return self.metrics(traj, parts), traj
+        finally:
+            self.close(parts)
 
     # --- per step ------------------------------------------------------------------------
     def on_step(self, step: Step, parts: LoopParts) -> None:

@@ -71,6 +71,8 @@ def check_run(run_log: RunLog, allow_any_target: bool = False) -> dict[str, Any]
     """
     cfg = config_from_log(run_log)
     check_targets(cfg, allow_any_target)
+    if STATE_TOPIC not in run_log.topics():  # a task without a loop (learning): compare metrics
+        return _check_metrics(run_log, run_task(cfg, run_dir=None, write_log=False).metrics)
     logged = trajectory_from_log(run_log)
     rerun = run_task(cfg, run_dir=None, write_log=False).trajectory
     every = max(1, int(cfg.log.state_every))
@@ -79,3 +81,15 @@ def check_run(run_log: RunLog, allow_any_target: bool = False) -> dict[str, Any]
     diff = float(np.max(np.abs(logged.x[:n] - rerun_x[:n]))) if n else float("nan")
     return {"max_abs_diff": diff, "rows_compared": n, "rows_logged": len(logged.x),
             "rows_rerun": len(rerun_x), "salvaged": run_log.salvaged}
+
+
+def _check_metrics(run_log: RunLog, rerun: dict[str, Any]) -> dict[str, Any]:
+    """Largest difference of the numeric metrics (wall-clock timings excluded)."""
+    last = run_log.last_message("/metrics")
+    if last is None:
+        raise ValueError(f"{run_log.path}: neither loop state nor metrics to compare")
+    logged = last[1]
+    keys = [k for k, v in logged.items() if isinstance(v, (int, float)) and not isinstance(v, bool)
+            and not k.endswith("time_s") and isinstance(rerun.get(k), (int, float))]
+    diff = max((abs(float(logged[k]) - float(rerun[k])) for k in keys), default=float("nan"))
+    return {"max_abs_diff": diff, "metrics_compared": len(keys), "salvaged": run_log.salvaged}

@@ -18,7 +18,7 @@ import emds_lab
 from emds_lab.log.writer import MCAPLogHandler, RunLogger
 
 from .base import Task, resolved_yaml
-from .loop import LoopParts, Step, Trajectory, jsonable, run_loop
+from .loop import LoopParts, Step, Trajectory, jsonable
 from .schemas import ConfigError, validate
 
 log = logging.getLogger(__name__)
@@ -30,7 +30,7 @@ METRICS_TOPIC = "/metrics"
 @dataclass
 class RunResult:
     metrics: dict[str, Any]
-    trajectory: Trajectory
+    trajectory: Trajectory | None
     run_dir: Path | None
 
 
@@ -38,10 +38,14 @@ class LoopLogger:
     """Observer that writes the loop state every ``state_every`` steps and the task's scene
     every ``scene_every`` steps."""
 
-    def __init__(self, logger: RunLogger, task: Task, parts: LoopParts,
-                 state_every: int = 1, scene_every: int = 20) -> None:
-        self.logger, self.task, self.parts = logger, task, parts
+    def __init__(self, logger: RunLogger, state_every: int = 1, scene_every: int = 20) -> None:
+        self.logger = logger
+        self.task: Task | None = None
+        self.parts: LoopParts | None = None
         self.state_every, self.scene_every = max(1, state_every), max(1, scene_every)
+
+    def bind(self, task: Task, parts: LoopParts) -> None:
+        self.task, self.parts = task, parts
 
     def on_step(self, step: Step) -> None:
         if step.k % self.state_every == 0:
@@ -94,20 +98,21 @@ def run_task(cfg: DictConfig, run_dir: str | Path | None, write_log: bool | None
                                     "git_commit": git_commit()})
         handler = MCAPLogHandler(logger)
         logging.getLogger("emds_lab").addHandler(handler)
-    parts = None
+    task.run_dir = run_dir
+    task.logger = logger
     try:
-        parts = task.build(cfg, rng)
-        observers = [LoopLogger(logger, task, parts, cfg.log.state_every, cfg.log.scene_every)] \
+        observers = [LoopLogger(logger, cfg.log.state_every, cfg.log.scene_every)] \
             if logger is not None else []
-        traj = run_loop(parts, task.duration, task.initial_state(), hook=task,
-                        observers=observers, should_stop=task.should_stop)
-        metrics = {k: jsonable(v) for k, v in task.metrics(traj, parts).items()}
+        metrics, traj = task.execute(cfg, rng, observers)
+        metrics = {k: jsonable(v) for k, v in metrics.items()}
         if logger is not None:
-            logger.write(METRICS_TOPIC, "emds_lab.Metrics", metrics, float(traj.t[-1]))
+            t_end = float(traj.t[-1]) if traj is not None else 0.0
+            logger.write(METRICS_TOPIC, "emds_lab.Metrics", metrics, t_end)
         if run_dir is not None:
             (run_dir / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
-            for path in task.plots(traj, run_dir, cfg):
-                log.info("wrote %s", path)
+            if traj is not None:
+                for path in task.plots(traj, run_dir, cfg):
+                    log.info("wrote %s", path)
         return RunResult(metrics, traj, run_dir)
     except Exception as err:
         log.error("run failed: %s", err)
@@ -115,8 +120,6 @@ def run_task(cfg: DictConfig, run_dir: str | Path | None, write_log: bool | None
             (run_dir / "error.txt").write_text(traceback.format_exc())
         raise
     finally:
-        if parts is not None:
-            task.close(parts)
         if handler is not None:
             logging.getLogger("emds_lab").removeHandler(handler)
         if logger is not None:

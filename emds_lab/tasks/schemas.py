@@ -13,6 +13,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any, Optional
 
+from pathlib import Path
+
 from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING, DictConfig, ListConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
@@ -20,6 +22,23 @@ from omegaconf.errors import OmegaConfBaseException
 
 class ConfigError(ValueError):
     """A config value or key is wrong; the message names the key and what was expected."""
+
+
+#: Small data files shipped with the package (demonstrations, teacher samples).
+DATA_DIR = Path(__file__).resolve().parents[1] / "data"
+
+
+def data_path(name: str) -> str:
+    """``${emds_data:NAME}`` in YAML: the path of a file shipped in emds_lab/data/."""
+    path = DATA_DIR / name
+    if not path.is_file():
+        shipped = sorted(p.name for p in DATA_DIR.glob("*")) if DATA_DIR.is_dir() else []
+        raise ConfigError(f"${{emds_data:{name}}}: no such file in {DATA_DIR}; shipped: {shipped}")
+    return str(path)
+
+
+if not OmegaConf.has_resolver("emds_data"):
+    OmegaConf.register_new_resolver("emds_data", data_path)
 
 
 # --- original dynamics -------------------------------------------------------------------
@@ -171,6 +190,46 @@ class RolloutTaskConf:
 
 
 @dataclass
+class LearnTaskConf:
+    _target_: str = "emds_lab.tasks.learn.LearnTask"
+    name: str = "learn"
+    kind: str = "od"  # od | gpmds | hs
+    learn: Any = None  # keys of emds_lab.learning.{OD,GPMDS,Hs}LearnConfig (checked there)
+    duration: float = 1.0
+
+
+# --- learned components (artifacts written by the learn_* tasks) ---------------------------
+@dataclass
+class LearnedODConf:
+    _target_: str = "emds_lab.learning.load_od"
+    path: str = MISSING
+
+
+@dataclass
+class FitODConf:
+    _target_: str = "emds_lab.learning.fit_od"
+    demos: str = MISSING
+    method: str = "seds"
+    attractor: Optional[list[float]] = None
+    n_components: Optional[int] = None
+    max_components: int = 6
+    seed: int = 0
+
+
+@dataclass
+class GPMDSModulationConf:
+    _target_: str = "emds_lab.learning.load_gpmds_modulation"
+    path: str = MISSING
+    identity_radius: float = 0.0
+
+
+@dataclass
+class LearnedHsConf:
+    _target_: str = "emds_lab.learning.load_activation"
+    path: str = MISSING
+
+
+@dataclass
 class LogConf:
     enabled: bool = True
     flush_interval_s: float = 1.0
@@ -212,6 +271,11 @@ GROUP_SCHEMAS: list[tuple[str, str, type]] = [
     ("plant", "kinematic", KinematicPlantConf),
     ("plant", "pybullet", PyBulletPlantConf),
     ("task", "rollout", RolloutTaskConf),
+    ("task", "learn", LearnTaskConf),
+    ("od", "learned", LearnedODConf),
+    ("od", "fit", FitODConf),
+    ("modulation", "gp_mds", GPMDSModulationConf),
+    ("hs_model", "learned", LearnedHsConf),
 ]
 
 SCHEMAS: dict[str, type] = {}
@@ -295,3 +359,4 @@ def check_targets(cfg: DictConfig, allow_any_target: bool = False) -> None:
 
 
 register_all()
+from . import schemas_exp1  # noqa: E402,F401

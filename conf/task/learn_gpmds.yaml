@@ -1,0 +1,16 @@
+# @package _global_
+# Learn a GP-MDS reshaping on top of an original dynamics artifact (from task=learn_od):
+#   emds-lab task=learn_gpmds task.learn.od_artifact=runs/.../od.json
+# Keys: emds_lab.learning.GPMDSLearnConfig.
+defaults:
+  - /task/learn_schema@task
+  - _self_
+task:
+  name: learn_gpmds
+  kind: gpmds
+  learn:
+    demos: ${emds_data:demos_curved_2d.npz}
+    od_artifact: ???
+    length_scale: 0.2
+    noise_std: 0.1
+    artifact: gp_mds

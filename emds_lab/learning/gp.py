@@ -1,0 +1,177 @@
+"""A small Gaussian process regressor that grows one point at a time.
+
+Squared-exponential kernel ``k(a, b) = signal_std^2 exp(-|a - b|^2 / (2 length_scale^2))``
+plus ``noise_std^2`` on the diagonal, zero prior mean, fixed hyper-parameters. Several
+outputs share the inputs and the kernel (so one Cholesky factor serves them all); each
+output is still an independent GP. Points are added with a rank-one extension of the
+Cholesky factor, O(n^2) per point instead of O(n^3) for a refit.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from scipy.linalg import solve_triangular
+
+from .artifacts import require
+
+__all__ = ["IncrementalGP"]
+
+_CHUNK = 4096  # rows of the cross-kernel evaluated at once in predict (memory bound)
+
+
+class IncrementalGP:
+    """Multi-output GP with incremental Cholesky updates.
+
+    Parameters
+    ----------
+    length_scale, signal_std, noise_std : float
+    n_outputs : int
+    input_dim : int
+
+    Attributes
+    ----------
+    X_ : array, shape (n, input_dim)
+        Support points.
+    Y_ : array, shape (n, n_outputs)
+    L_ : array, shape (n, n)
+        Lower Cholesky factor of ``K + noise_std^2 I``.
+    alpha_ : array, shape (n, n_outputs)
+        ``(K + noise_std^2 I)^-1 Y``.
+    """
+
+    def __init__(self, length_scale: float, signal_std: float, noise_std: float,
+                 n_outputs: int, input_dim: int) -> None:
+        for name, v in (("length_scale", length_scale), ("signal_std", signal_std)):
+            if not v > 0:
+                raise ValueError(f"{name} must be positive, got {v}")
+        if not noise_std >= 0:
+            raise ValueError(f"noise_std must be >= 0, got {noise_std}")
+        self.length_scale = float(length_scale)
+        self.signal_std = float(signal_std)
+        self.noise_std = float(noise_std)
+        self.n_outputs = int(n_outputs)
+        self.input_dim = int(input_dim)
+        self._n = 0
+        self._X = np.empty((16, self.input_dim))
+        self._Y = np.empty((16, self.n_outputs))
+        self._L = np.zeros((16, 16))
+        self._w = np.empty((16, self.n_outputs))  # L^-1 Y
+        self.alpha_ = np.empty((0, self.n_outputs))
+
+    # -- views on the growing buffers -------------------------------------------------
+    @property
+    def n_support(self) -> int:
+        return self._n
+
+    @property
+    def X_(self) -> np.ndarray:
+        return self._X[: self._n]
+
+    @property
+    def Y_(self) -> np.ndarray:
+        return self._Y[: self._n]
+
+    @property
+    def L_(self) -> np.ndarray:
+        return self._L[: self._n, : self._n]
+
+    def kernel(self, A: np.ndarray, B: np.ndarray) -> np.ndarray:
+        """Cross-covariance, shape (len(A), len(B)), without the noise term."""
+        d2 = (np.sum(A * A, axis=1)[:, None] + np.sum(B * B, axis=1)[None, :] - 2.0 * A @ B.T)
+        return self.signal_std**2 * np.exp(-0.5 * np.maximum(d2, 0.0) / self.length_scale**2)
+
+    def _grow(self) -> None:
+        cap = 2 * self._X.shape[0]
+        for name, shape in (("_X", (cap, self.input_dim)), ("_Y", (cap, self.n_outputs)),
+                            ("_w", (cap, self.n_outputs))):
+            new = np.empty(shape)
+            new[: self._n] = getattr(self, name)[: self._n]
+            setattr(self, name, new)
+        L = np.zeros((cap, cap))
+        L[: self._n, : self._n] = self.L_
+        self._L = L
+
+    def add(self, x: np.ndarray, y: np.ndarray, update_alpha: bool = True) -> bool:
+        """Add one point (rank-one Cholesky extension).
+
+        Returns False (and adds nothing) when the point is numerically already in the
+        span of the support set (pivot below 1e-12 of the prior variance).
+        """
+        x = np.asarray(x, dtype=float).reshape(self.input_dim)
+        y = np.asarray(y, dtype=float).reshape(self.n_outputs)
+        n = self._n
+        kxx = self.signal_std**2 + self.noise_std**2
+        if n:
+            k = self.kernel(self.X_, x[None, :])[:, 0]
+            l = solve_triangular(self.L_, k, lower=True, check_finite=False)
+            pivot2 = kxx - l @ l
+        else:
+            l = np.empty(0)
+            pivot2 = kxx
+        if pivot2 <= 1e-12 * kxx:
+            return False
+        if n == self._X.shape[0]:
+            self._grow()
+        pivot = np.sqrt(pivot2)
+        self._X[n], self._Y[n] = x, y
+        self._L[n, :n] = l
+        self._L[n, n] = pivot
+        self._w[n] = (y - l @ self._w[:n]) / pivot
+        self._n = n + 1
+        if update_alpha:
+            self.update_alpha()
+        return True
+
+    def update_alpha(self) -> None:
+        """Recompute ``alpha_ = L^-T (L^-1 Y)`` (O(n^2))."""
+        n = self._n
+        self.alpha_ = (solve_triangular(self.L_, self._w[:n], lower=True, trans="T",
+                                        check_finite=False) if n else
+                       np.empty((0, self.n_outputs)))
+
+    def predict(self, X: np.ndarray, return_std: bool = False):
+        """Posterior mean (n, n_outputs) (and latent std (n,), shared by the outputs)."""
+        X = np.asarray(X, dtype=float)
+        mean = np.zeros((X.shape[0], self.n_outputs))
+        std = np.full(X.shape[0], self.signal_std) if return_std else None
+        if self._n == 0:
+            return (mean, std) if return_std else mean
+        for start in range(0, X.shape[0], _CHUNK):
+            sl = slice(start, start + _CHUNK)
+            Ks = self.kernel(X[sl], self.X_)
+            mean[sl] = Ks @ self.alpha_
+            if return_std:
+                V = solve_triangular(self.L_, Ks.T, lower=True, check_finite=False)
+                var = self.signal_std**2 - np.sum(V * V, axis=0)
+                std[sl] = np.sqrt(np.maximum(var, 0.0))
+        return (mean, std) if return_std else mean
+
+    def get_state(self) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+        """Hyper-parameters and arrays (support set, factor, weights) for an artifact."""
+        params = {"length_scale": self.length_scale, "signal_std": self.signal_std,
+                  "noise_std": self.noise_std, "n_outputs": self.n_outputs,
+                  "input_dim": self.input_dim}
+        arrays = {"X": self.X_.copy(), "Y": self.Y_.copy(), "L": self.L_.copy(),
+                  "w": self._w[: self._n].copy(), "alpha": self.alpha_.copy()}
+        return params, arrays
+
+    @classmethod
+    def from_state(cls, params: dict[str, Any], arrays: dict[str, np.ndarray],
+                   where: str = "gp") -> "IncrementalGP":
+        """Rebuild exactly (the stored factor and weights are used, not recomputed)."""
+        require(arrays, ["X", "Y", "L", "w", "alpha"], where)
+        gp = cls(params["length_scale"], params["signal_std"], params["noise_std"],
+                 params["n_outputs"], params["input_dim"])
+        n = arrays["X"].shape[0]
+        cap = max(16, n)
+        gp._X = np.empty((cap, gp.input_dim))
+        gp._Y = np.empty((cap, gp.n_outputs))
+        gp._w = np.empty((cap, gp.n_outputs))
+        gp._L = np.zeros((cap, cap))
+        gp._X[:n], gp._Y[:n], gp._w[:n] = arrays["X"], arrays["Y"], arrays["w"]
+        gp._L[:n, :n] = arrays["L"]
+        gp._n = n
+        gp.alpha_ = np.array(arrays["alpha"], dtype=float)
+        return gp

@@ -1,0 +1,108 @@
+"""Accuracy measures for learned dynamics: velocity error and trajectory distance."""
+
+from __future__ import annotations
+
+from typing import Callable, Sequence
+
+import numpy as np
+
+__all__ = ["dtw_distance", "relative_velocity_error", "reproduce"]
+
+
+def dtw_distance(a: np.ndarray, b: np.ndarray) -> float:
+    """Dynamic-time-warping distance between two trajectories, per matched step.
+
+    Classic DTW with Euclidean point cost and steps (1,0), (0,1), (1,1); the
+    accumulated cost is divided by the length of the optimal warping path, so
+    the result is a mean point-to-point distance in the units of ``a``.
+
+    Parameters
+    ----------
+    a : array, shape (n, d)
+    b : array, shape (m, d)
+
+    Returns
+    -------
+    float
+    """
+    a = np.asarray(a, dtype=float)
+    b = np.asarray(b, dtype=float)
+    cost = np.linalg.norm(a[:, None, :] - b[None, :, :], axis=-1).tolist()
+    n, m = len(cost), len(cost[0])
+    inf = float("inf")
+    # acc[j], steps[j] hold the previous row; row i is built left to right.
+    acc = [0.0] + [inf] * m
+    steps = [0] * (m + 1)
+    for i in range(n):
+        row_c = cost[i]
+        new_acc = [inf] * (m + 1)
+        new_steps = [0] * (m + 1)
+        for j in range(1, m + 1):
+            diag, up, left = acc[j - 1], acc[j], new_acc[j - 1]
+            if diag <= up and diag <= left:
+                best, st = diag, steps[j - 1]
+            elif up <= left:
+                best, st = up, steps[j]
+            else:
+                best, st = left, new_steps[j - 1]
+            new_acc[j] = row_c[j - 1] + best
+            new_steps[j] = st + 1
+        acc, steps = new_acc, new_steps
+        acc[0] = inf
+    return float(acc[m] / steps[m])
+
+
+def relative_velocity_error(
+    field: Callable[[np.ndarray], np.ndarray], X: np.ndarray, Xdot: np.ndarray
+) -> float:
+    """Mean velocity error relative to the mean demonstrated speed.
+
+    ``mean_i |field(X_i) - Xdot_i| / mean_i |Xdot_i|``.
+
+    Parameters
+    ----------
+    field : callable
+        (n, d) -> (n, d) velocities (a learned model's ``predict``).
+    X, Xdot : array, shape (n, d)
+    """
+    err = np.linalg.norm(field(np.asarray(X, float)) - Xdot, axis=1)
+    return float(err.mean() / np.linalg.norm(Xdot, axis=1).mean())
+
+
+def reproduce(
+    field: Callable[[np.ndarray], np.ndarray], demos: Sequence, dt: float | None = None
+) -> list[np.ndarray]:
+    """Roll a learned field out from each demonstration's start (RK4, all starts at once).
+
+    Parameters
+    ----------
+    field : callable
+        (n, d) -> (n, d) velocities (a model's ``predict``).
+    demos : sequence of Demonstration
+    dt : float, optional
+        Step; default: each demonstration's mean time step. Demonstrations sharing a step
+        are integrated together as one batch.
+
+    Returns
+    -------
+    list of array, shape (T_i, d)
+        One trajectory per demonstration, as many points as the demonstration.
+    """
+    steps = [float(dt) if dt is not None else float(np.mean(np.diff(d.t))) for d in demos]
+    out: list[np.ndarray | None] = [None] * len(demos)
+    for step in dict.fromkeys(steps):
+        idx = [i for i, s in enumerate(steps) if s == step]
+        n = max(len(demos[i]) for i in idx)
+        X = np.array([demos[i].pos[0] for i in idx], dtype=float)
+        traj = np.empty((n, len(idx), X.shape[1]))
+        traj[0] = X
+        for k in range(1, n):
+            k1 = field(X)
+            k2 = field(X + 0.5 * step * k1)
+            k3 = field(X + 0.5 * step * k2)
+            k4 = field(X + step * k3)
+            X = X + (step / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+            traj[k] = X
+        for j, i in enumerate(idx):
+            out[i] = traj[: len(demos[i]), j]
+    return out

@@ -1,0 +1,115 @@
+"""Save and load any learned model as an artifact (see :mod:`.artifacts` for the format).
+
+Kinds:
+
+``stable_linear_ds``  :class:`.StableLinearDS` (arrays ``A``, ``attractor``)
+``seds``              :class:`.SEDS` (``priors``, ``means``, ``chol``, ``A``, ``attractor``)
+``linear_ds``         :class:`emds_lab.ds.LinearDS` (``A``, ``attractor``; param ``max_speed``)
+``gp_mds``            :class:`.GPMDS` (``gp.X``, ``gp.Y``, ``gp.L``, ``gp.w``, ``gp.alpha``
+                      and its original dynamics nested under ``od``)
+``gp_activation``     :class:`emds_lab.ds.GPActivation` (training samples ``S``, ``H`` and
+                      the exact fitted kernel values; rebuilt by a deterministic refit with
+                      those values fixed)
+
+Every kind reloads bit-identically: predictions of the loaded model equal the saved
+model's exactly.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from sklearn.gaussian_process import GaussianProcessRegressor
+from sklearn.gaussian_process.kernels import RBF, ConstantKernel, WhiteKernel
+
+from emds_lab.ds import GPActivation, LinearDS
+
+from .artifacts import (
+    ArtifactError,
+    load_artifact,
+    nest_state,
+    require,
+    save_artifact,
+    unnest_state,
+)
+from .gpmds import GPMDS
+from .seds import SEDS
+from .stable_linear import StableLinearDS
+
+__all__ = ["model_state", "model_from_state", "save_model", "load_model"]
+
+State = tuple[str, dict[str, Any], dict[str, np.ndarray]]
+
+
+def model_state(model: Any) -> State:
+    """``(kind, params, arrays)`` of a fitted model of a known kind."""
+    if isinstance(model, GPMDS):
+        kind, params, arrays = model.get_state()
+        nest_state("od", model_state(model.od), params, arrays)
+        return kind, params, arrays
+    if isinstance(model, (StableLinearDS, SEDS)):
+        return model.get_state()
+    if isinstance(model, LinearDS):
+        params = {"max_speed": None if model.max_speed is None else float(model.max_speed)}
+        return "linear_ds", params, {"A": model.A, "attractor": model.attractor}
+    if isinstance(model, GPActivation):
+        params, arrays = model.get_params_state()
+        k = model.gp_.kernel_
+        params = dict(params)
+        params["input_dim"] = int(model.input_dim)
+        params["kernel_exact"] = {
+            "constant_value": float(k.k1.k1.constant_value),
+            "length_scale": np.atleast_1d(k.k1.k2.length_scale).astype(float).tolist(),
+            "noise_level": float(k.k2.noise_level),
+        }
+        return "gp_activation", params, dict(arrays)
+    raise ArtifactError(f"cannot store a model of type {type(model).__name__}")
+
+
+def model_from_state(kind: str, params: dict[str, Any], arrays: dict[str, np.ndarray]) -> Any:
+    """Rebuild a model from :func:`model_state` output."""
+    if kind == StableLinearDS.kind:
+        return StableLinearDS.from_state(params, arrays)
+    if kind == SEDS.kind:
+        return SEDS.from_state(params, arrays)
+    if kind == "linear_ds":
+        require(arrays, ["A", "attractor"], kind)
+        return LinearDS(arrays["A"], arrays["attractor"], max_speed=params.get("max_speed"))
+    if kind == GPMDS.kind:
+        od = model_from_state(*unnest_state("od", params, arrays))
+        return GPMDS.from_state(od, params, arrays)
+    if kind == "gp_activation":
+        return _gp_activation_from_state(params, arrays)
+    raise ArtifactError(
+        f"unknown model kind {kind!r} (known: stable_linear_ds, seds, linear_ds, gp_mds, "
+        "gp_activation)"
+    )
+
+
+def _gp_activation_from_state(params: dict[str, Any], arrays: dict[str, np.ndarray]):
+    require(arrays, ["S", "H"], "gp_activation")
+    model = GPActivation.from_params_state(params, arrays)
+    exact = params.get("kernel_exact")
+    if exact is not None:
+        # Refit with the exact stored kernel values (sqrt/square round trips of the
+        # std parameters can change the last bit).
+        ls = exact["length_scale"]
+        kernel = ConstantKernel(exact["constant_value"], "fixed") * RBF(
+            ls[0] if len(ls) == 1 else np.asarray(ls), "fixed"
+        ) + WhiteKernel(exact["noise_level"], "fixed")
+        model.gp_ = GaussianProcessRegressor(kernel=kernel, optimizer=None, normalize_y=False)
+        model.gp_.fit(model.S_train_, model.H_train_ - model.prior_mean)
+    return model
+
+
+def save_model(path: str | Path, model: Any) -> Path:
+    """Save a fitted model; returns the JSON path (``<prefix>.json`` + ``<prefix>.npz``)."""
+    kind, params, arrays = model_state(model)
+    return save_artifact(path, kind, params, arrays)
+
+
+def load_model(path: str | Path, kind: str | None = None) -> Any:
+    """Load a model saved by :func:`save_model` (optionally checking its kind)."""
+    return model_from_state(*load_artifact(path, kind))

@@ -1,0 +1,107 @@
+"""Synthetic demonstrations from a known ground-truth DS (for tests and examples)."""
+
+from __future__ import annotations
+
+from typing import Callable, Sequence
+
+import numpy as np
+
+from emds_lab.ds import rollout
+
+from .demonstrations import Demonstration
+
+__all__ = ["make_demonstrations", "CurvedDS"]
+
+
+def make_demonstrations(
+    ds: Callable[[np.ndarray], np.ndarray],
+    starts: Sequence[np.ndarray] | np.ndarray,
+    dt: float,
+    n_steps: int,
+    noise_std: float = 0.0,
+    rng: np.random.Generator | None = None,
+    velocity_noise_std: float = 0.0,
+    signal: Callable[[np.ndarray], np.ndarray] | None = None,
+) -> list[Demonstration]:
+    """Roll out a ground-truth DS from each start point.
+
+    Parameters
+    ----------
+    ds : callable
+        The ground truth: ``ds(x)`` (d,) -> (d,) (an original dynamics, or
+        ``lambda x: emds.velocity_at_h(x, h)``); when ``signal`` is given it is called
+        as ``ds(x, s(t))`` instead (e.g. ``emds.velocity``), so the demonstrations follow
+        the signal.
+    starts : array, shape (n_demos, d)
+    dt : float
+        Sampling period (RK4 integration step).
+    n_steps : int
+        Steps per demonstration (T = n_steps + 1 points).
+    noise_std : float
+        Std of Gaussian noise added to the recorded positions.
+    rng : numpy.random.Generator, optional
+        Needed when any noise is non-zero.
+    velocity_noise_std : float
+        Std of Gaussian noise added to the recorded (exact) velocities.
+    signal : callable, optional
+        ``signal(t)`` for a scalar t returns s, shape (m,); recorded as the
+        demonstration's ``s`` (T, m).
+
+    Returns
+    -------
+    list of Demonstration
+        With ``vel`` = the exact field at the noise-free states (plus velocity noise).
+    """
+    if (noise_std > 0 or velocity_noise_std > 0) and rng is None:
+        raise ValueError("noise_std or velocity_noise_std > 0 needs an explicit rng")
+    starts = np.atleast_2d(np.asarray(starts, dtype=float))
+    t = dt * np.arange(int(n_steps) + 1)
+    demos = []
+
+    def field(t_: float, x: np.ndarray) -> np.ndarray:
+        return ds(x) if signal is None else ds(x, np.atleast_1d(signal(t_)))
+
+    for i, x0 in enumerate(starts):
+        pos = rollout(field, x0, dt, n_steps)
+        vel = np.array([field(tk, x) for tk, x in zip(t, pos)])
+        if noise_std > 0:
+            pos = pos + rng.normal(0.0, noise_std, pos.shape)
+        if velocity_noise_std > 0:
+            vel = vel + rng.normal(0.0, velocity_noise_std, vel.shape)
+        s = None if signal is None else np.array([np.atleast_1d(signal(tk)) for tk in t], float)
+        demos.append(Demonstration.from_arrays(t, pos, vel, s, source=f"synthetic[{i}]"))
+    return demos
+
+
+class CurvedDS:
+    """A globally stable nonlinear 2-D/3-D ground truth: ``xdot = -A(x) (x - x*)``.
+
+    ``A(x) = rate * (I + curl * J(x))`` where J rotates in the first two coordinates by an
+    amount that fades with ``exp(-|x - x*|^2 / (2 width^2))``, so trajectories curve far
+    from the attractor and arrive straight. The symmetric part of A(x) is ``rate * I``
+    (J is skew), so ``|x - x*|^2`` is a Lyapunov function.
+
+    Parameters
+    ----------
+    attractor : array, shape (d,)
+    rate : float
+    curl : float
+        Strength of the far-field rotation.
+    width : float
+    """
+
+    def __init__(self, attractor: np.ndarray, rate: float = 1.0, curl: float = 1.5,
+                 width: float = 0.5) -> None:
+        self.attractor = np.asarray(attractor, dtype=float).reshape(-1)
+        self.dim = self.attractor.size
+        self.rate, self.curl, self.width = float(rate), float(curl), float(width)
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        X = np.atleast_2d(np.asarray(x, dtype=float))
+        Z = X - self.attractor
+        r2 = np.sum(Z**2, axis=1)
+        c = self.curl * (1.0 - np.exp(-0.5 * r2 / self.width**2))
+        V = -self.rate * Z
+        V[:, 0] += self.rate * c * Z[:, 1]
+        V[:, 1] -= self.rate * c * Z[:, 0]
+        return V[0] if np.ndim(x) == 1 else V

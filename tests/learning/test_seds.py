@@ -1,0 +1,115 @@
+import numpy as np
+import pytest
+from scipy.optimize import check_grad
+
+from emds_lab.ds import rollout
+from emds_lab.learning import (
+    SEDS,
+    dtw_distance,
+    load_model,
+    make_demonstrations,
+    relative_velocity_error,
+    save_model,
+    stack_demonstrations,
+)
+from emds_lab.learning.seds import _Layout, _objective
+from emds_lab.learning.synthetic import CurvedDS
+
+
+
+@pytest.fixture(scope="module")
+def seds_fit(split_demos):
+    train, _ = split_demos
+    X, Xdot, groups = stack_demonstrations(train)
+    return SEDS(n_components=3, max_iter=300, random_state=0).fit(X, Xdot, groups)
+
+
+@pytest.mark.parametrize("d", [2, 3])
+def test_analytic_gradient_matches_finite_differences(d):
+    rng = np.random.default_rng(d)
+    lay = _Layout(3, d)
+    theta = 0.5 * rng.normal(size=lay.size)
+    Z, Y = rng.normal(size=(40, d)), rng.normal(size=(40, d))
+    f = lambda th: _objective(th, Z, Y, lay, 1e-3, 0.01)[0]  # noqa: E731
+    g = lambda th: _objective(th, Z, Y, lay, 1e-3, 0.01)[1]  # noqa: E731
+    assert check_grad(f, g, theta) < 1e-5 * max(1.0, np.linalg.norm(g(theta)))
+
+
+def test_heldout_accuracy(seds_fit, split_demos):
+    """Velocity error and DTW distance of reproductions on held-out demonstrations."""
+    train, test = split_demos
+    Xt, Xdt, _ = stack_demonstrations(test)
+    err = relative_velocity_error(seds_fit.predict, Xt, Xdt)
+    assert err < 0.05, err  # measured about 0.017
+    for demo in test:
+        traj = rollout(lambda _t, x: seds_fit(x), demo.pos[0], 0.04, len(demo) - 1)
+        assert dtw_distance(traj, demo.pos) < 0.01  # measured 0.0031-0.0035 (start radius 1)
+        assert np.linalg.norm(traj[-1]) < 0.03  # demos end at 0.018 after 4 s
+
+
+def test_stable_by_construction(seds_fit):
+    """Every A_k has a negative definite symmetric part; z . f(z) < 0 everywhere."""
+    for A in seds_fit.A_:
+        assert np.linalg.eigvalsh(A + A.T).max() < 0
+    rng = np.random.default_rng(0)
+    Z = rng.uniform(-20, 20, (20000, 2))
+    assert np.all(np.sum(Z * seds_fit.predict(Z), axis=1) < 0)
+
+
+def test_converges_from_many_start_points(seds_fit):
+    """Global asymptotic stability checked numerically: 100 starts, up to 20x the demo scale."""
+    rng = np.random.default_rng(1)
+    radii = np.exp(rng.uniform(np.log(0.05), np.log(20.0), 100))
+    ang = rng.uniform(0, 2 * np.pi, 100)
+    X0 = np.column_stack([radii * np.cos(ang), radii * np.sin(ang)])
+    # Integrate all starts at once (vectorised RK4, 300 s).
+    X = X0 + seds_fit.attractor
+    dt = 0.1
+    f = seds_fit.predict
+    peak = np.linalg.norm(X0, axis=1)
+    for _ in range(3000):
+        k1 = f(X)
+        k2 = f(X + 0.5 * dt * k1)
+        k3 = f(X + 0.5 * dt * k2)
+        k4 = f(X + dt * k3)
+        X = X + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        peak = np.maximum(peak, np.linalg.norm(X - seds_fit.attractor, axis=1))
+    assert np.all(peak <= np.linalg.norm(X0, axis=1) * (1 + 1e-6))  # bounded by the start
+    assert np.all(np.linalg.norm(X - seds_fit.attractor, axis=1) < 1e-6)
+
+
+def test_bic_selection_and_seeded_reproducibility(split_demos):
+    train, _ = split_demos
+    X, Xdot, groups = stack_demonstrations(train[:4])
+    a = SEDS(n_components=None, max_components=3, max_iter=30, random_state=5).fit(X, Xdot, groups)
+    b = SEDS(n_components=None, max_components=3, max_iter=30, random_state=5).fit(X, Xdot, groups)
+    assert len(a.bic_) == 3 and a.n_components_ == int(np.argmin(a.bic_)) + 1
+    assert a.n_components_ > 1  # one linear expert cannot fit the curved field
+    assert np.array_equal(a.A_, b.A_)
+
+
+def test_attractor_move_translates_field_and_artifact_is_bit_identical(seds_fit, tmp_path):
+    rng = np.random.default_rng(3)
+    Q = rng.uniform(-1, 1, (200, 2))
+    path = save_model(tmp_path / "od", seds_fit)
+    back = load_model(path)
+    assert isinstance(back, SEDS) and np.array_equal(back.predict(Q), seds_fit.predict(Q))
+    shift = np.array([2.0, -1.0])
+    back.attractor = seds_fit.attractor + shift
+    np.testing.assert_allclose(back.predict(Q + shift), seds_fit.predict(Q), atol=1e-12)
+    np.testing.assert_allclose(back(back.attractor), 0.0, atol=1e-15)
+
+
+def test_three_dimensional_fit():
+    truth = CurvedDS(np.array([0.1, 0.0, -0.2]), curl=1.0)
+    rng = np.random.default_rng(0)
+    starts = truth.attractor + np.array([1.0, 0.0, 0.5]) + rng.uniform(-0.25, 0.25, (9, 3))
+    demos = make_demonstrations(truth, starts, 0.05, 80)
+    train = [d for i, d in enumerate(demos) if i % 3]
+    X, Xdot, groups = stack_demonstrations(train)
+    Xt, Xdt, _ = stack_demonstrations(demos[::3])
+    m = SEDS(n_components=3, max_iter=300).fit(X, Xdot, groups)
+    assert relative_velocity_error(m.predict, X, Xdot) < 0.1  # measured 0.048
+    assert relative_velocity_error(m.predict, Xt, Xdt) < 0.2  # measured 0.105
+    Z = rng.uniform(-5, 5, (5000, 3))
+    assert np.all(np.sum(Z * m.predict(Z + m.attractor), axis=1) < 0)
