@@ -7,7 +7,12 @@ defaults:
   - hs_model: smoothstep
   - signal: smooth_step
   - plant: kinematic
-  - task: fig1a
+  - estimator: null
+  - object: null
+  - task: search_grasp  # issue 5: `emds-lab` alone runs one EMDS search-and-grasp trial
+  - condition: null   # emds | lmds | ... (conf/condition/, @package _global_)
+  - experiment: null  # study presets (conf/experiment/, @package _global_)
+  - override hydra/launcher: local  # -m runs trials in parallel (joblib, all cores)
   - _self_
 
 seed: 0
@@ -20,3 +25,9 @@ hydra:
     subdir: ${hydra.job.num}_${hydra.job.override_dirname}
   job:
     chdir: false
+    config:
+      override_dirname:
+        exclude_keys: [sweep.rerun]  # a forced rerun writes into the same run dirs
+  callbacks:
+    sweep_progress:  # progress bar of -m sweeps (quiet without a terminal or with CI=true)
+      _target_: emds_lab.sweep.callbacks.SweepProgress

@@ -9,8 +9,11 @@ from pathlib import Path
 
 import hydra
 from hydra.core.hydra_config import HydraConfig
+from hydra.types import RunMode
 from omegaconf import DictConfig
+from threadpoolctl import threadpool_limits
 
+from emds_lab.sweep import run_trial
 from emds_lab.tasks.runner import run_task
 from emds_lab.tasks.schemas import ConfigError
 
@@ -18,10 +21,24 @@ CONF_DIR = Path(__file__).resolve().parents[2] / "conf"
 log = logging.getLogger("emds_lab.cli")
 
 
-
 @hydra.main(version_base="1.3", config_path=str(CONF_DIR), config_name="config")
 def _app(cfg: DictConfig) -> dict:
-    run_dir = Path(HydraConfig.get().runtime.output_dir)
+    # The models use small matrices: BLAS threads only contend (10-20x slower on 2 cores).
+    # Set here, not in main(): submitit and ray workers call _app directly.
+    with threadpool_limits(limits=1, user_api="blas"):
+        return _run(cfg)
+
+
+def _run(cfg: DictConfig) -> dict:
+    hydra_cfg = HydraConfig.get()
+    run_dir = Path(hydra_cfg.runtime.output_dir)
+    if hydra_cfg.mode == RunMode.MULTIRUN:
+        # Sweep trial: skip it if already complete for this config; a failure is recorded
+        # in its run dir and raised as TrialFailed, so the launcher goes on with the others.
+        outcome = run_trial(cfg, run_dir, lambda c, d: run_task(c, d).metrics,
+                            list(hydra_cfg.overrides.task), label=str(hydra_cfg.job.num))
+        print(json.dumps({"run_dir": str(run_dir), "trial": outcome.status, **outcome.metrics}))
+        return outcome.metrics
     try:
         result = run_task(cfg, run_dir)
     except ConfigError as err:

@@ -9,9 +9,6 @@ from __future__ import annotations
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
-from sklearn.gaussian_process import GaussianProcessRegressor
-from sklearn.gaussian_process.kernels import RBF, ConstantKernel, WhiteKernel
-
 from .locality import smoothstep
 
 
@@ -162,6 +159,9 @@ class GPActivation:
         self.optimize = optimize
 
     def _kernel(self) -> Any:
+        # scikit-learn is imported here, not at module level: it costs ~1 s at start-up
+        from sklearn.gaussian_process.kernels import RBF, ConstantKernel, WhiteKernel
+
         ls = np.atleast_1d(np.asarray(self.length_scale, dtype=float))
         ls = float(ls[0]) if ls.size == 1 else ls
         # exact variances when rebuilt from a saved state (std -> variance is not bit-exact)
@@ -190,6 +190,8 @@ class GPActivation:
             raise ValueError("S and H must be finite")
         if np.any(H < 0) or np.any(H > 1):
             raise ValueError(f"H must lie in [0, 1], got min {H.min()}, max {H.max()}")
+        from sklearn.gaussian_process import GaussianProcessRegressor
+
         self.input_dim = S.shape[1]
         self.gp_ = GaussianProcessRegressor(
             kernel=self._kernel(), optimizer="fmin_l_bfgs_b" if self.optimize else None,

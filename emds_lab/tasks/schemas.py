@@ -238,6 +238,11 @@ class LogConf:
 
 
 @dataclass
+class SweepConf:
+    rerun: bool = False  # -m: rerun trials whose run dir is already complete
+
+
+@dataclass
 class Config:
     seed: int = 0
     task: Any = MISSING
@@ -250,6 +255,7 @@ class Config:
     object: Any = None  # the object of the robot tasks (emds_lab.sim.world.ObjectConfig keys)
     teacher: Any = None
     log: LogConf = field(default_factory=LogConf)
+    sweep: SweepConf = field(default_factory=SweepConf)
 
 
 # (group, option name, schema): the shipped YAML ``conf/<group>/<option>.yaml`` extends
@@ -360,3 +366,4 @@ def check_targets(cfg: DictConfig, allow_any_target: bool = False) -> None:
 
 register_all()
 from . import schemas_exp1  # noqa: E402,F401
+from . import schemas_exp2  # noqa: E402,F401

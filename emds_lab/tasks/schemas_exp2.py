@@ -1,0 +1,160 @@
+"""Config schemas of Experiment 2 (contact signals, obstacle dynamics, tasks), registered
+in the ConfigStore and in :data:`emds_lab.tasks.schemas.SCHEMAS` by ``_target_``."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Optional
+
+from omegaconf import MISSING
+
+from .schemas import register
+
+
+# --- s-sources ---------------------------------------------------------------------------
+@dataclass
+class ContactTimerSignalConf:
+    _target_: str = "emds_lab.signals.contact.ContactTimerSignal"
+    before_first: float = 100.0  # s before the first collision
+    on_threshold: float = 1.0  # N
+    off_threshold: float = 0.4  # N
+    debounce: int = 2  # samples
+    smoothing: float = 0.0
+    horizontal_only: bool = False
+
+
+@dataclass
+class ContactAngleSignalConf(ContactTimerSignalConf):
+    _target_: str = "emds_lab.signals.contact.ContactAngleSignal"
+    offset: float = 0.0  # rad added to the measured angle (the paper's sensor: ~0.4)
+    no_contact_angle: float = 0.0
+    horizontal_only: bool = True
+
+
+# --- dynamics ----------------------------------------------------------------------------
+@dataclass
+class OverObstacleModulationConf:
+    _target_: str = "emds_lab.tasks.components_exp2.over_obstacle_modulation"
+    start: list[float] = MISSING
+    target: list[float] = MISSING
+    z_safe: float = MISSING
+    climb_angle_deg: float = 110.0
+    band: float = 0.05
+    A: float = 1.0
+    max_speed: float = 0.07
+    target_clearance: float = 0.08
+    behind: float = 0.15
+    lateral: float = 0.2
+    fade: float = 0.05
+    identity_radius: float = 0.03
+
+
+def _region() -> dict:
+    return {"center": MISSING, "radius": 0.22, "inner_radius": 0.1}
+
+
+@dataclass
+class DeflectedODConf:
+    _target_: str = "emds_lab.tasks.components_exp2.deflected_od"
+    A: float = 1.0
+    attractor: list[float] = MISSING
+    alpha_deg: float = 35.0
+    region: Any = field(default_factory=_region)  # center (3,), radius, inner_radius (m)
+    max_speed: Optional[float] = 0.07
+
+
+@dataclass
+class LateralModulationConf:
+    _target_: str = "emds_lab.tasks.components_exp2.lateral_modulation"
+    alpha_deg: float = 35.0
+    region: Any = field(default_factory=_region)  # center (3,), radius, inner_radius (m)
+
+
+@dataclass
+class DataGPHsConf:
+    _target_: str = "emds_lab.tasks.components_exp2.data_gp_activation"
+    samples: str = MISSING  # .npz (arrays s, h); a bare name is looked up in emds_lab/data
+    length_scale: Any = 1.0
+    signal_std: float = 1.0
+    noise_std: float = 0.1
+    prior_mean: float = 0.0
+    optimize: bool = False
+    max_samples: Optional[int] = 400
+
+
+# --- tasks -------------------------------------------------------------------------------
+@dataclass
+class DetectorConf:
+    on_threshold: float = 1.0
+    off_threshold: float = 0.4
+    debounce: int = 2
+    smoothing: float = 0.0
+    horizontal_only: bool = False
+
+
+@dataclass
+class ObstacleTaskConf:
+    _target_: str = "emds_lab.tasks.obstacles.AvoidOverTask"
+    name: str = "avoid_over"
+    duration: float = 30.0
+    x0: list[float] = MISSING
+    target: list[float] = MISSING
+    z_safe: float = 0.9
+    reach_tolerance: float = 0.02
+    stop_after_reach: Optional[float] = 1.0
+    fixed_h: float = 0.0
+    signal_dim: int = 1
+    detector: DetectorConf = field(default_factory=DetectorConf)
+    force_arrow_scale: float = 0.02
+    plot: bool = True
+    path_every: int = 1
+
+
+@dataclass
+class NavigateAngleTaskConf(ObstacleTaskConf):
+    _target_: str = "emds_lab.tasks.obstacles.NavigateAngleTask"
+    name: str = "navigate_angle"
+    fixed_h: float = 0.5
+    signal_dim: int = 2
+
+
+@dataclass
+class TeacherConf:
+    kind: str = "avoid_over"  # avoid_over | navigate_angle
+    mode: str = "teacher"  # teacher (slider samples) | demonstrator (eq. 6 from motion)
+    params: dict = field(default_factory=dict)
+
+
+@dataclass
+class TeachAvoidOverTaskConf(ObstacleTaskConf):
+    _target_: str = "emds_lab.tasks.obstacles_teach.TeachAvoidOverTask"
+    name: str = "teach_avoid_over"
+    teacher: TeacherConf = field(default_factory=TeacherConf)
+    sample_every: int = 5
+    object_poses: Optional[list[list[float]]] = None
+    demo_offset: Optional[float] = None
+    demo_progress: float = 0.45
+    gp: dict = field(default_factory=dict)
+
+
+@dataclass
+class TeachNavigateAngleTaskConf(TeachAvoidOverTaskConf):
+    _target_: str = "emds_lab.tasks.obstacles_teach.TeachNavigateAngleTask"
+    name: str = "demo_navigate_angle"
+    fixed_h: float = 0.5
+    signal_dim: int = 2
+
+
+for _group, _option, _schema in [
+    ("signal", "contact_timer", ContactTimerSignalConf),
+    ("signal", "contact_angle", ContactAngleSignalConf),
+    ("modulation", "exp2a_over", OverObstacleModulationConf),
+    ("od", "exp2b_lateral", DeflectedODConf),
+    ("modulation", "exp2b_lateral", LateralModulationConf),
+    ("hs_model", "exp2_data_gp", DataGPHsConf),
+    ("task", "avoid_over", ObstacleTaskConf),
+    ("task", "navigate_angle", NavigateAngleTaskConf),
+    ("task", "teach_avoid_over", TeachAvoidOverTaskConf),
+    ("task", "teach_navigate_angle", TeachNavigateAngleTaskConf),
+]:
+    register(_group, _option, _schema)
