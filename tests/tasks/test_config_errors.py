@@ -32,6 +32,6 @@ def test_user_yaml_without_schema_is_validated_by_target(cli, tmp_path):
 
 def test_builder_errors_name_the_component():
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        cfg = compose("config", overrides=["modulation.kappa_min=-1.5"])
+        cfg = compose("config", overrides=["task=fig1a", "modulation.kappa_min=-1.5"])
     with pytest.raises(ConfigError, match="modulation.*kappa_min"):
         run_task(cfg, run_dir=None)

@@ -1,0 +1,115 @@
+"""Speed of one Experiment 1 trial: the whole closed loop with MCAP logging on.
+
+Runs ``task=search_grasp`` (EMDS, cylinder, seed 0; 30 s of plant time, quick: 10 s) through
+:func:`emds_lab.tasks.runner.run_task` into a temporary directory and reports the wall time,
+the real-time factor (plant seconds per wall second) and the split: physics (the plant's
+``step``), filter (the estimator's ``update``), logging (``RunLogger.write`` and the task's
+scene), and the rest (observe, DS, signal, metrics). Fig. 7 is not drawn (``task.plot=false``):
+plotting is not part of the loop. The physics step is compared at ``world.dt`` = 2 ms (the
+task's default) and 1 ms, and the whole trial with logging off.
+"""
+
+from __future__ import annotations
+
+import tempfile
+import time
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any, Callable
+
+from emds_lab.cli.main import CONF_DIR
+
+
+class _Timer:
+    def __init__(self) -> None:
+        self.seconds: dict[str, float] = {}
+
+    def wrap(self, label: str, fn: Callable) -> Callable:
+        def timed(*args: Any, **kwargs: Any) -> Any:
+            start = time.perf_counter()
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                self.seconds[label] = self.seconds.get(label, 0.0) + time.perf_counter() - start
+        return timed
+
+
+@contextmanager
+def _instrumented(timer: _Timer):
+    """Time plant.step, estimator.update and the log writes of every trial built inside."""
+    from emds_lab.log.writer import RunLogger
+    from emds_lab.tasks.search_grasp import SearchGraspTask
+
+    build, write, scene = SearchGraspTask.build, RunLogger.write, SearchGraspTask.log_scene
+
+    def timed_build(self, cfg, rng):
+        parts = build(self, cfg, rng)
+        parts.plant.step = timer.wrap("physics", parts.plant.step)
+        parts.estimator.update = timer.wrap("filter", parts.estimator.update)
+        return parts
+
+    in_scene = [False]
+    timed_write = timer.wrap("log_state", write)
+
+    def state_write(self, *args, **kwargs):  # writes outside log_scene: the loop state
+        return write(self, *args, **kwargs) if in_scene[0] else timed_write(self, *args, **kwargs)
+
+    timed_scene = timer.wrap("log_scene", scene)
+
+    def scene_with_writes(self, *args, **kwargs):
+        in_scene[0] = True
+        try:
+            return timed_scene(self, *args, **kwargs)
+        finally:
+            in_scene[0] = False
+
+    SearchGraspTask.build = timed_build
+    RunLogger.write = state_write
+    SearchGraspTask.log_scene = scene_with_writes
+    try:
+        yield
+    finally:
+        SearchGraspTask.build, RunLogger.write, SearchGraspTask.log_scene = build, write, scene
+
+
+def one_trial(overrides: list[str], log: bool = True) -> dict[str, float]:
+    """Wall time and split of one trial composed with ``overrides``."""
+    from hydra import compose, initialize_config_dir
+
+    from emds_lab.tasks.runner import run_task
+
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        cfg = compose("config", overrides=["task=search_grasp", "task.plot=false",
+                                           f"log.enabled={str(log).lower()}"] + overrides)
+    timer = _Timer()
+    with tempfile.TemporaryDirectory() as tmp, _instrumented(timer):
+        start = time.perf_counter()
+        result = run_task(cfg, Path(tmp))
+        wall = time.perf_counter() - start
+        mcap_bytes = (Path(tmp) / "run.mcap").stat().st_size if log else 0
+    plant_s = float(result.trajectory.t[-1])
+    split = {k: round(v, 3) for k, v in timer.seconds.items()}
+    logging_s = split.get("log_state", 0.0) + split.get("log_scene", 0.0)
+    return {"wall_s": round(wall, 3), "plant_s": round(plant_s, 2),
+            "real_time_factor": round(plant_s / wall, 2),
+            "physics_s": split.get("physics", 0.0), "filter_s": split.get("filter", 0.0),
+            "logging_s": round(logging_s, 3), "log_state_s": split.get("log_state", 0.0),
+            "log_scene_s": split.get("log_scene", 0.0),
+            "other_s": round(wall - split.get("physics", 0.0) - split.get("filter", 0.0)
+                             - logging_s, 3),
+            "mcap_kb": round(mcap_bytes / 1024), "time_to_reach": result.metrics["time_to_reach"]}
+
+
+def run(quick: bool = False) -> dict:
+    """The ``trial`` benchmark of ``emds-lab-bench`` (JSON figures).
+
+    ``default``: the shipped config (500 Hz physics, logging on); ``dt_1ms``: 1 kHz
+    physics; ``no_log``: logging off. ``quick`` runs only ``default``, for 10 s.
+    """
+    duration = 10.0 if quick else 30.0
+    base = [f"task.duration={duration}"]
+    out: dict[str, Any] = {"duration_s": duration, "default": one_trial(base)}
+    if not quick:
+        out["dt_1ms"] = one_trial(base + ["plant.world.dt=0.001"])
+        out["no_log"] = one_trial(base, log=False)
+    return out

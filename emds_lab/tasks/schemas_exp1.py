@@ -1,0 +1,145 @@
+"""Config schemas and builders of Experiment 1 (search and grasp by touch).
+
+Registered in the ConfigStore (``<option>_schema``) and in :data:`~emds_lab.tasks.schemas.SCHEMAS`
+on import (``schemas.py`` imports this module). Also registers the OmegaConf resolver
+``${emds_data:NAME}``: the path of a file shipped in ``emds_lab/data/``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Optional
+
+from omegaconf import OmegaConf
+
+from emds_lab.ds import Modulation
+from emds_lab.ds.approach import ApproachFromAboveMap
+
+from .schemas import register
+
+DATA_DIR = Path(__file__).resolve().parents[1] / "data"
+
+
+def data_path(name: str) -> str:
+    """Path of a file shipped in ``emds_lab/data`` (the ``${emds_data:NAME}`` resolver)."""
+    path = DATA_DIR / str(name)
+    if not path.is_file():
+        raise FileNotFoundError(f"${{emds_data:{name}}}: no file {path} shipped in emds_lab/data")
+    return str(path)
+
+
+if not OmegaConf.has_resolver("emds_data"):
+    OmegaConf.register_new_resolver("emds_data", data_path)
+
+
+def approach_modulation(clearance: float = 0.08, climb_band: float = 0.03,
+                        descent_radius: float = 0.01, descent_band: float = 0.02,
+                        radius: float = 0.4, inner_radius: float = 0.3,
+                        identity_radius: float = 0.005,
+                        relative_to_attractor: bool = True) -> Modulation:
+    """The grasp approach from above (:class:`~emds_lab.ds.approach.ApproachFromAboveMap`)."""
+    reshaping = ApproachFromAboveMap(clearance, climb_band, descent_radius, descent_band,
+                                     radius, inner_radius)
+    return Modulation(reshaping, identity_radius=identity_radius,
+                      relative_to_attractor=relative_to_attractor)
+
+
+@dataclass
+class ApproachModulationConf:
+    _target_: str = "emds_lab.tasks.schemas_exp1.approach_modulation"
+    clearance: float = 0.08
+    climb_band: float = 0.03
+    descent_radius: float = 0.01
+    descent_band: float = 0.02
+    radius: float = 0.4
+    inner_radius: float = 0.3
+    identity_radius: float = 0.005
+    relative_to_attractor: bool = True
+
+
+@dataclass
+class PFCovarianceSignalConf:
+    _target_: str = "emds_lab.signals.pf_covariance.PFCovarianceSignal"
+    norm: str = "max_eig"
+    scale: float = 0.05773502691896258  # 0.1 / sqrt(3): the prior's 1-sigma
+
+
+@dataclass
+class CloneConf:
+    query_distance: float = 0.02
+    cull: bool = True
+    query: str = "hand_body"
+
+
+@dataclass
+class ParticleFilterConf:
+    _target_: str = "emds_lab.tasks.search_grasp.particle_filter"
+    n_particles: int = 300
+    nominal_xy: list[float] = field(default_factory=lambda: [0.6, 0.0])
+    nominal_yaw: float = 0.0
+    prior_half_extent: list[float] = field(default_factory=lambda: [0.1, 0.1, 1.5707963267948966])
+    update_period_s: float = 0.2
+    ess_threshold: float = 0.5
+    resampler: str = "systematic"
+    roughening_std: list[float] = field(default_factory=lambda: [0.002, 0.002, 0.02])
+    min_force: float = 0.0
+    table_margin: Optional[float] = 0.005
+    static_joint_tol: float = 1e-4
+    move_steps: int = 1
+    move_std: list[float] = field(default_factory=lambda: [0.005, 0.005, 0.05])
+    recovery_log_likelihood: float = -10.0
+    recovery_fraction: float = 0.5
+    recovery_candidates: int = 3000
+    likelihood: dict[str, Any] = field(default_factory=dict)
+    clone: CloneConf = field(default_factory=CloneConf)
+
+
+@dataclass
+class SearchGraspTaskConf:
+    _target_: str = "emds_lab.tasks.search_grasp.SearchGraspTask"
+    name: str = "search_grasp"
+    duration: float = 30.0
+    x0: Optional[list[float]] = None
+    path_every: int = 1
+    grasp_height: Optional[float] = None
+    grasp_depth: float = 0.03
+    tolerance: float = 0.015
+    finger_gate: float = 0.0
+    stop_after_grasp: Optional[float] = None
+    particles_every: int = 1
+    plot: bool = True
+    estimate: str = "mode"
+    mode_bandwidth: float = 0.03
+
+
+@dataclass
+class TeacherConf:
+    sigma_high: float = 0.03
+    sigma_low: float = 0.008
+    lag_s: float = 0.6
+    noise_std: float = 0.05
+    sample_period_s: float = 0.1
+    settle_tol: float = 0.1
+
+
+@dataclass
+class TeachHsTaskConf(SearchGraspTaskConf):
+    _target_: str = "emds_lab.tasks.teach_hs.TeachHsTask"
+    name: str = "teach_hs_exp1"
+    teacher: TeacherConf = field(default_factory=TeacherConf)
+    samples_file: str = "teacher_samples.npz"
+    gp: dict[str, Any] = field(default_factory=lambda: {
+        "length_scale": 0.15, "signal_std": 1.0, "noise_std": 0.1, "prior_mean": 0.0})
+
+
+for _group, _option, _schema in (
+    ("modulation", "exp1_approach", ApproachModulationConf),
+    ("signal", "pf_covariance", PFCovarianceSignalConf),
+    ("estimator", "particle_filter", ParticleFilterConf),
+    ("task", "search_grasp", SearchGraspTaskConf),
+    ("task", "teach_hs_exp1", TeachHsTaskConf),
+):
+    register(_group, _option, _schema)
+
+__all__ = ["DATA_DIR", "data_path", "approach_modulation"]

@@ -1,0 +1,331 @@
+"""Experiment 1 (paper section IV): blind search-and-grasp by touch.
+
+The hand cannot see the object. A particle filter over the object's planar pose fuses
+the tactile contacts; its uncertainty is the external signal s (``pf_covariance``). The
+attractor follows the particles' weighted mean (plus the grasp height); the original
+dynamics reach straight for it (touching, hence localising, the object), the modulated
+dynamics approach it from above for the grasp (:class:`emds_lab.ds.approach.ApproachFromAboveMap`).
+EMDS blends them with the learned ``h_s(s)``; LMDS keeps ``h = 1``.
+
+Per step the task records in ``Step.extra`` (so metrics and Fig. 7 come from the
+Trajectory alone): ``altitude`` (grasp point above the table, m), ``estimate_error``
+(filter mean to true position, m, horizontal), ``reach_distance`` (grasp point to the
+object's position, m, horizontal), ``contact_links``, ``finger_contacts`` (fingers with a
+sensed contact), ``finger_closure``, ``filter_updated`` and ``filter_update_s``.
+"""
+
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from omegaconf import DictConfig
+
+from emds_lab.estimation import ParticleFilter, ParticleFilterConfig
+from emds_lab.log import foxglove as fg
+from emds_lab.sim.clone import CloneConfig, CloneWorld
+
+from .base import build_component
+from .loop import LoopParts, Step, Trajectory
+from .robot import RobotTask
+
+log = logging.getLogger(__name__)
+
+FINGERS = ("thumb", "index", "middle")
+#: Keys of metrics.json written by :meth:`SearchGraspTask.metrics`.
+METRIC_KEYS = ("time_to_estimate", "time_to_reach", "grasped", "n_contacts",
+               "n_filter_updates", "final_estimate_error", "final_reach_distance",
+               "duration", "path_length")
+
+
+def particle_filter(plant: Any, rng: np.random.Generator, clone: dict | None = None,
+                    table_margin: float | None = 0.005, **config: Any) -> ParticleFilter:
+    """The particle filter over the first object's (x, y, yaw), with a cloned world.
+
+    Parameters
+    ----------
+    plant : PyBulletPlant
+        Gives the object's shape, the table height and the robot base for the clone.
+    rng : numpy.random.Generator
+    clone : dict, optional
+        :class:`~emds_lab.sim.clone.CloneConfig` keys.
+    table_margin : float, optional
+        Contacts lower than this above the table top (m) are ignored (the table, not the
+        object); None keeps them. Sets ``ignore_contacts_below_z``.
+    **config
+        :class:`~emds_lab.estimation.ParticleFilterConfig` keys (lists become tuples).
+    """
+    wcfg = plant.world.config
+    values = {k: tuple(v) if isinstance(v, list) else v for k, v in config.items()}
+    if table_margin is not None:
+        values["ignore_contacts_below_z"] = wcfg.table_height + float(table_margin)
+    pf_config = ParticleFilterConfig(**values)
+    clone_world = CloneWorld(plant.world.object_specs[0], wcfg.table_height,
+                             end_effector=wcfg.end_effector,
+                             base_position=(*wcfg.robot_base, wcfg.table_height),
+                             base_yaw=wcfg.robot_base_yaw, config=CloneConfig(**(clone or {})))
+    return ParticleFilter(pf_config, clone_world, rng)
+
+
+def first_time(t: np.ndarray, condition: np.ndarray) -> float | None:
+    """The first time at which ``condition`` holds, or None."""
+    idx = np.flatnonzero(condition)
+    return float(t[idx[0]]) if idx.size else None
+
+
+def seek_mode(points: np.ndarray, weights: np.ndarray, start: np.ndarray, bandwidth: float,
+              iterations: int = 10) -> np.ndarray:
+    """A local mode of a weighted particle set by mean shift (Gaussian kernel) from ``start``.
+
+    Parameters
+    ----------
+    points : array, shape (n, 2)
+    weights : array, shape (n,)
+    start : array, shape (2,)
+    bandwidth : float
+        Kernel standard deviation (m).
+    iterations : int
+
+    Returns
+    -------
+    mode : array, shape (2,)
+        The weighted mean instead if no particle lies within reach of the kernel.
+    """
+    centre = np.asarray(start, dtype=float).copy()
+    for _ in range(iterations):
+        d2 = np.sum((points - centre) ** 2, axis=1)
+        k = weights * np.exp(-0.5 * d2 / bandwidth**2)
+        total = float(k.sum())
+        if total < 1e-12 * max(float(weights.sum()), 1e-300):
+            return weights @ points / weights.sum()
+        new = k @ points / total
+        if np.linalg.norm(new - centre) < 1e-5:
+            return new
+        centre = new
+    return centre
+
+
+class LastValueActivation:
+    """Wraps an activation and reuses its last value while s is unchanged.
+
+    s comes from the filter's belief, which changes only at a measurement update (a few
+    times per second), while the loop asks for h_s(s) every step (100 Hz): this skips the
+    repeated GP predictions (identical results).
+    """
+
+    def __init__(self, activation: Any) -> None:
+        self.activation = activation
+        self.input_dim = getattr(activation, "input_dim", 1)
+        self._last: tuple[bytes, Any] | None = None
+
+    def __call__(self, s: np.ndarray | float) -> np.ndarray | float:
+        key = np.asarray(s, dtype=float).tobytes()
+        if self._last is None or self._last[0] != key:
+            self._last = (key, self.activation(s))
+        return self._last[1]
+
+
+class SearchGraspTask(RobotTask):
+    """Search the object by touch, then grasp it from above.
+
+    Parameters
+    ----------
+    name, duration, x0, path_every : see :class:`~emds_lab.tasks.robot.RobotTask`
+    grasp_height : float, optional
+        Height of the grasp point above the table at the attractor (m); default the
+        object's height minus ``grasp_depth``.
+    grasp_depth : float
+        How far below the object's top the hand grasps (m) when ``grasp_height`` is None.
+    tolerance : float
+        The 1.5 cm of the paper: estimated when the filter mean is this close to the true
+        position, reached when the grasp point is (both horizontal distances, m).
+    finger_gate : float
+        The fingers close towards the attractor only while h >= this (0, the default:
+        always, the arm-hand coupling of the sim; an object that slid into the open hand
+        during the search is then felt and grasped).
+    stop_after_grasp : float, optional
+        End the trial this many seconds after the grasp first holds (None: run on).
+    particles_every : int
+        Log the particle cloud every this many scene logs.
+    plot : bool
+        Draw Fig. 7 into the run directory (``emds-lab-replay --plot`` can redraw it).
+    estimate : {"mode", "mean"}
+        Where the attractor goes: the particles' weighted ``mean``, or the local ``mode``
+        found by mean shift from the previous attractor (:func:`seek_mode`). The mean of
+        particles left around a spot the hand has searched empty is that spot itself (the
+        hand then waits in the hole it dug); the mode moves on to the nearest remaining
+        density, so the search goes on. Both equal once the filter has converged.
+    mode_bandwidth : float
+        Kernel std of the mean shift (m).
+    """
+
+    def __init__(self, name: str, duration: float, x0: list[float] | None = None,
+                 path_every: int = 1, grasp_height: float | None = None,
+                 grasp_depth: float = 0.03, tolerance: float = 0.015,
+                 finger_gate: float = 0.0, stop_after_grasp: float | None = None,
+                 particles_every: int = 1, plot: bool = True, estimate: str = "mode",
+                 mode_bandwidth: float = 0.03, **options: Any) -> None:
+        super().__init__(name, duration, x0=x0, path_every=path_every, **options)
+        self.grasp_height = grasp_height
+        self.grasp_depth = float(grasp_depth)
+        self.tolerance = float(tolerance)
+        self.finger_gate = float(finger_gate)
+        self.stop_after_grasp = stop_after_grasp
+        self.particles_every = max(1, int(particles_every))
+        self.plot = bool(plot)
+        if estimate not in ("mode", "mean"):
+            raise ValueError(f"task.estimate={estimate!r}; expected 'mode' or 'mean'")
+        if not mode_bandwidth > 0.0:
+            raise ValueError(f"task.mode_bandwidth must be > 0 (m), got {mode_bandwidth!r}")
+        self.estimate = estimate
+        self.mode_bandwidth = float(mode_bandwidth)
+        self._target_xy: np.ndarray | None = None
+        self._table = 0.0
+        self._grasp_z = 0.0
+        self._grasp_since: float | None = None
+        self._timings: list[dict] = []
+        self._n_scene = 0
+
+    # --- assembly ------------------------------------------------------------------------
+    def execute(self, cfg: DictConfig, rng: np.random.Generator,
+                observers: list[Any]) -> tuple[dict[str, Any], Trajectory | None]:
+        """Run the trial with one BLAS thread: the GP fit on ~1000 teacher samples takes
+        0.1 s so, and 3 s with the default threads fighting over 2 shared cores."""
+        from threadpoolctl import threadpool_limits
+
+        with threadpool_limits(limits=1):
+            return super().execute(cfg, rng, observers)
+
+    def build(self, cfg: DictConfig, rng: np.random.Generator) -> LoopParts:
+        parts = super().build(cfg, rng)
+        wcfg = parts.plant.world.config
+        self._table = float(wcfg.table_height)
+        height = self.grasp_height
+        if height is None:
+            height = self._object_specs[0].height() - self.grasp_depth
+        self._grasp_z = self._table + float(height)
+        parts.ds.activation = LastValueActivation(parts.ds.activation)
+        self._grasp_since = None
+        self._target_xy = None
+        self._timings = []
+        self._n_scene = 0
+        return parts
+
+    def build_estimator(self, cfg: DictConfig, plant: Any, rng: np.random.Generator) -> Any:
+        if cfg.get("estimator") is None:
+            raise ValueError("task search_grasp needs an estimator (estimator=particle_filter)")
+        return build_component(cfg, "estimator", plant=plant, rng=rng)
+
+    def close(self, parts: LoopParts) -> None:
+        model = getattr(parts.estimator, "model", None)
+        if model is not None:
+            model.close()
+        super().close(parts)
+
+    # --- per step ------------------------------------------------------------------------
+    def on_step(self, step: Step, parts: LoopParts) -> None:
+        belief, obs, plant = step.belief, step.obs, parts.plant
+        if self._target_xy is None or belief.updated:
+            self._target_xy = self._target(belief)
+        attractor = np.array([self._target_xy[0], self._target_xy[1], self._grasp_z])
+        parts.ds.od.attractor = attractor
+        h = float(parts.ds.h(step.s))
+        plant.set_attractor(attractor if h >= self.finger_gate else None)
+        true_xy = np.asarray(obs.extra["object_poses"])[0, :2]
+        links = {c.link for c in obs.contacts}
+        fingers = sum(any(link.startswith(f) for link in links) for f in FINGERS)
+        upd = bool(belief.updated)
+        step.extra.update({
+            "altitude": float(obs.x[2] - self._table),
+            "estimate_error": float(np.linalg.norm(belief.mean[:2] - true_xy)),
+            "reach_distance": float(np.linalg.norm(obs.x[:2] - true_xy)),
+            "contact_links": float(len(links)),
+            "finger_contacts": float(fingers),
+            "finger_closure": float(obs.extra.get("finger_closure", 0.0)),
+            "filter_updated": float(upd),
+            "filter_update_s": float(belief.extra.get("update_s", 0.0)) if upd else 0.0,
+        })
+        if upd:
+            self._timings.append({
+                "t": float(obs.t), "n_particles": int(len(belief.particles)),
+                "n_evaluated": int(belief.extra.get("n_evaluated", 0)),
+                "update_s": float(belief.extra.get("update_s", 0.0)),
+                "ess": float(belief.extra.get("ess", 0.0)),
+                "resampled": bool(belief.extra.get("resampled", False))})
+        if self._grasped(step.extra) and self._grasp_since is None:
+            self._grasp_since = float(obs.t)
+
+    def _target(self, belief: Any) -> np.ndarray:
+        mean = np.asarray(belief.mean[:2], dtype=float)
+        if self.estimate == "mean":
+            return mean
+        start = mean if self._target_xy is None else self._target_xy
+        return seek_mode(np.asarray(belief.particles)[:, :2], np.asarray(belief.weights), start,
+                         self.mode_bandwidth)
+
+    def _grasped(self, extra: dict[str, float]) -> bool:
+        return extra["finger_contacts"] >= 2 and extra["finger_closure"] >= 0.3 \
+            and extra["reach_distance"] <= 2 * self.tolerance
+
+    def should_stop(self, step: Step) -> bool:
+        return (self.stop_after_grasp is not None and self._grasp_since is not None
+                and step.obs.t - self._grasp_since >= float(self.stop_after_grasp))
+
+    # --- logging -------------------------------------------------------------------------
+    def log_scene(self, logger: Any, step: Step, parts: LoopParts) -> None:
+        super().log_scene(logger, step, parts)
+        t, belief = step.obs.t, step.belief
+        for msg in self._timings:
+            logger.write("/filter/timing", "emds_lab.FilterTiming", msg, msg["t"])
+        self._timings = []
+        mean = belief.mean
+        half = 0.5 * float(mean[2])
+        est = fg.frame_transform(t, "world", "object_estimate", (mean[0], mean[1], self._table),
+                                 (0.0, 0.0, np.sin(half), np.cos(half)))
+        logger.write("/filter/estimate", "foxglove.FrameTransforms", fg.frame_transforms([est]), t)
+        if self._n_scene % self.particles_every == 0:
+            pts = np.column_stack([belief.particles[:, :2],
+                                   np.full(len(belief.particles), self._table + 0.005)])
+            logger.write("/filter/particles", "foxglove.PointCloud",
+                         fg.point_cloud(t, "world", pts, belief.weights, "weight"), t)
+        self._n_scene += 1
+
+    # --- results -------------------------------------------------------------------------
+    def metrics(self, traj: Trajectory, parts: LoopParts | None = None) -> dict[str, Any]:
+        return trial_metrics(traj, self.tolerance) | super().metrics(traj, parts)
+
+    def plots(self, traj: Trajectory, out_dir: Path, cfg: DictConfig | None = None) -> list[Path]:
+        if not self.plot:
+            return []
+        from .exp1_plots import plot_fig7
+        return [plot_fig7(traj, Path(out_dir) / "fig7_s_h_altitude.png", self.name)]
+
+
+def trial_metrics(traj: Trajectory, tolerance: float = 0.015) -> dict[str, Any]:
+    """The Experiment 1 metrics of a trial, from its Trajectory alone.
+
+    ``time_to_estimate``: first time the filter mean is within ``tolerance`` of the true
+    position (horizontal); ``time_to_reach``: first time the grasp point is within
+    ``tolerance`` of the object's position (horizontal distance); both None if never.
+    ``grasped``: at the end, contacts on >= 2 fingers with the fingers closed (closure
+    >= 0.3) and the grasp point within 2 ``tolerance``. ``n_contacts``: contact onsets
+    (steps where the set of touching links grows from empty). ``n_filter_updates``.
+    """
+    ex = traj.extra
+    touching = ex["contact_links"] > 0
+    onsets = int(touching[0]) + int(np.count_nonzero(touching[1:] & ~touching[:-1]))
+    end = {k: v[-1] for k, v in ex.items()}
+    grasped = bool(end["finger_contacts"] >= 2 and end["finger_closure"] >= 0.3
+                   and end["reach_distance"] <= 2 * tolerance)
+    return {
+        "time_to_estimate": first_time(traj.t, ex["estimate_error"] <= tolerance),
+        "time_to_reach": first_time(traj.t, ex["reach_distance"] <= tolerance),
+        "grasped": grasped,
+        "n_contacts": onsets,
+        "n_filter_updates": int(np.nansum(ex["filter_updated"])),
+        "final_estimate_error": float(end["estimate_error"]),
+        "final_reach_distance": float(end["reach_distance"]),
+        "filter_time_s": float(np.nansum(ex["filter_update_s"])),
+    }
