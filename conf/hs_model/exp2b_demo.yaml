@@ -2,9 +2,9 @@
 # estimates (emds_lab/data/exp2b_demo_samples.npz). prior_mean 0.5 (straight line) far from
 # the data, unlike the paper's zero-mean GP (its footnote 3).
 defaults:
-  - exp2_data_gp_schema
+  - gp_schema
   - _self_
-samples: exp2b_demo_samples.npz
+samples: ${emds_data:exp2b_demo_samples.npz}
 length_scale: [0.8, 0.15]
 signal_std: 0.5
 noise_std: 0.1

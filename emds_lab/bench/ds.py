@@ -6,7 +6,14 @@ import time
 
 import numpy as np
 
-from emds_lab.ds import EMDS, BumpLocality, LinearDS, Modulation, ProgrammedMap, SmoothStepActivation
+from emds_lab.ds import (
+    EMDS,
+    BumpLocality,
+    LinearDS,
+    Modulation,
+    ProgrammedMap,
+    SmoothStepActivation,
+)
 
 
 def _time_per_call(fn, repeat: int) -> float:

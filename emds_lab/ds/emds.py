@@ -1,4 +1,7 @@
-"""The EMDS itself: ``xdot = M(x, s) f(x)`` with ``M = (1 + h kappa) R(h phi mu_R)``, ``h = h_s(s)``."""
+"""The EMDS itself: ``xdot = M(x, s) f(x)``.
+
+``M = (1 + h kappa) R(h phi mu_R)`` with ``h = h_s(s)``.
+"""
 
 from __future__ import annotations
 

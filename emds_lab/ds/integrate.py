@@ -9,7 +9,9 @@ import numpy as np
 Field = Callable[[float, np.ndarray], np.ndarray]
 
 
-def integrate_step(field: Field, t: float, x: np.ndarray, dt: float, method: str = "rk4") -> np.ndarray:
+def integrate_step(
+    field: Field, t: float, x: np.ndarray, dt: float, method: str = "rk4"
+) -> np.ndarray:
     """One step of explicit Euler or classic 4th-order Runge-Kutta.
 
     Parameters

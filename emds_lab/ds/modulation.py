@@ -65,7 +65,7 @@ class Modulation:
     def parameters(
         self, X: np.ndarray, h: np.ndarray, attractor: np.ndarray | None
     ) -> tuple[np.ndarray, np.ndarray]:
-        """The modulation parameters actually applied: (speed factor (n,), rotation (n,) or (n, 3))."""
+        """The applied parameters: speed factor (n,), rotation (n,) or (n, 3)."""
         Xm = X - attractor if (self.relative_to_attractor and attractor is not None) else X
         h = self.effective_activation(X, h, attractor)
         evaluate = getattr(self.map, "evaluate", None)
@@ -94,7 +94,9 @@ class Modulation:
         M = self.matrix_checked(X, as_activation(h, X.shape[0]), attractor)
         return M[0] if single else M
 
-    def matrix_checked(self, X: np.ndarray, H: np.ndarray, attractor: np.ndarray | None) -> np.ndarray:
+    def matrix_checked(
+        self, X: np.ndarray, H: np.ndarray, attractor: np.ndarray | None
+    ) -> np.ndarray:
         """:meth:`matrix` for inputs already checked: X (n, d), H (n,) in [0, 1]."""
         speed, rot = self.parameters(X, H, attractor)
         if self.dim == 2:

@@ -26,8 +26,9 @@ class TimeProfile(ABC):
     def value(self, t: float) -> float:
         """s at time t."""
 
-    def update(self, t: float, observation: Observation | None = None,
-               belief: Belief | None = None) -> np.ndarray:
+    def update(
+        self, t: float, observation: Observation | None = None, belief: Belief | None = None
+    ) -> np.ndarray:
         return np.array([self.value(float(t))])
 
 
@@ -87,10 +88,14 @@ class TableSignal(TimeProfile):
         self.t = np.asarray(t, dtype=float).reshape(-1)
         self.s = np.asarray(s, dtype=float).reshape(-1)
         if self.t.size < 2 or self.t.size != self.s.size:
-            raise ValueError(f"signal table needs >= 2 points and equal lengths, got "
-                             f"{self.t.size} times and {self.s.size} values")
+            raise ValueError(
+                f"signal table needs >= 2 points and equal lengths, got "
+                f"{self.t.size} times and {self.s.size} values"
+            )
         if np.any(np.diff(self.t) <= 0):
-            raise ValueError(f"signal table times must be strictly increasing, got {self.t.tolist()}")
+            raise ValueError(
+                f"signal table times must be strictly increasing, got {self.t.tolist()}"
+            )
 
     def value(self, t: float) -> float:
         return float(np.interp(t, self.t, self.s))

@@ -189,7 +189,7 @@ class PyBulletPlant:
         x0 : array, shape (3,), optional
             World position of the grasp point; None keeps the rest posture.
         """
-        robot, c = self.robot, self.world.client_id
+        robot = self.robot
         q = np.concatenate([robot.rest_posture, robot.finger_open])
         self._reset_joints(q)
         if x0 is not None:

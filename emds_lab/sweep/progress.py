@@ -38,8 +38,9 @@ def interactive(stream: TextIO | None = None) -> bool:
     return not in_ci and hasattr(stream, "isatty") and stream.isatty()
 
 
-def count_trials(task_overrides: list[str], sweeper_params: dict[str, Any] | None = None
-                 ) -> int | None:
+def count_trials(
+    task_overrides: list[str], sweeper_params: dict[str, Any] | None = None
+) -> int | None:
     """Number of jobs the basic sweeper makes of these overrides, or None if unknown.
 
     Parameters
@@ -119,8 +120,9 @@ class SweepMonitor:
         Seconds between scans of the sweep directory.
     """
 
-    def __init__(self, sweep_dir: Path, total: int | None, show_bar: bool,
-                 poll_s: float = 1.0) -> None:
+    def __init__(
+        self, sweep_dir: Path, total: int | None, show_bar: bool, poll_s: float = 1.0
+    ) -> None:
         self.sweep_dir, self.total, self.show_bar, self.poll_s = sweep_dir, total, show_bar, poll_s
         self.start_time = time.time()
         self._stop = threading.Event()
@@ -133,10 +135,15 @@ class SweepMonitor:
             from tqdm import tqdm
 
             size = shutil.get_terminal_size((100, 20))  # tqdm draws nothing on a 0 x 0 tty
-            self._bar = tqdm(total=self.total, desc="sweep", unit="trial", file=sys.stderr,
-                             ncols=min(size.columns, 120), nrows=size.lines)
-            self._thread = threading.Thread(target=self._loop, name="sweep-progress",
-                                            daemon=True)
+            self._bar = tqdm(
+                total=self.total,
+                desc="sweep",
+                unit="trial",
+                file=sys.stderr,
+                ncols=min(size.columns, 120),
+                nrows=size.lines,
+            )
+            self._thread = threading.Thread(target=self._loop, name="sweep-progress", daemon=True)
             self._thread.start()
         return self
 
@@ -146,8 +153,9 @@ class SweepMonitor:
         if self._bar is not None:
             if self.counts.done > self._bar.n:  # update() keeps tqdm's rate, hence its ETA
                 self._bar.update(self.counts.done - self._bar.n)
-            self._bar.set_postfix(failed=self.counts.failed, skipped=self.counts.skipped,
-                                  refresh=False)
+            self._bar.set_postfix(
+                failed=self.counts.failed, skipped=self.counts.skipped, refresh=False
+            )
             self._bar.refresh()
 
     def _loop(self) -> None:
@@ -164,14 +172,25 @@ class SweepMonitor:
             self._bar.close()
         c, elapsed = self.counts, time.time() - self.start_time
         total = f" of {self.total}" if self.total is not None else ""
-        log.info("sweep %s: %d%s trials ended in %.1f s (%d completed, %d failed, %d skipped)",
-                 self.sweep_dir, c.done, total, elapsed, c.completed, c.failed, c.skipped)
+        log.info(
+            "sweep %s: %d%s trials ended in %.1f s (%d completed, %d failed, %d skipped)",
+            self.sweep_dir,
+            c.done,
+            total,
+            elapsed,
+            c.completed,
+            c.failed,
+            c.skipped,
+        )
         for path in c.failed_dirs:
             status = read_status(path)
             log.error("failed trial %s: %s", path.name, status.error if status else "?")
         if c.failed:
-            log.info("the other trials went on; after fixing, run the same command with "
-                     "hydra.sweep.dir=%s to run only what is not complete", self.sweep_dir)
+            log.info(
+                "the other trials went on; after fixing, run the same command with "
+                "hydra.sweep.dir=%s to run only what is not complete",
+                self.sweep_dir,
+            )
         return c
 
 
@@ -191,8 +210,13 @@ class TrialProgress:
         unless ``force``.
     """
 
-    def __init__(self, duration: float, desc: str = "trial", stream: TextIO | None = None,
-                 force: bool = False) -> None:
+    def __init__(
+        self,
+        duration: float,
+        desc: str = "trial",
+        stream: TextIO | None = None,
+        force: bool = False,
+    ) -> None:
         self.duration = float(duration)
         stream = sys.stderr if stream is None else stream
         self._bar: Any = None
@@ -200,10 +224,15 @@ class TrialProgress:
             from tqdm import tqdm
 
             size = shutil.get_terminal_size((100, 20))
-            self._bar = tqdm(total=round(self.duration, 3), desc=desc, unit="s", file=stream,
-                             ncols=min(size.columns, 120), nrows=size.lines,
-                             bar_format="{l_bar}{bar}| {n:.2f}/{total:.2f} s plant time "
-                                        "[{elapsed}<{remaining}]")
+            self._bar = tqdm(
+                total=round(self.duration, 3),
+                desc=desc,
+                unit="s",
+                file=stream,
+                ncols=min(size.columns, 120),
+                nrows=size.lines,
+                bar_format="{l_bar}{bar}| {n:.2f}/{total:.2f} s plant time [{elapsed}<{remaining}]",
+            )
 
     @property
     def active(self) -> bool:
@@ -243,5 +272,14 @@ def stop_monitor() -> SweepCounts | None:
     return monitor.stop() if monitor is not None else None
 
 
-__all__ = ["SweepCounts", "SweepMonitor", "TrialProgress", "count_from_config", "count_trials", "interactive",
-           "scan", "start_monitor", "stop_monitor"]
+__all__ = [
+    "SweepCounts",
+    "SweepMonitor",
+    "TrialProgress",
+    "count_from_config",
+    "count_trials",
+    "interactive",
+    "scan",
+    "start_monitor",
+    "stop_monitor",
+]

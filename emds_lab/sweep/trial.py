@@ -128,24 +128,40 @@ def clear_stale(run_dir: Path) -> None:
         (run_dir / name).unlink(missing_ok=True)
 
 
-def write_status(run_dir: Path, status: str, overrides: list[str], wall_s: float | None = None,
-                 error: str | None = None) -> None:
+def write_status(
+    run_dir: Path,
+    status: str,
+    overrides: list[str],
+    wall_s: float | None = None,
+    error: str | None = None,
+) -> None:
     """Record the outcome of this attempt in ``run_dir/.trial.json``."""
-    _write_json(run_dir / STATUS_FILE, {"status": status, "time": time.time(), "wall_s": wall_s,
-                                        "error": error, "overrides": overrides})
+    _write_json(
+        run_dir / STATUS_FILE,
+        {
+            "status": status,
+            "time": time.time(),
+            "wall_s": wall_s,
+            "error": error,
+            "overrides": overrides,
+        },
+    )
 
 
 def mark_complete(run_dir: Path, cfg_hash: str, overrides: list[str], wall_s: float) -> None:
     """Write ``.complete.json`` (after ``metrics.json``) and the ``completed`` status."""
-    _write_json(run_dir / COMPLETE_FILE, {
-        "config_sha256": cfg_hash,
-        "metrics_sha256": _file_hash(run_dir / METRICS_FILE),
-        "wall_s": wall_s,
-        "finished": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
-        "overrides": overrides,
-        "emds_lab_version": emds_lab.__version__,
-        "host": socket.gethostname(),
-    })
+    _write_json(
+        run_dir / COMPLETE_FILE,
+        {
+            "config_sha256": cfg_hash,
+            "metrics_sha256": _file_hash(run_dir / METRICS_FILE),
+            "wall_s": wall_s,
+            "finished": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+            "overrides": overrides,
+            "emds_lab_version": emds_lab.__version__,
+            "host": socket.gethostname(),
+        },
+    )
     write_status(run_dir, "completed", overrides, wall_s=wall_s)
 
 
@@ -154,8 +170,9 @@ def read_status(run_dir: Path) -> TrialStatus | None:
     data = _read_json(run_dir / STATUS_FILE)
     if data is None or data.get("status") not in ("completed", "failed", "skipped"):
         return None
-    return TrialStatus(data["status"], float(data.get("time") or 0.0), data.get("wall_s"),
-                       data.get("error"))
+    return TrialStatus(
+        data["status"], float(data.get("time") or 0.0), data.get("wall_s"), data.get("error")
+    )
 
 
 def read_complete(run_dir: Path) -> dict[str, Any] | None:
@@ -163,6 +180,18 @@ def read_complete(run_dir: Path) -> dict[str, Any] | None:
     return _read_json(run_dir / COMPLETE_FILE)
 
 
-__all__ = ["COMPLETE_FILE", "STATUS_FILE", "TrialFailed", "TrialStatus", "clear_stale",
-           "config_hash", "incomplete_reason", "is_complete", "mark_complete", "read_complete", "read_status",
-           "rerun_requested", "write_status"]
+__all__ = [
+    "COMPLETE_FILE",
+    "STATUS_FILE",
+    "TrialFailed",
+    "TrialStatus",
+    "clear_stale",
+    "config_hash",
+    "incomplete_reason",
+    "is_complete",
+    "mark_complete",
+    "read_complete",
+    "read_status",
+    "rerun_requested",
+    "write_status",
+]

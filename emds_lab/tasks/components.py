@@ -58,8 +58,11 @@ def programmed_modulation(
 ) -> Modulation:
     """The paper's section III-D maps: ``phi = l(x) phi_c``, ``kappa = l(x) (k - 1)``."""
     reshaping = ProgrammedMap(
-        dim, np.deg2rad(phi_c_deg), _locality(locality or {"kind": "bump", "radius": 1.0}, dim),
-        speed_factor=speed_factor, axis=axis,
+        dim,
+        np.deg2rad(phi_c_deg),
+        _locality(locality or {"kind": "bump", "radius": 1.0}, dim),
+        speed_factor=speed_factor,
+        axis=axis,
     )
     return Modulation(reshaping, kappa_min, kappa_max, identity_radius, relative_to_attractor)
 
@@ -97,12 +100,22 @@ def gp_activation(
     noise_std: float = 0.05,
     prior_mean: float = 0.0,
     optimize: bool = False,
+    max_samples: int | None = None,
 ) -> GPActivation:
-    """GP h_s fitted from a samples file (``samples``) or inline ``s`` / ``h`` lists."""
+    """GP h_s fitted from a samples file (``samples``) or inline ``s`` / ``h`` lists.
+
+    ``max_samples`` thins a long file to that many evenly spaced samples (the GP's cost
+    grows with n^3 to fit and n per prediction).
+    """
     if samples is not None:
         S, H = load_samples(samples)
     elif s is not None and h is not None:
         S, H = np.asarray(s, dtype=float), np.asarray(h, dtype=float)
     else:
-        raise ValueError("hs_model (gp) needs either 'samples' (an .npz file) or inline 's' and 'h'")
+        raise ValueError(
+            "hs_model (gp) needs either 'samples' (an .npz file) or inline 's' and 'h'"
+        )
+    if max_samples is not None and S.shape[0] > max_samples:
+        keep = np.linspace(0, S.shape[0] - 1, int(max_samples)).round().astype(int)
+        S, H = S[keep], H[keep]
     return GPActivation(length_scale, signal_std, noise_std, prior_mean, optimize).fit(S, H)

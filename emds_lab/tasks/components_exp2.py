@@ -3,22 +3,14 @@
 ``over_obstacle_modulation``  (modulation=exp2a_over): the Exp. 2a "go over" reshaping.
 ``deflected_od``              (od=exp2b_lateral): the Exp. 2b OD, turned by -alpha centrally.
 ``lateral_modulation``        (modulation=exp2b_lateral): the opposite field, R_z(2 alpha).
-``data_gp_activation``        (hs_model=exp2*_learned): GP h_s from a samples file; a
-                              relative name is looked up in ``emds_lab/data`` first.
 """
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 
-from emds_lab.ds import BumpLocality, GPActivation, LinearDS, Modulation, ProgrammedMap
+from emds_lab.ds import BumpLocality, LinearDS, Modulation, ProgrammedMap
 from emds_lab.ds.obstacle_maps import DeflectedLinearDS, OverObstacleMap, PathLocality
-
-from .components import load_samples
-
-DATA_DIR = Path(__file__).resolve().parents[1] / "data"
 
 
 def over_obstacle_modulation(start, target, z_safe: float, climb_angle_deg: float = 110.0,
@@ -55,22 +47,3 @@ def lateral_modulation(alpha_deg: float, region: dict) -> Modulation:
     """``R_z(2 alpha l(x))``: with :func:`deflected_od`, heading ``-alpha + 2 alpha h``."""
     return Modulation(ProgrammedMap(3, 2.0 * np.deg2rad(alpha_deg), _region(region),
                                     axis=[0.0, 0.0, 1.0]))
-
-
-def resolve_data_path(name: str) -> Path:
-    """An existing path as given, else ``emds_lab/data/<name>``."""
-    path = Path(name)
-    if path.is_file() or path.is_absolute():
-        return path
-    return DATA_DIR / name
-
-
-def data_gp_activation(samples: str, length_scale=1.0, signal_std: float = 1.0,
-                       noise_std: float = 0.1, prior_mean: float = 0.0,
-                       optimize: bool = False, max_samples: int | None = 400) -> GPActivation:
-    """GP h_s fitted on a samples file (.npz arrays ``s``, ``h``), thinned to ``max_samples``."""
-    S, H = load_samples(resolve_data_path(samples))
-    if max_samples is not None and S.shape[0] > max_samples:
-        keep = np.linspace(0, S.shape[0] - 1, int(max_samples)).round().astype(int)
-        S, H = S[keep], H[keep]
-    return GPActivation(length_scale, signal_std, noise_std, prior_mean, optimize).fit(S, H)

@@ -14,8 +14,8 @@ depend on which s-source or h_s a condition selects. Per step they put into ``St
 (hence the MCAP ``LoopState.extra`` and the Trajectory): ``altitude`` (0 at the start height,
 1 at ``z_safe``), ``progress`` (0 at the start, 1 at the target, along the path),
 ``collision`` (0/1), ``force`` (|F|, N), ``displacement`` (sum over objects of the
-horizontal distance from their initial position, m), ``distance`` (to the target, m), ``object<i>_x``, ``object<i>_y`` (object positions,
-m).
+horizontal distance from their initial position, m), ``distance`` (to the target, m),
+``object<i>_x``, ``object<i>_y`` (object positions, m).
 """
 
 from __future__ import annotations
@@ -91,12 +91,23 @@ class ObstacleTask(RobotTask):
         Draw the per-run plots (studies turn it off; ``emds-lab-replay --plot`` redraws).
     """
 
-    def __init__(self, name: str, duration: float, target: list[float], x0: list[float],
-                 z_safe: float = 0.9, reach_tolerance: float = 0.02,
-                 stop_after_reach: float | None = 1.0, fixed_h: float = 0.0,
-                 signal_dim: int = 1, detector: dict | None = None,
-                 force_arrow_scale: float = 0.02, plot: bool = True, path_every: int = 1,
-                 **options: Any) -> None:
+    def __init__(
+        self,
+        name: str,
+        duration: float,
+        target: list[float],
+        x0: list[float],
+        z_safe: float = 0.9,
+        reach_tolerance: float = 0.02,
+        stop_after_reach: float | None = 1.0,
+        fixed_h: float = 0.0,
+        signal_dim: int = 1,
+        detector: dict | None = None,
+        force_arrow_scale: float = 0.02,
+        plot: bool = True,
+        path_every: int = 1,
+        **options: Any,
+    ) -> None:
         super().__init__(name, duration, x0=x0, path_every=path_every, **options)
         self.target = np.asarray(target, dtype=float).reshape(3)
         if self.x0 is None or self.x0.shape != (3,):
@@ -147,16 +158,20 @@ class ObstacleTask(RobotTask):
             progress=float(np.dot(obs.x - self.x0, self._u) / self._length),
             collision=float(collision),
             force=float(np.linalg.norm(obs.wrench[:3])),
-            displacement=float(np.linalg.norm(np.array(poses)[:, :2] - self._initial_xy,
-                                              axis=1).sum()),
+            displacement=float(
+                np.linalg.norm(np.array(poses)[:, :2] - self._initial_xy, axis=1).sum()
+            ),
             distance=distance,
         )
         for i, pose in enumerate(poses):
             step.extra[f"object{i}_x"], step.extra[f"object{i}_y"] = float(pose[0]), float(pose[1])
 
     def should_stop(self, step: Step) -> bool:
-        return (self.stop_after_reach is not None and self._t_reached is not None
-                and step.obs.t - self._t_reached >= float(self.stop_after_reach))
+        return (
+            self.stop_after_reach is not None
+            and self._t_reached is not None
+            and step.obs.t - self._t_reached >= float(self.stop_after_reach)
+        )
 
     def log_scene(self, logger: Any, step: Step, parts: LoopParts) -> None:
         super().log_scene(logger, step, parts)
@@ -165,12 +180,36 @@ class ObstacleTask(RobotTask):
             return
         force = np.asarray(wrench[:3], dtype=float)
         color = (1.0, 0.0, 1.0, 1.0) if self.detector.in_contact else (0.6, 0.6, 0.6, 0.6)
-        logger.write("/scene", "foxglove.SceneUpdate", fg.scene_update([
-            fg.scene_entity(step.obs.t, "world", "wrist_force", lifetime=0.25, arrows=[
-                fg.arrow(step.obs.x, self.force_arrow_scale * force, color, 0.006, 0.015)]),
-            fg.scene_entity(step.obs.t, "world", "target", spheres=[
-                fg.spheres([self.target], 2 * self.reach_tolerance, (0.1, 0.4, 1.0, 0.5))]),
-        ]), step.obs.t)
+        logger.write(
+            "/scene",
+            "foxglove.SceneUpdate",
+            fg.scene_update(
+                [
+                    fg.scene_entity(
+                        step.obs.t,
+                        "world",
+                        "wrist_force",
+                        lifetime=0.25,
+                        arrows=[
+                            fg.arrow(
+                                step.obs.x, self.force_arrow_scale * force, color, 0.006, 0.015
+                            )
+                        ],
+                    ),
+                    fg.scene_entity(
+                        step.obs.t,
+                        "world",
+                        "target",
+                        spheres=[
+                            fg.spheres(
+                                [self.target], 2 * self.reach_tolerance, (0.1, 0.4, 1.0, 0.5)
+                            )
+                        ],
+                    ),
+                ]
+            ),
+            step.obs.t,
+        )
 
     # --- results -------------------------------------------------------------------------
     def metrics(self, traj: Trajectory, parts: LoopParts | None = None) -> dict[str, Any]:
@@ -191,10 +230,19 @@ class AvoidOverTask(ObstacleTask):
 class NavigateAngleTask(ObstacleTask):
     """Exp. 2b: reach between obstacles, detour side and size from the contact angle."""
 
-    def __init__(self, name: str, duration: float, target: list[float], x0: list[float],
-                 fixed_h: float = 0.5, signal_dim: int = 2, **options: Any) -> None:
-        super().__init__(name, duration, target, x0, fixed_h=fixed_h, signal_dim=signal_dim,
-                         **options)
+    def __init__(
+        self,
+        name: str,
+        duration: float,
+        target: list[float],
+        x0: list[float],
+        fixed_h: float = 0.5,
+        signal_dim: int = 2,
+        **options: Any,
+    ) -> None:
+        super().__init__(
+            name, duration, target, x0, fixed_h=fixed_h, signal_dim=signal_dim, **options
+        )
 
     def plots(self, traj: Trajectory, out_dir: Path, cfg: DictConfig | None = None) -> list[Path]:
         from .plotting_exp2 import plot_top_view
@@ -202,5 +250,7 @@ class NavigateAngleTask(ObstacleTask):
         if not self.plot:
             return []
         return super().plots(traj, out_dir, cfg) + [
-            plot_top_view(traj, Path(out_dir) / f"{self.name}_top.png", self.x0, self.target,
-                          self.name)]
+            plot_top_view(
+                traj, Path(out_dir) / f"{self.name}_top.png", self.x0, self.target, self.name
+            )
+        ]

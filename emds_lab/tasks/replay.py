@@ -25,7 +25,9 @@ def config_from_log(run_log: RunLog) -> DictConfig:
     """The resolved config stored in the log (YAML, parsed as data)."""
     record = run_log.metadata.get("config")
     if not record or "yaml" not in record:
-        raise ValueError(f"{run_log.path}: no 'config' metadata record; was it written by emds-lab?")
+        raise ValueError(
+            f"{run_log.path}: no 'config' metadata record; was it written by emds-lab?"
+        )
     cfg = OmegaConf.create(record["yaml"])
     if not isinstance(cfg, DictConfig):
         raise ValueError(f"{run_log.path}: the stored config is not a mapping")
@@ -43,10 +45,17 @@ def trajectory_from_log(run_log: RunLog) -> Trajectory:
         return np.array([np.asarray(r[name], dtype=float) for r in rows])
 
     return Trajectory(
-        t=arr("t"), x=arr("x"), xdot=arr("xdot"), xdot_des=arr("xdot_des"),
-        s=np.atleast_2d(arr("s").T).T, h=arr("h"), attractor=arr("attractor"),
-        extra={k: np.array([r.get("extra", {}).get(k, np.nan) for r in rows], dtype=float)
-               for k in keys},
+        t=arr("t"),
+        x=arr("x"),
+        xdot=arr("xdot"),
+        xdot_des=arr("xdot_des"),
+        s=np.atleast_2d(arr("s").T).T,
+        h=arr("h"),
+        attractor=arr("attractor"),
+        extra={
+            k: np.array([r.get("extra", {}).get(k, np.nan) for r in rows], dtype=float)
+            for k in keys
+        },
     )
 
 
@@ -79,8 +88,13 @@ def check_run(run_log: RunLog, allow_any_target: bool = False) -> dict[str, Any]
     rerun_x = rerun.x[::every]
     n = min(len(logged.x), len(rerun_x))
     diff = float(np.max(np.abs(logged.x[:n] - rerun_x[:n]))) if n else float("nan")
-    return {"max_abs_diff": diff, "rows_compared": n, "rows_logged": len(logged.x),
-            "rows_rerun": len(rerun_x), "salvaged": run_log.salvaged}
+    return {
+        "max_abs_diff": diff,
+        "rows_compared": n,
+        "rows_logged": len(logged.x),
+        "rows_rerun": len(rerun_x),
+        "salvaged": run_log.salvaged,
+    }
 
 
 def _check_metrics(run_log: RunLog, rerun: dict[str, Any]) -> dict[str, Any]:
@@ -89,7 +103,13 @@ def _check_metrics(run_log: RunLog, rerun: dict[str, Any]) -> dict[str, Any]:
     if last is None:
         raise ValueError(f"{run_log.path}: neither loop state nor metrics to compare")
     logged = last[1]
-    keys = [k for k, v in logged.items() if isinstance(v, (int, float)) and not isinstance(v, bool)
-            and not k.endswith("time_s") and isinstance(rerun.get(k), (int, float))]
+    keys = [
+        k
+        for k, v in logged.items()
+        if isinstance(v, (int, float))
+        and not isinstance(v, bool)
+        and not k.endswith("time_s")
+        and isinstance(rerun.get(k), (int, float))
+    ]
     diff = max((abs(float(logged[k]) - float(rerun[k])) for k in keys), default=float("nan"))
     return {"max_abs_diff": diff, "metrics_compared": len(keys), "salvaged": run_log.salvaged}

@@ -21,20 +21,31 @@ _PRIMITIVE_COLOR = (0.85, 0.55, 0.2, 0.9)
 
 
 def primitive_shapes(spec: Any) -> dict[str, list[dict]]:
-    """Foxglove primitives (in the object frame) for an :class:`~emds_lab.sim.objects.ObjectSpec`."""
+    """Foxglove primitives (object frame) of an :class:`~emds_lab.sim.objects.ObjectSpec`."""
     shapes: dict[str, list[dict]] = {"cylinders": [], "spheres": [], "cubes": []}
     for prim in spec.primitives:
         pose = fg.pose(prim.position, prim.orientation)
         color = fg.color(_PRIMITIVE_COLOR)
         if prim.kind == "cylinder":
             r, h = prim.dimensions
-            shapes["cylinders"].append({"pose": pose, "size": fg.vector3([2 * r, 2 * r, h]),
-                                        "bottom_scale": 1.0, "top_scale": 1.0, "color": color})
+            shapes["cylinders"].append(
+                {
+                    "pose": pose,
+                    "size": fg.vector3([2 * r, 2 * r, h]),
+                    "bottom_scale": 1.0,
+                    "top_scale": 1.0,
+                    "color": color,
+                }
+            )
         elif prim.kind == "sphere":
             (r,) = prim.dimensions
-            shapes["spheres"].append({"pose": pose, "size": fg.vector3([2 * r] * 3), "color": color})
+            shapes["spheres"].append(
+                {"pose": pose, "size": fg.vector3([2 * r] * 3), "color": color}
+            )
         else:
-            shapes["cubes"].append({"pose": pose, "size": fg.vector3(prim.dimensions), "color": color})
+            shapes["cubes"].append(
+                {"pose": pose, "size": fg.vector3(prim.dimensions), "color": color}
+            )
     return shapes
 
 
@@ -50,8 +61,14 @@ class RobotTask(Task):
         Log a segment of the hand's path every this many logged scenes.
     """
 
-    def __init__(self, name: str, duration: float, x0: list[float] | None = None,
-                 path_every: int = 1, **options: Any) -> None:
+    def __init__(
+        self,
+        name: str,
+        duration: float,
+        x0: list[float] | None = None,
+        path_every: int = 1,
+        **options: Any,
+    ) -> None:
         super().__init__(name, duration, **options)
         self.x0 = None if x0 is None else np.asarray(x0, dtype=float)
         self.path_every = max(1, int(path_every))
@@ -65,8 +82,12 @@ class RobotTask(Task):
         plant = build_component(cfg, "plant", rng=rng)
         try:
             self._object_specs = [o.object_spec() for o in plant.world.config.objects]
-            return LoopParts(plant=plant, ds=build_ds(cfg), signal=build_component(cfg, "signal"),
-                             estimator=self.build_estimator(cfg, plant, rng))
+            return LoopParts(
+                plant=plant,
+                ds=build_ds(cfg),
+                signal=build_component(cfg, "signal"),
+                estimator=self.build_estimator(cfg, plant, rng),
+            )
         except Exception:
             plant.close()
             raise
@@ -78,8 +99,10 @@ class RobotTask(Task):
     # --- logging -------------------------------------------------------------------------
     def log_scene(self, logger: Any, step: Step, parts: LoopParts) -> None:
         t, plant = step.obs.t, parts.plant
-        transforms = [fg.frame_transform(t, "world", name, pos, quat)
-                      for name, (pos, quat) in plant.link_poses().items()]
+        transforms = [
+            fg.frame_transform(t, "world", name, pos, quat)
+            for name, (pos, quat) in plant.link_poses().items()
+        ]
         for i, (pos, quat) in enumerate(plant.object_world_poses()):
             transforms.append(fg.frame_transform(t, "world", f"object_{i}", pos, quat))
         transforms.append(fg.frame_transform(t, "world", "attractor", step.attractor, (0, 0, 0, 1)))
@@ -88,18 +111,32 @@ class RobotTask(Task):
         entities = []
         if step.k == 0:  # object shapes once, attached to their frames (they persist)
             for i, spec in enumerate(self._object_specs):
-                entities.append(fg.scene_entity(t, f"object_{i}", f"object_{i}", frame_locked=True,
-                                                **primitive_shapes(spec)))
+                entities.append(
+                    fg.scene_entity(
+                        t, f"object_{i}", f"object_{i}", frame_locked=True, **primitive_shapes(spec)
+                    )
+                )
         self._path.append(step.obs.x.copy())
         if len(self._path) > self.path_every:
             pts = np.array(self._path)
-            entities.append(fg.scene_entity(t, "world", f"path_{step.k}", lines=[
-                fg.line_strip(pts, (0.1, 0.8, 0.2, 1.0), 0.004)]))
+            entities.append(
+                fg.scene_entity(
+                    t,
+                    "world",
+                    f"path_{step.k}",
+                    lines=[fg.line_strip(pts, (0.1, 0.8, 0.2, 1.0), 0.004)],
+                )
+            )
             self._path = [self._path[-1]]
-        arrows = [fg.arrow(c.position, 0.03 * np.asarray(c.normal) * (1 + min(c.force, 10.0)),
-                           (1.0, 0.1, 0.1, 1.0)) for c in step.obs.contacts]
-        entities.append(fg.scene_entity(t, "world", "contacts", arrows=arrows,
-                                        lifetime=0.2))
+        arrows = [
+            fg.arrow(
+                c.position,
+                0.03 * np.asarray(c.normal) * (1 + min(c.force, 10.0)),
+                (1.0, 0.1, 0.1, 1.0),
+            )
+            for c in step.obs.contacts
+        ]
+        entities.append(fg.scene_entity(t, "world", "contacts", arrows=arrows, lifetime=0.2))
         logger.write("/scene", "foxglove.SceneUpdate", fg.scene_update(entities), t)
 
     # --- metrics -------------------------------------------------------------------------

@@ -59,9 +59,16 @@ class RolloutTask(Task):
     plot_extent : [xmin, xmax, ymin, ymax], optional
     """
 
-    def __init__(self, name: str, duration: float, x0: list[float], tolerance: float = 1e-3,
-                 limit_cycle_window: float = 2.0, plot: bool = True,
-                 plot_extent: list[float] | None = None) -> None:
+    def __init__(
+        self,
+        name: str,
+        duration: float,
+        x0: list[float],
+        tolerance: float = 1e-3,
+        limit_cycle_window: float = 2.0,
+        plot: bool = True,
+        plot_extent: list[float] | None = None,
+    ) -> None:
         super().__init__(name, duration)
         self.x0 = np.asarray(x0, dtype=float)
         self.tolerance = float(tolerance)
@@ -76,14 +83,33 @@ class RolloutTask(Task):
     def log_scene(self, logger: Any, step: Step, parts: LoopParts) -> None:
         t, x, a = step.obs.t, step.obs.x, step.attractor
         p3 = lambda v: np.r_[v[:3], np.zeros(max(0, 3 - v.size))]  # noqa: E731
-        logger.write("/tf", "foxglove.FrameTransforms", fg.frame_transforms([
-            fg.frame_transform(t, "world", "state", p3(x), (0, 0, 0, 1)),
-            fg.frame_transform(t, "world", "attractor", p3(a), (0, 0, 0, 1)),
-        ]), t)
+        logger.write(
+            "/tf",
+            "foxglove.FrameTransforms",
+            fg.frame_transforms(
+                [
+                    fg.frame_transform(t, "world", "state", p3(x), (0, 0, 0, 1)),
+                    fg.frame_transform(t, "world", "attractor", p3(a), (0, 0, 0, 1)),
+                ]
+            ),
+            t,
+        )
         hue = float(np.clip(step.s[0], 0.0, 1.0))
-        logger.write("/scene", "foxglove.SceneUpdate", fg.scene_update([
-            fg.scene_entity(t, "world", "state", spheres=fg.spheres([p3(x)], 0.03, (hue, 0.2, 1 - hue, 1))),
-        ]), t)
+        logger.write(
+            "/scene",
+            "foxglove.SceneUpdate",
+            fg.scene_update(
+                [
+                    fg.scene_entity(
+                        t,
+                        "world",
+                        "state",
+                        spheres=fg.spheres([p3(x)], 0.03, (hue, 0.2, 1 - hue, 1)),
+                    ),
+                ]
+            ),
+            t,
+        )
 
     def metrics(self, traj: Trajectory, parts: LoopParts | None = None) -> dict[str, Any]:
         dist = np.linalg.norm(traj.x - traj.attractor, axis=1)
@@ -93,8 +119,9 @@ class RolloutTask(Task):
             "converged": bool(dist[-1] < self.tolerance),
             "time_to_converge": t_conv,
             "path_length": float(np.sum(np.linalg.norm(np.diff(traj.x, axis=0), axis=1))),
-            "limit_cycle": detect_limit_cycle(traj.t, traj.x, traj.attractor,
-                                              self.limit_cycle_window, self.tolerance),
+            "limit_cycle": detect_limit_cycle(
+                traj.t, traj.x, traj.attractor, self.limit_cycle_window, self.tolerance
+            ),
             "duration": float(traj.t[-1]),
         }
 

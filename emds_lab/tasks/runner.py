@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 from hydra.utils import instantiate
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig
 
 import emds_lab
 from emds_lab.log.writer import MCAPLogHandler, RunLogger
@@ -49,9 +49,15 @@ class LoopLogger:
 
     def on_step(self, step: Step) -> None:
         if step.k % self.state_every == 0:
-            msg = {"t": step.obs.t, "x": step.obs.x, "xdot": step.obs.xdot,
-                   "xdot_des": step.xdot_des, "s": step.s, "h": step.h,
-                   "attractor": step.attractor}
+            msg = {
+                "t": step.obs.t,
+                "x": step.obs.x,
+                "xdot": step.obs.xdot,
+                "xdot_des": step.xdot_des,
+                "s": step.s,
+                "h": step.h,
+                "attractor": step.attractor,
+            }
             if step.extra:
                 msg["extra"] = step.extra
             self.logger.write(STATE_TOPIC, "emds_lab.LoopState", msg, step.obs.t)
@@ -62,14 +68,21 @@ class LoopLogger:
 def git_commit() -> str:
     """The commit of the emds_lab checkout, or '' outside a git checkout."""
     try:
-        out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=Path(emds_lab.__file__).parent,
-                             capture_output=True, text=True, timeout=5)
+        out = subprocess.run(
+            ["git", "rev-parse", "HEAD"],
+            cwd=Path(emds_lab.__file__).parent,
+            capture_output=True,
+            text=True,
+            timeout=5,
+        )
         return out.stdout.strip() if out.returncode == 0 else ""
     except (OSError, subprocess.SubprocessError):
         return ""
 
 
-def run_task(cfg: DictConfig, run_dir: str | Path | None, write_log: bool | None = None) -> RunResult:
+def run_task(
+    cfg: DictConfig, run_dir: str | Path | None, write_log: bool | None = None
+) -> RunResult:
     """Run the task a config describes.
 
     Parameters
@@ -88,21 +101,33 @@ def run_task(cfg: DictConfig, run_dir: str | Path | None, write_log: bool | None
     rng = np.random.default_rng(int(cfg.seed))
     task: Task = instantiate(cfg.task, _convert_="all")
     write_log = bool(cfg.log.enabled) if write_log is None else write_log
-    logger = RunLogger(run_dir / "run.mcap", flush_interval_s=cfg.log.flush_interval_s) \
-        if (write_log and run_dir is not None) else None
+    logger = (
+        RunLogger(run_dir / "run.mcap", flush_interval_s=cfg.log.flush_interval_s)
+        if (write_log and run_dir is not None)
+        else None
+    )
     handler = None
     if logger is not None:
         logger.add_metadata("config", {"yaml": resolved_yaml(cfg)})
-        logger.add_metadata("run", {"seed": str(cfg.seed), "task": task.name,
-                                    "emds_lab_version": emds_lab.__version__,
-                                    "git_commit": git_commit()})
+        logger.add_metadata(
+            "run",
+            {
+                "seed": str(cfg.seed),
+                "task": task.name,
+                "emds_lab_version": emds_lab.__version__,
+                "git_commit": git_commit(),
+            },
+        )
         handler = MCAPLogHandler(logger)
         logging.getLogger("emds_lab").addHandler(handler)
     task.run_dir = run_dir
     task.logger = logger
     try:
-        observers = [LoopLogger(logger, cfg.log.state_every, cfg.log.scene_every)] \
-            if logger is not None else []
+        observers = (
+            [LoopLogger(logger, cfg.log.state_every, cfg.log.scene_every)]
+            if logger is not None
+            else []
+        )
         metrics, traj = task.execute(cfg, rng, observers)
         metrics = {k: jsonable(v) for k, v in metrics.items()}
         if logger is not None:

@@ -11,9 +11,8 @@ log. :data:`SCHEMAS` is the list of the project's own components: ``emds-lab-rep
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Optional
-
 from pathlib import Path
+from typing import Any, Optional
 
 from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING, DictConfig, ListConfig, OmegaConf
@@ -123,6 +122,7 @@ class GPHsConf:
     noise_std: float = 0.05
     prior_mean: float = 0.0
     optimize: bool = False
+    max_samples: Optional[int] = None
 
 
 # --- s-sources ---------------------------------------------------------------------------
@@ -365,5 +365,7 @@ def check_targets(cfg: DictConfig, allow_any_target: bool = False) -> None:
 
 
 register_all()
-from . import schemas_exp1  # noqa: E402,F401
-from . import schemas_exp2  # noqa: E402,F401
+from . import (
+    schemas_exp1,  # noqa: E402,F401
+    schemas_exp2,  # noqa: E402,F401
+)

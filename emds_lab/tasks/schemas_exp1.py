@@ -1,36 +1,18 @@
 """Config schemas and builders of Experiment 1 (search and grasp by touch).
 
 Registered in the ConfigStore (``<option>_schema``) and in :data:`~emds_lab.tasks.schemas.SCHEMAS`
-on import (``schemas.py`` imports this module). Also registers the OmegaConf resolver
-``${emds_data:NAME}``: the path of a file shipped in ``emds_lab/data/``.
+on import (``schemas.py`` imports this module).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any, Optional
-
-from omegaconf import OmegaConf
 
 from emds_lab.ds import Modulation
 from emds_lab.ds.approach import ApproachFromAboveMap
 
-from .schemas import register
-
-DATA_DIR = Path(__file__).resolve().parents[1] / "data"
-
-
-def data_path(name: str) -> str:
-    """Path of a file shipped in ``emds_lab/data`` (the ``${emds_data:NAME}`` resolver)."""
-    path = DATA_DIR / str(name)
-    if not path.is_file():
-        raise FileNotFoundError(f"${{emds_data:{name}}}: no file {path} shipped in emds_lab/data")
-    return str(path)
-
-
-if not OmegaConf.has_resolver("emds_data"):
-    OmegaConf.register_new_resolver("emds_data", data_path)
+from .schemas import DATA_DIR, data_path, register
 
 
 def approach_modulation(clearance: float = 0.08, climb_band: float = 0.03,

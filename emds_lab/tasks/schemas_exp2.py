@@ -70,18 +70,6 @@ class LateralModulationConf:
     region: Any = field(default_factory=_region)  # center (3,), radius, inner_radius (m)
 
 
-@dataclass
-class DataGPHsConf:
-    _target_: str = "emds_lab.tasks.components_exp2.data_gp_activation"
-    samples: str = MISSING  # .npz (arrays s, h); a bare name is looked up in emds_lab/data
-    length_scale: Any = 1.0
-    signal_std: float = 1.0
-    noise_std: float = 0.1
-    prior_mean: float = 0.0
-    optimize: bool = False
-    max_samples: Optional[int] = 400
-
-
 # --- tasks -------------------------------------------------------------------------------
 @dataclass
 class DetectorConf:
@@ -151,7 +139,6 @@ for _group, _option, _schema in [
     ("modulation", "exp2a_over", OverObstacleModulationConf),
     ("od", "exp2b_lateral", DeflectedODConf),
     ("modulation", "exp2b_lateral", LateralModulationConf),
-    ("hs_model", "exp2_data_gp", DataGPHsConf),
     ("task", "avoid_over", ObstacleTaskConf),
     ("task", "navigate_angle", NavigateAngleTaskConf),
     ("task", "teach_avoid_over", TeachAvoidOverTaskConf),

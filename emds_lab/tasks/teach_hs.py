@@ -63,8 +63,10 @@ class TeacherConfig:
 
     def __post_init__(self) -> None:
         if not 0.0 < self.sigma_low < self.sigma_high:
-            raise ValueError(f"teacher: need 0 < sigma_low < sigma_high (m), got "
-                             f"{self.sigma_low}, {self.sigma_high}")
+            raise ValueError(
+                f"teacher: need 0 < sigma_low < sigma_high (m), got "
+                f"{self.sigma_low}, {self.sigma_high}"
+            )
         if self.lag_s < 0.0 or self.noise_std < 0.0 or self.sample_period_s <= 0.0:
             raise ValueError("teacher: lag_s and noise_std must be >= 0, sample_period_s > 0")
 
@@ -111,16 +113,18 @@ class GuiSlider:
         import pybullet as p
 
         self._p, self._cid = p, client_id
-        self._id = p.addUserDebugParameter("h (0 search, 1 grasp)", 0.0, 1.0, 0.0,
-                                           physicsClientId=client_id)
+        self._id = p.addUserDebugParameter(
+            "h (0 search, 1 grasp)", 0.0, 1.0, 0.0, physicsClientId=client_id
+        )
 
     def update(self, dt: float, belief: Belief) -> float:
         value = self._p.readUserDebugParameter(self._id, physicsClientId=self._cid)
         return float(np.clip(value, 0.0, 1.0))
 
 
-def settled_samples(t: np.ndarray, S: np.ndarray, H: np.ndarray, period: float, lag: float,
-                    tol: float) -> tuple[np.ndarray, np.ndarray]:
+def settled_samples(
+    t: np.ndarray, S: np.ndarray, H: np.ndarray, period: float, lag: float, tol: float
+) -> tuple[np.ndarray, np.ndarray]:
     """The (s, h) pairs of a teaching run at which the teacher's slider had settled.
 
     The slider trails what the teacher sees by about ``lag``: while it is still moving
@@ -189,9 +193,15 @@ class TeachHsTask(SearchGraspTask):
     ``plot`` says (``plot`` switches Fig. 7 only).
     """
 
-    def __init__(self, name: str, duration: float, teacher: dict | None = None,
-                 samples_file: str = "teacher_samples.npz", gp: dict | None = None,
-                 **options: Any) -> None:
+    def __init__(
+        self,
+        name: str,
+        duration: float,
+        teacher: dict | None = None,
+        samples_file: str = "teacher_samples.npz",
+        gp: dict | None = None,
+        **options: Any,
+    ) -> None:
         super().__init__(name, duration, **options)
         self.teacher_config = TeacherConfig(**(teacher or {}))
         self.samples_file = samples_file
@@ -205,7 +215,9 @@ class TeachHsTask(SearchGraspTask):
         if world.config.gui:
             self._teacher = GuiSlider(world.client_id)
         else:
-            self._teacher = ScriptedTeacher(self.teacher_config, np.random.default_rng(rng.integers(2**32)))
+            self._teacher = ScriptedTeacher(
+                self.teacher_config, np.random.default_rng(rng.integers(2**32))
+            )
         parts.ds.activation = self._activation
         return parts
 
@@ -252,8 +264,12 @@ def plot_hs(model: Any, samples: tuple[np.ndarray, np.ndarray], path: str | Path
     return path
 
 
-def merge_samples(out: str | Path, run_dirs: list[str | Path], every: int = 1,
-                  samples_file: str = "teacher_samples.npz") -> Path:
+def merge_samples(
+    out: str | Path,
+    run_dirs: list[str | Path],
+    every: int = 1,
+    samples_file: str = "teacher_samples.npz",
+) -> Path:
     """Concatenate the teacher samples of several teaching runs into one ``.npz``.
 
     Parameters

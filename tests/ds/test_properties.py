@@ -37,10 +37,12 @@ def emds_configs(draw, dim=None):
         axis = np.array([0.0, 0.0, 1.0])
     center = np.array(draw(st.lists(finite, min_size=d, max_size=d)))
     radius = draw(st.floats(0.2, 3.0))
-    mapping = ProgrammedMap(d, phi, BumpLocality(center, radius), speed_factor=k,
-                            axis=axis if d == 3 else None)
-    mod = Modulation(mapping, kappa_min=kmin, kappa_max=kmax,
-                     identity_radius=draw(st.sampled_from([0.0, 0.1])))
+    mapping = ProgrammedMap(
+        d, phi, BumpLocality(center, radius), speed_factor=k, axis=axis if d == 3 else None
+    )
+    mod = Modulation(
+        mapping, kappa_min=kmin, kappa_max=kmax, identity_radius=draw(st.sampled_from([0.0, 0.1]))
+    )
     attractor = np.array(draw(st.lists(finite, min_size=d, max_size=d)))
     gain = draw(st.floats(0.1, 20.0))
     return EMDS(LinearDS(gain * np.eye(d), attractor), mod), kmin, kmax
@@ -81,12 +83,16 @@ def test_h_zero_is_the_original_dynamics_and_far_field_is_untouched(cfg, x):
 
 
 def test_identity_ball_around_the_attractor():
-    mod = Modulation(ProgrammedMap(2, 1.5, BumpLocality([0, 0], 2.0), speed_factor=3.0),
-                     identity_radius=0.2)
+    mod = Modulation(
+        ProgrammedMap(2, 1.5, BumpLocality([0, 0], 2.0), speed_factor=3.0), identity_radius=0.2
+    )
     ds = EMDS(LinearDS(np.eye(2), [0.1, 0.0]), mod)
     inside = np.array([[0.2, 0.05], [0.0, 0.1]])
-    np.testing.assert_allclose(ds.modulation.matrix(inside, 1.0, ds.attractor),
-                               np.broadcast_to(np.eye(2), (2, 2, 2)), atol=1e-15)
+    np.testing.assert_allclose(
+        ds.modulation.matrix(inside, 1.0, ds.attractor),
+        np.broadcast_to(np.eye(2), (2, 2, 2)),
+        atol=1e-15,
+    )
     outside = np.array([[0.7, 0.0]])
     assert not np.allclose(ds.modulation.matrix(outside, 1.0, ds.attractor), np.eye(2))
 
@@ -97,8 +103,9 @@ activations = [
     SmoothStepActivation(0.2, 0.8, 0.0, 1.0),
     LogisticActivation(-1.0, 2.0, 0.1, 0.9),
     TableActivation([0.0, 0.5, 1.0], [0.0, 1.0, 0.2]),
-    GPActivation(length_scale=0.3, noise_std=0.1).fit(np.linspace(0, 1, 9),
-                                                      np.r_[np.ones(5), np.zeros(4)]),
+    GPActivation(length_scale=0.3, noise_std=0.1).fit(
+        np.linspace(0, 1, 9), np.r_[np.ones(5), np.zeros(4)]
+    ),
 ]
 
 
@@ -135,8 +142,9 @@ def test_gp_activation_fits_samples_and_rebuilds_bit_identically():
 @settings(max_examples=50, deadline=None)
 @given(st.lists(st.floats(-4.0, 4.0), min_size=3, max_size=3))
 def test_rodrigues_matches_scipy(v):
-    np.testing.assert_allclose(rodrigues(np.array([v]))[0],
-                               Rotation.from_rotvec(v).as_matrix(), atol=1e-12)
+    np.testing.assert_allclose(
+        rodrigues(np.array([v]))[0], Rotation.from_rotvec(v).as_matrix(), atol=1e-12
+    )
 
 
 @settings(max_examples=25, deadline=None)
@@ -147,7 +155,9 @@ def test_rollouts_stay_bounded(cfg, x0, h):
     ds, _, _ = cfg
     loc = ds.modulation.map.locality
     x0 = ds.attractor + np.array(x0)
-    X = rollout(lambda t, x: ds.velocity_at_h(x, h), x0, dt=0.002 / max(1.0, ds.od.A[0, 0] / 5), n_steps=300)
+    X = rollout(
+        lambda t, x: ds.velocity_at_h(x, h), x0, dt=0.002 / max(1.0, ds.od.A[0, 0] / 5), n_steps=300
+    )
     reach = np.linalg.norm(loc.center - ds.attractor) + loc.radius
     bound = max(np.linalg.norm(x0 - ds.attractor), reach)
     assert np.all(np.isfinite(X))
@@ -155,9 +165,11 @@ def test_rollouts_stay_bounded(cfg, x0, h):
 
 
 def test_batch_and_single_point_agree_and_shapes():
-    ds = EMDS(LinearDS(np.eye(3), [0, 0, 0]),
-              Modulation(ProgrammedMap(3, 1.0, BumpLocality([0, 0, 0], 1.0), 2.0, [0, 1, 0])),
-              SmoothStepActivation(0, 1))
+    ds = EMDS(
+        LinearDS(np.eye(3), [0, 0, 0]),
+        Modulation(ProgrammedMap(3, 1.0, BumpLocality([0, 0, 0], 1.0), 2.0, [0, 1, 0])),
+        SmoothStepActivation(0, 1),
+    )
     X = np.random.default_rng(1).normal(scale=0.5, size=(50, 3))
     V = ds.velocity(X, 0.4)
     assert V.shape == (50, 3)

@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
+from emds_lab.estimation.measurement import MeasurementModel
 from emds_lab.estimation.particle_filter import ParticleFilter, ParticleFilterConfig
 from emds_lab.signals.pf_covariance import PFCovarianceSignal
-from emds_lab.estimation.measurement import MeasurementModel
 from emds_lab.types import Estimator, Observation
 
 from .touch_world import NOMINAL_XY, Touch

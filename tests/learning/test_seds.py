@@ -16,7 +16,6 @@ from emds_lab.learning.seds import _Layout, _objective
 from emds_lab.learning.synthetic import CurvedDS
 
 
-
 @pytest.fixture(scope="module")
 def seds_fit(split_demos):
     train, _ = split_demos

@@ -10,6 +10,7 @@ import pytest
 
 from emds_lab.log import foxglove as fx
 from emds_lab.log import load_schema
+
 from .helpers import scene
 
 

@@ -7,6 +7,7 @@ import pytest
 
 from emds_lab.log import load_schema, schema_names
 from emds_lab.log.schemas import SCHEMA_DIR, schema_bytes
+
 from .helpers import every_kind
 
 FOXGLOVE_USED = ["foxglove.FrameTransforms", "foxglove.SceneUpdate", "foxglove.PointCloud",

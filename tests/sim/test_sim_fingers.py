@@ -42,7 +42,12 @@ def test_fingers_close_fully_in_free_space():
         assert last.extra["finger_closure"] > 0.9
         q = last.extra["q"][7:]
         assert np.allclose(q, last.extra["finger_targets"], atol=0.05)
-        assert np.all(q > plant.robot.finger_open + 0.8 * (plant.robot.finger_closed - plant.robot.finger_open) - 0.05)
+        assert np.all(
+            q
+            > plant.robot.finger_open
+            + 0.8 * (plant.robot.finger_closed - plant.robot.finger_open)
+            - 0.05
+        )
     finally:
         plant.close()
 

@@ -7,9 +7,11 @@ from emds_lab.learning import load_model
 
 def test_learn_chain_od_gpmds_hs_then_rollout(cli, tmp_path):
     runs = {}
-    for task, extra in [("learn_od", []),
-                        ("learn_gpmds", [f"task.learn.od_artifact={tmp_path / 'learn_od' / 'od.json'}"]),
-                        ("learn_hs", [])]:
+    for task, extra in [
+        ("learn_od", []),
+        ("learn_gpmds", [f"task.learn.od_artifact={tmp_path / 'learn_od' / 'od.json'}"]),
+        ("learn_hs", []),
+    ]:
         run_dir = tmp_path / task
         proc = cli("emds_lab.cli.main", f"task={task}", f"hydra.run.dir={run_dir}", *extra)
         assert proc.returncode == 0, proc.stderr[-3000:]
@@ -24,11 +26,19 @@ def test_learn_chain_od_gpmds_hs_then_rollout(cli, tmp_path):
     assert hs(0.05) > 0.8 and hs(0.9) < 0.2  # the teacher's falling step
 
     rollout = tmp_path / "rollout"
-    proc = cli("emds_lab.cli.main", "task=rollout", f"hydra.run.dir={rollout}",
-               "od=learned", f"od.path={tmp_path / 'learn_od' / 'od.json'}",
-               "modulation=gp_mds", f"modulation.path={tmp_path / 'learn_gpmds' / 'gp_mds.json'}",
-               "hs_model=learned", f"hs_model.path={tmp_path / 'learn_hs' / 'hs.json'}",
-               "signal=ramp", "task.duration=6")
+    proc = cli(
+        "emds_lab.cli.main",
+        "task=rollout",
+        f"hydra.run.dir={rollout}",
+        "od=learned",
+        f"od.path={tmp_path / 'learn_od' / 'od.json'}",
+        "modulation=gp_mds",
+        f"modulation.path={tmp_path / 'learn_gpmds' / 'gp_mds.json'}",
+        "hs_model=learned",
+        f"hs_model.path={tmp_path / 'learn_hs' / 'hs.json'}",
+        "signal=ramp",
+        "task.duration=6",
+    )
     assert proc.returncode == 0, proc.stderr[-3000:]
     assert json.loads((rollout / "metrics.json").read_text())["converged"]
 
