@@ -20,3 +20,5 @@ task:
 plant:
   world:
     dt: 0.002   # 500 Hz physics: same tracking and times as 1 kHz, half the cost (bench trial)
+  plant:
+    read_wrench: false  # the wrist force-torque sensor is not used here (saves ~10 % per trial)

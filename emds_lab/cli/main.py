@@ -14,6 +14,7 @@ from omegaconf import DictConfig
 from threadpoolctl import threadpool_limits
 
 from emds_lab.sweep import run_trial
+from emds_lab.sweep.progress import TrialProgress
 from emds_lab.tasks.runner import run_task
 from emds_lab.tasks.schemas import ConfigError
 
@@ -39,12 +40,18 @@ def _run(cfg: DictConfig) -> dict:
                             list(hydra_cfg.overrides.task), label=str(hydra_cfg.job.num))
         print(json.dumps({"run_dir": str(run_dir), "trial": outcome.status, **outcome.metrics}))
         return outcome.metrics
+    duration = cfg.task.get("duration")
+    progress = TrialProgress(float(duration), desc=str(cfg.task.get("name"))) \
+        if isinstance(duration, (int, float)) else None  # drawn in a terminal only
     try:
-        result = run_task(cfg, run_dir)
+        result = run_task(cfg, run_dir, observers=[progress] if progress else [])
     except ConfigError as err:
         log.error("%s", err)
         print(f"emds-lab: config error: {err}", file=sys.stderr)
         raise SystemExit(2) from None
+    finally:
+        if progress is not None:
+            progress.close()
     print(json.dumps({"run_dir": str(run_dir), **result.metrics}))
     return result.metrics
 

@@ -81,7 +81,10 @@ def git_commit() -> str:
 
 
 def run_task(
-    cfg: DictConfig, run_dir: str | Path | None, write_log: bool | None = None
+    cfg: DictConfig,
+    run_dir: str | Path | None,
+    write_log: bool | None = None,
+    observers: list[Any] = (),
 ) -> RunResult:
     """Run the task a config describes.
 
@@ -93,6 +96,8 @@ def run_task(
         Where ``run.mcap``, ``metrics.json`` and plots go; None runs without writing files.
     write_log : bool, optional
         Overrides ``cfg.log.enabled``.
+    observers : list
+        Extra loop observers (``on_step(step)``), e.g. a progress bar.
     """
     validate(cfg)
     run_dir = Path(run_dir) if run_dir is not None else None
@@ -123,12 +128,12 @@ def run_task(
     task.run_dir = run_dir
     task.logger = logger
     try:
-        observers = (
+        loggers = (
             [LoopLogger(logger, cfg.log.state_every, cfg.log.scene_every)]
             if logger is not None
             else []
         )
-        metrics, traj = task.execute(cfg, rng, observers)
+        metrics, traj = task.execute(cfg, rng, loggers + list(observers))
         metrics = {k: jsonable(v) for k, v in metrics.items()}
         if logger is not None:
             t_end = float(traj.t[-1]) if traj is not None else 0.0
