@@ -60,9 +60,15 @@ def trajectory_from_log(run_log: RunLog) -> Trajectory:
 
 
 def plot_run(run_log: RunLog, out_dir: str | Path, allow_any_target: bool = False) -> list[Path]:
-    """Redraw the task's figures from the log into ``out_dir``."""
+    """Redraw the task's figures from the log into ``out_dir``.
+
+    Figures are drawn even if the run itself had them off (``task.plot=false``, as the
+    study presets do): that is what this is for.
+    """
     cfg = config_from_log(run_log)
     check_targets(cfg, allow_any_target)
+    if "plot" in cfg.task:
+        cfg.task.plot = True
     task = instantiate(cfg.task, _convert_="all")
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
