@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
+
 import numpy as np
 
 
@@ -36,7 +38,7 @@ def end_points_mean(X: np.ndarray, groups: np.ndarray | None) -> np.ndarray:
     return np.mean(ends, axis=0)
 
 
-class LearnedOD:
+class LearnedOD(ABC):
     """Base of learned original dynamics (sklearn estimator + OD protocol).
 
     Subclasses implement ``_velocity(Z)`` on attractor-centred points ``Z = X - x*``
@@ -45,8 +47,9 @@ class LearnedOD:
     Moving the attractor translates the whole learned field.
     """
 
-    def _velocity(self, Z: np.ndarray) -> np.ndarray:  # pragma: no cover - abstract
-        raise NotImplementedError
+    @abstractmethod
+    def _velocity(self, Z: np.ndarray) -> np.ndarray:
+        """Velocity at attractor-centred points Z (n, d)."""
 
     @property
     def attractor(self) -> np.ndarray:

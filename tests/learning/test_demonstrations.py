@@ -136,7 +136,6 @@ def test_mixed_dimensions_across_files(tmp_path):
 
 
 def test_pickled_npz_is_refused(tmp_path):
-    np.save(tmp_path / "obj.npy", np.array([{}], dtype=object), allow_pickle=True)
     np.savez(tmp_path / "obj.npz", t=np.array([{}], dtype=object), pos=np.zeros((12, 2)))
     with pytest.raises(DemonstrationError, match="pickle"):
         load_demonstrations(tmp_path / "obj.npz")
