@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 import pybullet as p
 
+from emds_lab.sim._config import dataclass_from_dict
 from emds_lab.sim.controller import ControllerConfig, PassiveDSController
 from emds_lab.sim.fingers import FingerConfig, FingerController
 from emds_lab.sim.tactile import TactileSensor, WristForceTorqueSensor
@@ -66,25 +67,12 @@ class PlantConfig:
     def from_dict(cls, data: dict[str, Any]) -> PlantConfig:
         """Build from a plain mapping with nested ``controller`` and ``fingers`` mappings."""
         data = dict(data)
-        known = set(cls.__dataclass_fields__)
-        unknown = set(data) - known
-        if unknown:
-            raise ValueError(f"plant: unknown keys {sorted(unknown)}; allowed: {sorted(known)}")
         nested = {}
         for key, kind in (("controller", ControllerConfig), ("fingers", FingerConfig)):
-            value = data.pop(key, None) or {}
-            if not isinstance(value, kind):
-                allowed = set(kind.__dataclass_fields__)
-                bad = set(value) - allowed
-                if bad:
-                    raise ValueError(
-                        f"plant.{key}: unknown keys {sorted(bad)}; allowed: {sorted(allowed)}"
-                    )
-                value = kind(**{k: tuple(v) if isinstance(v, list) else v
-                                for k, v in value.items()})
-            nested[key] = value
-        values = {k: tuple(v) if isinstance(v, list) else v for k, v in data.items()}
-        return cls(**values, **nested)
+            value = data.get(key) or {}
+            nested[key] = value if isinstance(value, kind) else \
+                dataclass_from_dict(kind, dict(value), f"plant.{key}")
+        return dataclass_from_dict(cls, data, "plant", **nested)
 
 
 class PyBulletPlant:

@@ -18,6 +18,7 @@ import numpy as np
 import pybullet as p
 import pybullet_data
 
+from emds_lab.sim._config import dataclass_from_dict
 from emds_lab.sim.objects import (
     ObjectSpec,
     create_object_body,
@@ -111,29 +112,16 @@ class WorldConfig:
     def from_dict(cls, data: dict[str, Any]) -> WorldConfig:
         """Build from a plain mapping (e.g. ``OmegaConf.to_container(cfg.world)``)."""
         data = dict(data)
-        known = set(cls.__dataclass_fields__)
-        unknown = set(data) - known
-        if unknown:
-            raise ValueError(f"world: unknown keys {sorted(unknown)}; allowed: {sorted(known)}")
-        objects = data.pop("objects", None)
-        config = cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in data.items()})
-        if objects is not None:
-            config.objects = [
-                o if isinstance(o, ObjectConfig) else _object_config(o, i)
-                for i, o in enumerate(objects)
+        nested = {}
+        if data.get("objects") is not None:
+            nested["objects"] = [
+                o if isinstance(o, ObjectConfig)
+                else dataclass_from_dict(ObjectConfig, dict(o), f"world.objects[{i}]")
+                for i, o in enumerate(data["objects"])
             ]
-        return config
-
-
-def _object_config(data: dict[str, Any], index: int) -> ObjectConfig:
-    known = set(ObjectConfig.__dataclass_fields__)
-    unknown = set(data) - known
-    if unknown:
-        raise ValueError(
-            f"world.objects[{index}]: unknown keys {sorted(unknown)}; allowed: {sorted(known)}"
-        )
-    values = {k: tuple(v) if isinstance(v, list) else v for k, v in data.items()}
-    return ObjectConfig(**values)
+        else:
+            data.pop("objects", None)
+        return dataclass_from_dict(cls, data, "world", **nested)
 
 
 def draw_object_pose(
