@@ -218,6 +218,23 @@ def _figure(out_dir, name: str, draw) -> Path | None:
     return path
 
 
+def _field_result(model, report: dict[str, Any], demos, train, test, attractor, c, title: str,
+                  out_dir, task: str) -> LearnResult:
+    """Reproduction figures on train and held-out demos, the artifact and the field plot."""
+    for name, subset in (("train", train), ("test", test)):
+        report.update(reproduction_report(model.predict, subset, attractor, name,
+                                          c.velocity_window))
+    artifact = _save(model, out_dir, c.artifact)
+    figure = None
+    if c.plot and model.dim == 2:
+        from .plotting import plot_learned_field
+
+        figure = _figure(out_dir, c.artifact,
+                         lambda ax: plot_learned_field(ax, model, demos, title=title))
+    log.info("%s: %s", task, report)
+    return LearnResult(model, report, artifact, figure)
+
+
 def fit_od_from_config(
     cfg: Mapping[str, Any] | ODLearnConfig, out_dir: str | Path | None = None
 ) -> LearnResult:
@@ -243,19 +260,8 @@ def fit_od_from_config(
     if isinstance(model, SEDS):
         report["n_components"] = model.n_components_
         report["loss"] = model.loss_
-    report.update(reproduction_report(model.predict, train, model.attractor, "train",
-                                      c.velocity_window))
-    report.update(reproduction_report(model.predict, test, model.attractor, "test",
-                                      c.velocity_window))
-    artifact = _save(model, out_dir, c.artifact)
-    figure = None
-    if c.plot and model.dim == 2:
-        from .plotting import plot_learned_field
-
-        figure = _figure(out_dir, c.artifact,
-                         lambda ax: plot_learned_field(ax, model, demos, title=f"{c.method} OD"))
-    log.info("learn_od: %s", report)
-    return LearnResult(model, report, artifact, figure)
+    return _field_result(model, report, demos, train, test, model.attractor, c,
+                         f"{c.method} OD", out_dir, "learn_od")
 
 
 def fit_gpmds_from_config(
@@ -280,19 +286,8 @@ def fit_gpmds_from_config(
                               "n_points": int(X.shape[0]), "n_support": model.n_support_,
                               "n_skipped": model.n_skipped_,
                               "od_train_velocity_error": relative_velocity_error(od, X, Xdot)}
-    report.update(reproduction_report(model.predict, train, od.attractor, "train",
-                                      c.velocity_window))
-    report.update(reproduction_report(model.predict, test, od.attractor, "test",
-                                      c.velocity_window))
-    artifact = _save(model, out_dir, c.artifact)
-    figure = None
-    if c.plot and model.dim == 2:
-        from .plotting import plot_learned_field
-
-        figure = _figure(out_dir, c.artifact,
-                         lambda ax: plot_learned_field(ax, model, demos, title="GP-MDS"))
-    log.info("learn_gpmds: %s", report)
-    return LearnResult(model, report, artifact, figure)
+    return _field_result(model, report, demos, train, test, od.attractor, c, "GP-MDS",
+                         out_dir, "learn_gpmds")
 
 
 def fit_hs_from_config(
