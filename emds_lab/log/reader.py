@@ -1,10 +1,12 @@
-"""Read a run's MCAP log back, salvaging what a killed run left behind.
+"""Read a run's MCAP log back, salvaging what a killed run or damage left behind.
 
-A complete file (with footer and summary) is read with mcap's seeking
-reader (``make_reader``). A file without a valid footer - a run killed
-before :meth:`RunLogger.close` - is read front to back with ``StreamReader``:
-every complete chunk whose CRC checks is kept, reading stops at the first
-broken record, and the result says ``salvaged=True``.
+Every file is read front to back by :func:`emds_lab.log.scan.scan`: every chunk whose CRC
+checks is kept, before and after damage (reading resyncs on the next valid record), and
+the data section and summary CRCs are checked. The schema and channel records of the
+summary (when its CRC checks) name the channels of chunks whose own definitions were
+lost; the message and metadata indexes are compared with what was read. What was lost
+or does not check is in :attr:`RunLog.problems`; ``salvaged`` is True unless the file is
+complete and intact.
 
 Messages are decoded with ``json.loads`` only: nothing in a log executes code.
 """
@@ -16,16 +18,24 @@ import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from mcap.reader import make_reader
-from mcap.records import Channel, Chunk, Footer, Message, Metadata, Schema
-from mcap.stream_reader import StreamReader, breakup_chunk
+from mcap.records import (
+    Channel,
+    Chunk,
+    DataEnd,
+    Message,
+    MessageIndex,
+    Metadata,
+    MetadataIndex,
+    Schema,
+    Statistics,
+)
 
 from emds_lab.log.encoding import decode_message
+from emds_lab.log.scan import MCAP_MAGIC, Problem, Scan, scan, summary_records
 
 _log = logging.getLogger(__name__)
 
 RUN_FILE = "run.mcap"
-MCAP_MAGIC = b"\x89MCAP0\r\n"
 
 
 class LogReadError(Exception):
@@ -56,15 +66,25 @@ class RunLog:
     metadata : dict of str to dict of str to str
         Metadata records by name (the last record wins if a name repeats).
     salvaged : bool
-        True if the file was incomplete (no valid footer) and was salvaged.
+        True if the file was incomplete (no valid footer) or damaged.
     salvage_note : str or None
-        Where and why salvage stopped reading.
+        One line: what was lost and how many messages were recovered.
+    problems : list of dict
+        ``{"kind", "start", "end", "what"}``: ``kind`` is ``lost`` (bytes that were not
+        read, e.g. a cut or a record that does not parse), ``crc`` (a CRC mismatch; the
+        bytes it covers), ``inconsistent`` (an index that disagrees with the data) or
+        ``unverified`` (a CRC the writer did not record); ``start`` / ``end`` are byte
+        offsets or None.
+    expected_messages : int or None
+        The message count of the file's summary, when the summary checks.
     """
 
     path: Path
     metadata: dict[str, dict[str, str]]
     salvaged: bool = False
     salvage_note: str | None = None
+    problems: list[dict] = field(default_factory=list)
+    expected_messages: int | None = None
     _schemas: dict[str, str] = field(default_factory=dict, repr=False)
     _raw: dict[str, list[tuple[int, bytes]]] = field(default_factory=dict, repr=False)
     _decoded: dict[str, list[tuple[float, dict]]] = field(default_factory=dict, repr=False)
@@ -73,6 +93,18 @@ class RunLog:
     def n_messages(self) -> int:
         """Number of messages read (recovered, if salvaged)."""
         return sum(len(v) for v in self._raw.values())
+
+    @property
+    def damaged(self) -> bool:
+        """True if bytes were lost, a CRC did not match or an index disagrees with the data."""
+        return any(p["kind"] != "unverified" for p in self.problems)
+
+    @property
+    def lost_messages(self) -> int | None:
+        """Messages the summary counts that were not recovered (None without a summary)."""
+        if self.expected_messages is None:
+            return None
+        return max(0, self.expected_messages - self.n_messages)
 
     @property
     def start_t(self) -> float:
@@ -153,40 +185,125 @@ class RunLog:
 
 
 class _Collector:
-    """Accumulates schemas, channels, messages and metadata while reading."""
+    """Builds a RunLog from a :class:`~emds_lab.log.scan.Scan`, cross-checking the indexes."""
 
-    def __init__(self) -> None:
+    def __init__(self, result: Scan) -> None:
+        self.scan = result
         self.schemas: dict[int, str] = {}
-        self.channels: dict[int, tuple[str, str]] = {}
-        self.raw: dict[str, list[tuple[int, bytes]]] = {}
+        self.channels: dict[int, tuple[str, int]] = {}
+        self.messages: list[Message] = []
         self.metadata: dict[str, dict[str, str]] = {}
-        self.n_skipped = 0
+        self.metadata_at: dict[int, Metadata] = {}
+        self.n_unknown_channel = 0
 
-    def add(self, record: object) -> None:
+    def collect(self) -> None:
+        scan_result = self.scan
+        has_chunks = any(isinstance(r, Chunk) for _, r in scan_result.records)
+        by_chunk: dict[int, list[Message]] = {}
+        for offset, record in scan_result.chunk_records:
+            if isinstance(record, Message):
+                by_chunk.setdefault(offset, []).append(record)
+                self.messages.append(record)
+            else:
+                self._add_definition(record)
+        lost_starts = [p.start for p in scan_result.problems if p.start is not None]
+        last_chunk = None
+        for offset, record in scan_result.records:
+            if last_chunk is not None and any(last_chunk < s < offset for s in lost_starts):
+                last_chunk = None  # this index follows a lost chunk
+            if isinstance(record, Chunk):
+                last_chunk = offset
+            elif isinstance(record, MessageIndex) and last_chunk is not None:
+                self._check_message_index(offset, record, by_chunk.get(last_chunk, []))
+            elif isinstance(record, Metadata):
+                self.metadata[record.name] = dict(record.metadata)
+                self.metadata_at[offset] = record
+            elif isinstance(record, Message) and not has_chunks:
+                self.messages.append(record)
+            elif isinstance(record, (Schema, Channel)):
+                self._add_definition(record)
+            if isinstance(record, DataEnd):
+                last_chunk = None
+        for record in summary_records(scan_result):
+            if isinstance(record, (Schema, Channel)):
+                self._add_definition(record)
+            elif isinstance(record, MetadataIndex):
+                self._check_metadata_index(record)
+
+    def _add_definition(self, record: Schema | Channel) -> None:
         if isinstance(record, Schema):
-            self.schemas[record.id] = record.name
-        elif isinstance(record, Channel):
-            name = self.schemas.get(record.schema_id, "")
-            self.channels[record.id] = (record.topic, name)
-            self.raw.setdefault(record.topic, [])
-        elif isinstance(record, Message):
-            self.add_message(record)
-        elif isinstance(record, Metadata):
-            self.metadata[record.name] = dict(record.metadata)
-
-    def add_message(self, message: Message) -> None:
-        channel = self.channels.get(message.channel_id)
-        if channel is None:
-            self.n_skipped += 1
+            self.schemas.setdefault(record.id, record.name)
             return
-        self.raw[channel[0]].append((message.log_time, message.data))
+        known = self.channels.get(record.id)
+        if known is None:
+            self.channels[record.id] = (record.topic, record.schema_id)
+        elif known != (record.topic, record.schema_id):
+            self.scan.problems.append(Problem(
+                "inconsistent", None, None, f"channel {record.id} is defined twice: "
+                f"{known[0]!r} and {record.topic!r}; the first definition is used"))
 
-    def to_run_log(self, path: Path, salvaged: bool, note: str | None) -> RunLog:
-        raw = {topic: sorted(msgs, key=lambda m: m[0]) for topic, msgs in self.raw.items()}
-        schemas = {topic: name for topic, name in self.channels.values()}
+    def _check_message_index(self, offset: int, index: MessageIndex, chunk: list[Message]) -> None:
+        logged = [m.log_time for m in chunk if m.channel_id == index.channel_id]
+        if [t for t, _ in index.records] != logged:
+            self.scan.problems.append(Problem(
+                "inconsistent", offset, None, f"message index of channel {index.channel_id} "
+                "disagrees with its chunk (the chunk's messages are used)"))
+
+    def _check_metadata_index(self, index: MetadataIndex) -> None:
+        record = self.metadata_at.get(index.offset)
+        if record is None or record.name != index.name:
+            self.scan.problems.append(Problem(
+                "lost", index.offset, index.offset + index.length,
+                f"metadata record {index.name!r} listed in the summary was not read"))
+
+    def to_run_log(self, path: Path) -> RunLog:
+        raw: dict[str, list[tuple[int, bytes]]] = {}
+        schemas: dict[str, str] = {}
+        for topic, schema_id in self.channels.values():
+            raw.setdefault(topic, [])
+            schemas[topic] = self.schemas.get(schema_id, "")
+        for message in self.messages:
+            channel = self.channels.get(message.channel_id)
+            if channel is None:
+                self.n_unknown_channel += 1
+                continue
+            raw[channel[0]].append((message.log_time, message.data))
+        if self.n_unknown_channel:
+            self.scan.problems.append(Problem(
+                "lost", None, None, f"{self.n_unknown_channel} messages name a channel whose "
+                "definition was lost"))
+        raw = {topic: sorted(msgs, key=lambda m: m[0]) for topic, msgs in raw.items()}
+        expected = None
+        for record in summary_records(self.scan):
+            if isinstance(record, Statistics):
+                expected = record.message_count
+        problems = [p.as_dict() for p in self.scan.problems]
+        damaged = any(p["kind"] != "unverified" for p in problems)
+        salvaged = damaged or not self.scan.closed
+        n_read = sum(len(v) for v in raw.values())
+        if expected is not None and n_read != expected and not damaged:
+            problems.append(Problem("inconsistent", None, None, f"the summary counts {expected} "
+                                    f"messages, {n_read} were read").as_dict())
+            salvaged = True
+        note = _salvage_note(self.scan, problems, n_read, expected) if salvaged else None
         return RunLog(path=path, metadata=self.metadata, salvaged=salvaged, salvage_note=note,
+                      problems=problems, expected_messages=expected,
                       _schemas=schemas, _raw=raw)
 
+
+def _salvage_note(result: Scan, problems: list[dict], n_read: int, expected: int | None) -> str:
+    parts = []
+    if not result.closed:
+        parts.append("no footer (the run was killed or the file is cut)")
+    lost = [p for p in problems if p["kind"] != "unverified"]
+    for p in lost[:3]:
+        where = f"bytes {p['start']}..{p['end']}: " if p["start"] is not None else ""
+        parts.append(f"{where}{p['what']}")
+    if len(lost) > 3:
+        parts.append(f"{len(lost) - 3} more problems")
+    of = f" of {expected}" if expected is not None else ""
+    parts.append(f"recovered {n_read}{of} messages")
+    return "; ".join(parts)
 
 def _resolve(path: str | Path) -> Path:
     p = Path(path)
@@ -216,69 +333,14 @@ def _check_magic(path: Path, size: int) -> None:
                              "bytes \\x89MCAP0\\r\\n)")
 
 
-def _read_complete(path: Path) -> RunLog | None:
-    """Read an intact file with the seeking reader; None if it has no valid footer/summary."""
-    col = _Collector()
-    try:
-        with path.open("rb") as fh:
-            reader = make_reader(fh, validate_crcs=True)
-            summary = reader.get_summary()
-            if summary is None or summary.statistics is None:
-                return None
-            for sid, schema in summary.schemas.items():
-                col.schemas[sid] = schema.name
-            for channel in summary.channels.values():
-                col.add(channel)
-            for _, _, message in reader.iter_messages(log_time_order=False):
-                col.add_message(message)
-            for metadata in reader.iter_metadata():
-                col.add(metadata)
-    except Exception as exc:  # noqa: BLE001 - any failure means: salvage instead
-        _log.debug("%s is not an intact MCAP file (%s); salvaging", path, exc)
-        return None
-    n_read = sum(len(v) for v in col.raw.values())
-    if n_read != summary.statistics.message_count or col.n_skipped:
-        _log.debug("%s: summary counts %d messages, read %d; salvaging", path,
-                   summary.statistics.message_count, n_read)
-        return None
-    return col.to_run_log(path, salvaged=False, note=None)
+#: Largest file read (a 30-s robot run logs a few MB).
+MAX_FILE_BYTES = 8 * 2**30
 
 
-def _salvage(path: Path, size: int) -> RunLog:
-    """Read records front to back, keeping every complete chunk until the first broken one."""
-    col = _Collector()
-    note = "reached the end of the file without a footer"
-    with path.open("rb") as fh:
-        records = StreamReader(fh, emit_chunks=True, record_size_limit=size).records
-        offset, record = 0, None
-        while True:
-            try:
-                record = next(records)
-            except StopIteration:
-                break
-            except Exception as exc:  # noqa: BLE001 - a broken or cut record ends salvage
-                if isinstance(record, Footer):
-                    note = f"all records read, but the closing magic is cut or broken ({exc})"
-                    break
-                note = (f"last complete record ends at byte {offset}; the next one is cut or "
-                        f"broken ({type(exc).__name__}: {exc})")
-                break
-            offset = fh.tell()
-            if isinstance(record, Chunk):
-                try:
-                    inner = breakup_chunk(record, validate_crc=True)
-                except Exception as exc:  # noqa: BLE001
-                    note = (f"chunk ending at byte {offset} is broken "
-                            f"({type(exc).__name__}: {exc})")
-                    break
-                for item in inner:
-                    col.add(item)
-            else:
-                col.add(record)
-    run_log = col.to_run_log(path, salvaged=True, note=note)
-    _log.warning("%s was incomplete: salvaged %d messages (%s)", path, run_log.n_messages, note)
-    return run_log
-
+def _read_bytes(path: Path, size: int) -> bytes:
+    if size > MAX_FILE_BYTES:
+        raise LogReadError(path, f"file is {size} bytes, more than the {MAX_FILE_BYTES} read")
+    return path.read_bytes()
 
 def read_run(path: str | Path) -> RunLog:
     """Read a run log.
@@ -291,9 +353,9 @@ def read_run(path: str | Path) -> RunLog:
     Returns
     -------
     run_log : RunLog
-        ``run_log.salvaged`` is True if the file was incomplete; it then
-        holds every message of the complete chunks before the first broken
-        record.
+        ``run_log.salvaged`` is True if the file was incomplete or damaged; it
+        then holds every message of every intact chunk, and ``run_log.problems``
+        says what was lost.
 
     Raises
     ------
@@ -305,7 +367,12 @@ def read_run(path: str | Path) -> RunLog:
     try:
         size = os.path.getsize(file)
         _check_magic(file, size)
+        data = _read_bytes(file, size)
     except OSError as exc:
         raise LogReadError(file, f"cannot be read ({exc.strerror or exc})") from None
-    run_log = _read_complete(file)
-    return run_log if run_log is not None else _salvage(file, size)
+    collector = _Collector(scan(data))
+    collector.collect()
+    run_log = collector.to_run_log(file)
+    if run_log.salvaged:
+        _log.warning("%s was incomplete or damaged: %s", file, run_log.salvage_note)
+    return run_log

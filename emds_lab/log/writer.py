@@ -13,17 +13,24 @@ small background thread when the run writes nothing for a while. A process
 killed without :meth:`RunLogger.close` therefore loses about the last
 ``flush_interval_s`` seconds of messages; :func:`emds_lab.log.read_run`
 salvages the rest.
+
+Integrity: mcap's Writer records each chunk's CRC and the summary CRC but leaves the
+data section CRC (``DataEnd``) at 0; :meth:`RunLogger.close` fills it in, so a changed
+header or metadata record (the config) is detected by the reader too.
 """
 
 from __future__ import annotations
 
 import logging
 import math
+import struct
 import threading
+import zlib
 import time
 from collections.abc import Callable
 from pathlib import Path
 from types import TracebackType
+from typing import BinaryIO
 
 from mcap.writer import CompressionType, Writer
 
@@ -100,7 +107,7 @@ class RunLogger:
         self._pending = 0  # messages in the open chunk
         self._closed = False
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._file = self.path.open("wb")
+        self._file = self.path.open("w+b")
         self._writer = Writer(self._file, chunk_size=self.chunk_size,
                               compression=kinds[compression])
         self._writer.start(profile="", library=LIBRARY)
@@ -220,6 +227,7 @@ class RunLogger:
             self._closed = True
             try:
                 self._writer.finish()
+                write_data_section_crc(self._file)
             finally:
                 self._file.close()
         self._stop.set()
@@ -238,6 +246,42 @@ class RunLogger:
     def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
                  tb: TracebackType | None) -> None:
         self.close()
+
+
+def write_data_section_crc(fh: BinaryIO) -> bool:
+    """Fill in the data section CRC of a finished MCAP file open for reading and writing.
+
+    The CRC covers every byte before the ``DataEnd`` record, which sits just before the
+    summary that the footer points to. Returns False (and leaves the file) if the file
+    does not have that layout.
+    """
+    fh.flush()
+    fh.seek(0, 2)
+    size = fh.tell()
+    footer_at = size - 8 - 29  # closing magic, footer record (opcode, length, 20 bytes)
+    if footer_at < 8:
+        return False
+    fh.seek(footer_at)
+    footer = fh.read(29)
+    if footer[0] != 0x02:
+        return False
+    (summary_start,) = struct.unpack_from("<Q", footer, 9)
+    data_end_at = (summary_start or footer_at) - 13  # opcode, length, crc (4)
+    if data_end_at < 8:
+        return False
+    fh.seek(data_end_at)
+    head = fh.read(13)
+    if head[0] != 0x0F or struct.unpack_from("<Q", head, 1)[0] != 4:
+        return False
+    fh.seek(0)
+    crc, left = 0, data_end_at
+    while left:
+        block = fh.read(min(left, 1 << 20))
+        crc, left = zlib.crc32(block, crc), left - len(block)
+    fh.seek(data_end_at + 9)
+    fh.write(struct.pack("<I", crc))
+    fh.flush()
+    return True
 
 
 class MCAPLogHandler(logging.Handler):

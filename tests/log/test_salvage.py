@@ -87,16 +87,21 @@ def test_truncated_copies_are_salvaged_as_prefixes(tmp_path: Path) -> None:
     assert counts[-1] == 601  # only the closing magic missing: everything is there
 
 
-def test_corrupted_chunk_stops_salvage_at_the_previous_chunk(tmp_path: Path) -> None:
+def test_corrupted_chunk_loses_only_that_chunk(tmp_path: Path) -> None:
     data = bytearray(_complete_file(tmp_path / "full.mcap"))
     mid = len(data) // 2
     data[mid:mid + 16] = bytes(16)  # garbage in the middle
     (tmp_path / "bad.mcap").write_bytes(bytes(data))
     run_log = read_run(tmp_path / "bad.mcap")
-    assert run_log.salvaged and 0 < run_log.n_messages < 601
+    assert run_log.salvaged and run_log.damaged and 0 < run_log.n_messages < 601
+    assert run_log.lost_messages == 601 - run_log.n_messages
+    lost = [p for p in run_log.problems if p["kind"] in ("lost", "crc")]
+    assert lost and lost[0]["start"] <= mid < lost[0]["end"]
     ref = read_run(tmp_path / "full.mcap").messages("/loop_state")
     msgs = run_log.messages("/loop_state")
-    assert msgs == ref[:len(msgs)]
+    assert msgs[-1] == ref[-1]  # chunks after the damage are read too
+    assert all(m in ref for m in msgs) and msgs == sorted(msgs, key=lambda m: m[0])
+    assert run_log.messages("/metrics") == read_run(tmp_path / "full.mcap").messages("/metrics")
 
 
 @pytest.mark.parametrize("content, expected", [
