@@ -9,7 +9,11 @@ Examples
     emds-lab-replay runs/.../run.mcap --plot out/ --check
 
 Exit codes: 0 success, 1 ``--check`` reported a mismatch (``"ok": false``),
-2 the log could not be read or a requested action failed.
+2 the log could not be read, its config was refused, or a requested action failed.
+
+A log may come from anyone: see :mod:`emds_lab.tasks.log_config` for what is refused in
+its config and :mod:`emds_lab.log.scan` for how damage is read past and reported. Text
+from the log is printed with control characters escaped.
 """
 
 from __future__ import annotations
@@ -42,8 +46,19 @@ def _parser() -> argparse.ArgumentParser:
                    help="re-run the logged loop and compare it with the log")
     p.add_argument("--allow-any-target", action="store_true",
                    help="with --check / --plot: instantiate any _target_ in the logged config, "
-                        "not only emds_lab's own components")
+                        "not only emds_lab's own components (prints what it will run)")
+    p.add_argument("--tolerance", type=float, default=None, metavar="TOL",
+                   help="with --check: a logged number matches the rerun when "
+                        "|logged - rerun| <= TOL * max(1, |rerun|) (default 1e-9)")
     return p
+
+
+def _clean(text: object) -> str:
+    """Text from a log, safe to print on a terminal (control characters escaped)."""
+    text = str(text)
+    if text.isprintable():
+        return text
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
 
 
 def _metrics(run_log: RunLog) -> dict | None:
@@ -61,14 +76,18 @@ def summarize(run_log: RunLog) -> dict:
     Returns
     -------
     summary : dict
-        ``path``, ``salvaged``, ``recovered_messages`` (None unless salvaged),
-        ``salvage_note``, ``n_messages``, ``start_t``, ``end_t``, ``duration``,
+        ``path``, ``salvaged``, ``damaged``, ``recovered_messages`` (None unless
+        salvaged), ``lost_messages`` (None without the file's summary), ``problems``
+        (lost byte ranges, CRC mismatches), ``salvage_note``, ``n_messages``, ``start_t``, ``end_t``, ``duration``,
         ``topics``, ``metadata_names``, ``metrics`` (None without /metrics).
     """
     return {
         "path": str(run_log.path),
         "salvaged": run_log.salvaged,
+        "damaged": run_log.damaged,
         "recovered_messages": run_log.n_messages if run_log.salvaged else None,
+        "lost_messages": run_log.lost_messages,
+        "problems": run_log.problems,
         "salvage_note": run_log.salvage_note,
         "n_messages": run_log.n_messages,
         "start_t": run_log.start_t,
@@ -86,28 +105,43 @@ def _format_value(value: object) -> str:
     return "null" if value is None else str(value)
 
 
+def _integrity_lines(info: dict) -> list[str]:
+    lines = []
+    if info.get("salvaged"):
+        lost = info.get("lost_messages")
+        lines.append(f"integrity salvaged: recovered {info['recovered_messages']} messages"
+                     + (f", lost {lost}" if lost is not None else ", lost: unknown (no summary)"))
+    for p in info.get("problems", []):
+        where = f"bytes {p['start']}..{p['end']}" if p["start"] is not None else "-"
+        lines.append(f"  {p['kind']:<12} {where:<22} {_clean(p['what'])}")
+    return lines
+
+
 def _print_summary(summary: dict) -> None:
-    print(f"log       {summary['path']}")
+    print(f"log       {_clean(summary['path'])}")
     print(f"messages  {summary['n_messages']}")
+    for line in _integrity_lines(summary):
+        print(line)
     print(f"time      {summary['start_t']:.6g} s .. {summary['end_t']:.6g} s "
           f"(duration {summary['duration']:.6g} s)")
     if summary["metadata_names"]:
-        print(f"metadata  {', '.join(summary['metadata_names'])}")
+        print(f"metadata  {_clean(', '.join(summary['metadata_names']))}")
     topics = summary["topics"]
     if topics:
-        width = max(len(t) for t in topics)
-        swidth = max(len(v["schema"]) for v in topics.values())
+        width = min(60, max(len(_clean(t)) for t in topics))
+        swidth = min(60, max(len(_clean(v["schema"])) for v in topics.values()))
         print("topics")
         for topic, info in topics.items():
-            print(f"  {topic:<{width}}  {info['schema']:<{swidth}}  {info['count']:>8d}")
+            print(f"  {_clean(topic):<{width}}  {_clean(info['schema']):<{swidth}}  "
+                  f"{info['count']:>8d}")
     metrics = summary["metrics"]
     if metrics is None:
         print("metrics   (none: no /metrics message)")
     else:
         print("metrics")
-        width = max((len(k) for k in metrics), default=0)
+        width = min(40, max((len(_clean(k)) for k in metrics), default=0))
         for key, value in metrics.items():
-            print(f"  {key:<{width}}  {_format_value(value)}")
+            print(f"  {_clean(key):<{width}}  {_clean(_format_value(value))}")
 
 
 def _jsonable(obj: object) -> object:
@@ -125,17 +159,73 @@ def _jsonable(obj: object) -> object:
     return obj
 
 
+def _print_check(result: dict) -> None:
+    print(f"check     {'ok' if result.get('ok') else 'FAILED'}: rerun vs log, tolerance "
+          f"{result.get('tolerance_rule', '')} with tol = {result.get('tolerance')}")
+    first = result.get("first_difference")
+    if first:
+        where = " ".join(x for x in (
+            f"topic {_clean(first['topic'])}" if first.get("topic") else "",
+            f"field {_clean(first['field'])}" if first.get("field") else "",
+            f"t = {first['t']:.6g} s" if first.get("t") is not None else "") if x)
+        values = (f": log {_clean(first['logged'])}, rerun {_clean(first['rerun'])}"
+                  if first.get("logged") is not None or first.get("rerun") is not None else "")
+        print(f"  first difference  {where}{' - ' if where else ''}{_clean(first['what'])}"
+              f"{values}")
+    for key in ("rows_logged", "rows_rerun", "rows_compared", "max_abs_diff",
+                "metrics_compared", "metrics_max_abs_diff", "salvaged", "damaged",
+                "lost_messages", "excluded_wall_clock"):
+        if key in result:
+            print(f"  {key}  {_format_value(result[key])}")
+
+
+def _run_actions(args: argparse.Namespace, run_log: RunLog, out: dict) -> int:
+    """--plot and --check; returns 1 if the check failed."""
+    import copy
+
+    from emds_lab.tasks.replay import check_run, plot_run, replay_config
+
+    cfg, foreign = replay_config(run_log, allow_any_target=args.allow_any_target)
+    if foreign:
+        print("emds-lab-replay: --allow-any-target: this log's config will instantiate code "
+              "that is not emds_lab's own:", file=sys.stderr)
+        for key, target in foreign:
+            print(f"  {_clean(key)}: {_clean(target)}", file=sys.stderr)
+    status = 0
+    if args.plot is not None:
+        paths = [str(p) for p in plot_run(run_log, args.plot, cfg=copy.deepcopy(cfg))]
+        out["plots"] = paths
+        if not args.json:
+            for p in paths:
+                print(f"plot      {_clean(p)}")
+    if args.check:
+        kwargs = {} if args.tolerance is None else {"tolerance": args.tolerance}
+        result = _jsonable(check_run(run_log, cfg=copy.deepcopy(cfg), **kwargs))
+        out["check"] = result
+        if not result.get("ok"):
+            status = 1
+        if not args.json:
+            _print_check(result)
+    return status
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the CLI; returns the exit code (0 ok, 1 check mismatch, 2 error)."""
     args = _parser().parse_args(argv)
+    if args.tolerance is not None and not (math.isfinite(args.tolerance)
+                                           and args.tolerance >= 0):
+        print(f"emds-lab-replay: error: --tolerance must be a number >= 0, got "
+              f"{args.tolerance}", file=sys.stderr)
+        return 2
     want_summary = args.summary or (args.plot is None and not args.check)
     out: dict = {}
     status = 0
     try:
         run_log = read_run(args.path)
         if run_log.salvaged:
-            print(f"emds-lab-replay: {run_log.path} was incomplete (run killed?): salvaged "
-                  f"{run_log.n_messages} messages; {run_log.salvage_note}", file=sys.stderr)
+            print(f"emds-lab-replay: {_clean(run_log.path)} was incomplete or damaged: "
+                  f"salvaged {run_log.n_messages} messages; {_clean(run_log.salvage_note)}",
+                  file=sys.stderr)
         if want_summary:
             summary = summarize(run_log)
             if args.json:
@@ -144,30 +234,18 @@ def main(argv: Sequence[str] | None = None) -> int:
                 _print_summary(summary)
         else:
             out.update({"path": str(run_log.path), "salvaged": run_log.salvaged,
-                        "recovered_messages": run_log.n_messages if run_log.salvaged else None})
-        if args.plot is not None:
-            from emds_lab.tasks.replay import plot_run
-
-            paths = [str(p) for p in plot_run(run_log, args.plot,
-                                                allow_any_target=args.allow_any_target)]
-            out["plots"] = paths
-            if not args.json:
-                for p in paths:
-                    print(f"plot      {p}")
-        if args.check:
-            from emds_lab.tasks.replay import check_run
-
-            result = _jsonable(check_run(run_log, allow_any_target=args.allow_any_target))
-            out["check"] = result
-            if isinstance(result, dict) and result.get("ok") is False:
-                status = 1
-            if not args.json:
-                print("check")
-                for key, value in (result.items() if isinstance(result, dict) else []):
-                    print(f"  {key}  {_format_value(value)}")
+                        "damaged": run_log.damaged,
+                        "recovered_messages": run_log.n_messages if run_log.salvaged else None,
+                        "lost_messages": run_log.lost_messages, "problems": run_log.problems})
+        if args.plot is not None or args.check:
+            status = _run_actions(args, run_log, out)
     except (LogReadError, ValueError, KeyError, OSError, ImportError) as exc:
         msg = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
-        print(f"emds-lab-replay: error: {msg}", file=sys.stderr)
+        print(f"emds-lab-replay: error: {_clean(msg)}", file=sys.stderr)
+        return 2
+    except Exception as exc:  # noqa: BLE001 - a stranger's file must never give a traceback
+        print(f"emds-lab-replay: error: replaying {_clean(args.path)} failed "
+              f"({type(exc).__name__}: {_clean(exc)})", file=sys.stderr)
         return 2
     if args.json:
         print(json.dumps(_jsonable(out), indent=None, allow_nan=False))
