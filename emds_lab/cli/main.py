@@ -60,7 +60,25 @@ def main() -> None:
     if not (CONF_DIR / "config.yaml").is_file():
         sys.exit(f"emds-lab: config directory {CONF_DIR} not found; install emds_lab from a "
                  "source checkout with 'pip install -e .'")
-    _app()
+    try:
+        _app()
+    except KeyboardInterrupt:  # Ctrl-C or SIGTERM: the trials are closed and marked
+        _report_interrupt()
+        raise SystemExit(130) from None
+
+
+def _report_interrupt() -> None:
+    from emds_lab.sweep.interrupt import mark_unfinished, resume_hint
+
+    n_interrupted, n_completed = mark_unfinished()
+    resume = resume_hint()
+    if resume:
+        print(f"emds-lab: interrupted: {n_completed} trial(s) completed, {n_interrupted} "
+              f"marked interrupted; to resume (completed trials are skipped): {resume}",
+              file=sys.stderr)
+    else:
+        print("emds-lab: interrupted (run.mcap was closed; the run is incomplete)",
+              file=sys.stderr)
 
 
 if __name__ == "__main__":

@@ -78,8 +78,9 @@ def summarize(run_log: RunLog) -> dict:
     summary : dict
         ``path``, ``salvaged``, ``damaged``, ``recovered_messages`` (None unless
         salvaged), ``lost_messages`` (None without the file's summary), ``problems``
-        (lost byte ranges, CRC mismatches), ``salvage_note``, ``n_messages``, ``start_t``, ``end_t``, ``duration``,
-        ``topics``, ``metadata_names``, ``metrics`` (None without /metrics).
+        (lost byte ranges, CRC mismatches), ``salvage_note``, ``n_messages``,
+        ``start_t``, ``end_t``, ``duration``, ``topics``, ``metadata_names``,
+        ``metrics`` (None without /metrics).
     """
     return {
         "path": str(run_log.path),

@@ -25,8 +25,8 @@ import logging
 import math
 import struct
 import threading
-import zlib
 import time
+import zlib
 from collections.abc import Callable
 from pathlib import Path
 from types import TracebackType

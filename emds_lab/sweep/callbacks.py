@@ -1,4 +1,5 @@
-"""Hydra callback that shows sweep progress (registered in ``conf/config.yaml``).
+"""Hydra callback that shows sweep progress and makes Ctrl-C / SIGTERM stop the sweep
+cleanly (registered in ``conf/config.yaml``; see :mod:`emds_lab.sweep.interrupt`).
 
 ::
 
@@ -19,6 +20,7 @@ from typing import Any
 from hydra.experimental.callback import Callback
 from omegaconf import DictConfig, OmegaConf
 
+from .interrupt import install_sweep_handlers
 from .progress import start_monitor, stop_monitor
 
 log = logging.getLogger(__name__)
@@ -40,8 +42,9 @@ class SweepProgress(Callback):
     """Starts the sweep monitor when a multirun starts and stops it when it ends."""
 
     def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
-        log.info("to resume this sweep later (completed trials are skipped): %s",
-                 resume_command(config))
+        resume = resume_command(config)
+        log.info("to resume this sweep later (completed trials are skipped): %s", resume)
+        install_sweep_handlers(config.hydra.sweep.dir, resume)  # Ctrl-C / SIGTERM: clean stop
         start_monitor(config)
 
     def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:

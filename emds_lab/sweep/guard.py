@@ -18,6 +18,7 @@ from typing import Any, Callable
 
 from omegaconf import DictConfig
 
+from .interrupt import INTERRUPTED, closing, exit_if_terminated, is_worker, trial_guard
 from .trial import (
     COMPLETE_FILE,
     ERROR_FILE,
@@ -67,6 +68,10 @@ def run_trial(cfg: DictConfig, run_dir: Path, run: RunFunction, overrides: list[
     ------
     TrialFailed
         When ``run`` raised: the error is in ``run_dir/error.txt`` and ``.trial.json``.
+    KeyboardInterrupt
+        On Ctrl-C or SIGTERM (or when the sweep process died): ``run_task`` has closed
+        ``run.mcap`` and ``.trial.json`` says ``interrupted``. A worker process told to
+        terminate exits right after recording that.
     """
     cfg_hash, rerun = config_hash(cfg), rerun_requested(cfg)
     reason = incomplete_reason(run_dir, cfg_hash)
@@ -81,7 +86,16 @@ def run_trial(cfg: DictConfig, run_dir: Path, run: RunFunction, overrides: list[
     clear_stale(run_dir)
     start = time.perf_counter()
     try:
-        metrics = run(cfg, run_dir)
+        with trial_guard(worker=is_worker()):
+            try:
+                metrics = run(cfg, run_dir)
+            except KeyboardInterrupt:
+                closing()
+                write_status(run_dir, INTERRUPTED, overrides,
+                             wall_s=time.perf_counter() - start, error="interrupted")
+                log.warning("trial %s interrupted; %s marked %s", label, run_dir, INTERRUPTED)
+                exit_if_terminated()
+                raise
     except Exception as err:
         wall_s = time.perf_counter() - start
         message = f"{type(err).__name__}: {err}"
