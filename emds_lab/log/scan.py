@@ -61,7 +61,6 @@ _RECORD_TYPES: dict[int, type] = {
     Opcode.METADATA_INDEX: MetadataIndex, Opcode.SUMMARY_OFFSET: SummaryOffset,
     Opcode.DATA_END: DataEnd,
 }
-_IN_CHUNK = (Opcode.SCHEMA, Opcode.CHANNEL, Opcode.MESSAGE)
 # where a record could start: a known opcode and a length below 4 GiB
 _CANDIDATE = re.compile(rb"(?=[\x01-\x0f][\x00-\xff]{4}\x00\x00\x00\x00)")
 _SUMMARY_KINDS = (Schema, Channel, Statistics, ChunkIndex, AttachmentIndex, MetadataIndex,
@@ -128,7 +127,21 @@ def _parse_at(buf: bytes, pos: int) -> tuple[McapRecord, int]:
     return _parse_body(kind, buf[pos + 9:end], length), end
 
 
+def _message_index(body: bytes) -> MessageIndex:
+    """A MessageIndex body (u16 channel, u32 byte length, (u64, u64) pairs), parsed in C."""
+    if len(body) < 6:
+        raise BadRecord("MessageIndex record: shorter than its fixed fields")
+    channel_id, n_bytes = struct.unpack_from("<HI", body, 0)
+    if n_bytes % 16 or 6 + n_bytes != len(body):
+        raise BadRecord(f"MessageIndex record: {n_bytes} bytes of entries do not fill "
+                        f"its {len(body)} bytes")
+    return MessageIndex(channel_id=channel_id,
+                        records=list(struct.iter_unpack("<QQ", body[6:])))
+
+
 def _parse_body(kind: type, body: bytes, length: int) -> McapRecord:
+    if kind is MessageIndex:
+        return _message_index(body)
     stream = _StrictStream(io.BytesIO(body))
     try:
         record = kind.read(stream, length) if kind is Message else kind.read(stream)
@@ -178,12 +191,28 @@ def chunk_contents(chunk: Chunk) -> list[McapRecord]:
         if crc != chunk.uncompressed_crc:
             raise BadRecord(f"chunk CRC mismatch (recorded {chunk.uncompressed_crc:#010x}, "
                             f"data gives {crc:#010x})")
-    out, pos = [], 0
-    while pos < len(data):
-        record, pos = _parse_at(data, pos)
-        if not isinstance(record, (Schema, Channel, Message)):
-            raise BadRecord(f"chunk holds a {type(record).__name__} record")
-        out.append(record)
+    out: list[McapRecord] = []
+    pos, size = 0, len(data)
+    unpack = struct.unpack_from
+    while pos < size:  # the data passed its CRC: messages take a fast path
+        if pos + 9 > size:
+            raise BadRecord("chunk data ends inside a record header")
+        opcode = data[pos]
+        (length,) = unpack("<Q", data, pos + 1)
+        end = pos + 9 + length
+        if end > size:
+            raise BadRecord("a record runs past the end of its chunk")
+        if opcode == Opcode.MESSAGE:
+            if length < 22:
+                raise BadRecord("a message record is shorter than its fixed fields")
+            channel_id, sequence, log_time, publish_time = unpack("<HIQQ", data, pos + 9)
+            out.append(Message(channel_id=channel_id, sequence=sequence, log_time=log_time,
+                               publish_time=publish_time, data=data[pos + 31:end]))
+        elif opcode in (Opcode.SCHEMA, Opcode.CHANNEL):
+            out.append(_parse_body(_RECORD_TYPES[opcode], data[pos + 9:end], length))
+        else:
+            raise BadRecord(f"chunk holds a record of opcode 0x{opcode:02x}")
+        pos = end
     return out
 
 
