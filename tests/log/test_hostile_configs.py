@@ -154,3 +154,21 @@ def test_allow_any_target_says_what_it_will_run(fig1a_run, base_yaml, tmp_path, 
     assert main([str(log), "--check", "--allow-any-target"]) == 0
     err = capsys.readouterr().err
     assert "--allow-any-target" in err and "teacher: builtins.dict" in err
+
+
+def test_text_from_the_log_is_printed_escaped(tmp_path, capsys):
+    from mcap.writer import Writer
+
+    path = tmp_path / "ansi.mcap"
+    with path.open("wb") as fh:
+        writer = Writer(fh)
+        writer.start(profile="", library="hostile-test")
+        writer.add_metadata("\x1b]0;pwned\x07", {"k": "v"})
+        schema = writer.register_schema("emds_lab.Metrics", "jsonschema", b"{}")
+        channel = writer.register_channel("/metrics", "json", schema)
+        writer.add_message(channel, log_time=0, publish_time=0,
+                           data=json.dumps({"\x1b[2Jkey": "\x1b[31mvalue"}).encode())
+        writer.finish()
+    assert main([str(path)]) == 0
+    out = capsys.readouterr().out
+    assert "\x1b" not in out and "\\x1b[2Jkey" in out and "\\x1b]0;pwned" in out
