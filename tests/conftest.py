@@ -5,6 +5,8 @@ from pathlib import Path
 
 import pytest
 
+import emds_lab.experiments  # noqa: F401  (registers the experiments' config schemas)
+
 os.environ.setdefault("MPLBACKEND", "Agg")
 # Small matrices everywhere: BLAS threads only contend on a 2-core machine (10-20x slower).
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")

@@ -3,7 +3,7 @@
 # (scripted teacher headless; a PyBullet GUI slider with plant.world.gui=true). Writes
 # teacher_samples.npz (s, h), fig4_hs.png (GP h_s with samples and +-2 std) and Fig. 7.
 # Merge several runs into emds_lab/data/exp1_teacher_samples.npz with
-#   python -m emds_lab.tasks.teach_hs OUT.npz RUN_DIR...
+#   python -m emds_lab.experiments.exp1.teach_hs OUT.npz RUN_DIR...
 defaults:
   - /task/teach_hs_exp1_schema@task
   - override /od: exp1_linear

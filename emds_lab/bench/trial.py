@@ -17,7 +17,8 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, Callable
 
-from emds_lab.cli.main import CONF_DIR
+import emds_lab.experiments  # noqa: F401  (registers the experiments' config schemas)
+from emds_lab.paths import CONF_DIR
 
 
 class _Timer:
@@ -37,8 +38,8 @@ class _Timer:
 @contextmanager
 def _instrumented(timer: _Timer):
     """Time plant.step, estimator.update and the log writes of every trial built inside."""
+    from emds_lab.experiments.exp1.search_grasp import SearchGraspTask
     from emds_lab.log.writer import RunLogger
-    from emds_lab.tasks.search_grasp import SearchGraspTask
 
     build, write, scene = SearchGraspTask.build, RunLogger.write, SearchGraspTask.log_scene
 

@@ -13,12 +13,13 @@ from hydra.types import RunMode
 from omegaconf import DictConfig
 from threadpoolctl import threadpool_limits
 
+import emds_lab.experiments  # noqa: F401  (registers the experiments' config schemas)
+from emds_lab.paths import CONF_DIR
 from emds_lab.sweep import run_trial
 from emds_lab.sweep.progress import TrialProgress
 from emds_lab.tasks.runner import run_task
 from emds_lab.tasks.schemas import ConfigError
 
-CONF_DIR = Path(__file__).resolve().parents[2] / "conf"
 log = logging.getLogger("emds_lab.cli")
 
 

@@ -21,6 +21,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+import emds_lab.experiments  # noqa: F401  (registers the experiments' config schemas)
 from emds_lab.log import LogReadError, RunLog, read_run
 
 METRICS_TOPIC = "/metrics"

@@ -87,6 +87,18 @@ class Trajectory:
         )
 
 
+def first_time(t: np.ndarray, condition: np.ndarray) -> float | None:
+    """The first time at which ``condition`` holds, or None.
+
+    Parameters
+    ----------
+    t : array, shape (T,)
+    condition : array of bool, shape (T,)
+    """
+    idx = np.flatnonzero(condition)
+    return float(t[idx[0]]) if idx.size else None
+
+
 class StepHook(Protocol):
     def on_step(self, step: Step, parts: LoopParts) -> None: ...
 

@@ -16,13 +16,15 @@ from omegaconf import DictConfig, OmegaConf
 
 from emds_lab.log.reader import RunLog
 
+from .legacy_targets import upgrade_targets
 from .loop import Trajectory
 from .runner import STATE_TOPIC, run_task
 from .schemas import check_targets
 
 
 def config_from_log(run_log: RunLog) -> DictConfig:
-    """The resolved config stored in the log (YAML, parsed as data)."""
+    """The resolved config stored in the log (YAML, parsed as data), with the components
+    renamed since the log was written under their current names (:mod:`.legacy_targets`)."""
     record = run_log.metadata.get("config")
     if not record or "yaml" not in record:
         raise ValueError(
@@ -31,7 +33,7 @@ def config_from_log(run_log: RunLog) -> DictConfig:
     cfg = OmegaConf.create(record["yaml"])
     if not isinstance(cfg, DictConfig):
         raise ValueError(f"{run_log.path}: the stored config is not a mapping")
-    return cfg
+    return upgrade_targets(cfg)
 
 
 def trajectory_from_log(run_log: RunLog) -> Trajectory:

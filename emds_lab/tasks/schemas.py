@@ -365,7 +365,3 @@ def check_targets(cfg: DictConfig, allow_any_target: bool = False) -> None:
 
 
 register_all()
-from . import (
-    schemas_exp1,  # noqa: E402,F401
-    schemas_exp2,  # noqa: E402,F401
-)

@@ -7,7 +7,7 @@ from hypothesis import strategies as st
 
 from emds_lab.ds import EMDS, LinearDS
 from emds_lab.ds.approach import ApproachFromAboveMap
-from emds_lab.tasks.schemas_exp1 import approach_modulation
+from emds_lab.experiments.exp1.components import approach_modulation
 
 ATTRACTOR = np.array([0.6, 0.0, 0.77])
 

@@ -3,9 +3,9 @@
 import numpy as np
 
 from emds_lab.estimation import make_belief
+from emds_lab.experiments.exp1.teach_hs import ScriptedTeacher, TeacherConfig, particle_spread
 from emds_lab.tasks.components import gp_activation, load_samples
-from emds_lab.tasks.schemas_exp1 import data_path
-from emds_lab.tasks.teach_hs import ScriptedTeacher, TeacherConfig, particle_spread
+from emds_lab.tasks.schemas import data_path
 
 
 def _belief(sigma: float, rng) -> object:
@@ -47,7 +47,7 @@ def test_shipped_samples_and_fitted_hs_have_the_expected_shape():
 def test_teaching_run_records_settled_samples_and_fits_hs(tmp_path):
     from hydra import compose, initialize_config_dir
 
-    from emds_lab.cli.main import CONF_DIR
+    from emds_lab.paths import CONF_DIR
     from emds_lab.tasks.runner import run_task
 
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):

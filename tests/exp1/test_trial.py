@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 from hydra import compose, initialize_config_dir
 
-from emds_lab.cli.main import CONF_DIR
+from emds_lab.experiments.exp1.search_grasp import METRIC_KEYS
 from emds_lab.log import read_run
+from emds_lab.paths import CONF_DIR
 from emds_lab.tasks.runner import run_task
-from emds_lab.tasks.search_grasp import METRIC_KEYS
 
 TABLE = 0.6
 GRASP_Z = 0.17  # cylinder height 0.20 - grasp depth 0.03
@@ -95,7 +95,7 @@ def test_cli_trial_writes_mcap_and_metrics(cli, tmp_path):
 
 
 def test_foxglove_layout_shows_logged_topics_and_fields(cli, tmp_path):
-    from emds_lab.cli.main import CONF_DIR
+    from emds_lab.paths import CONF_DIR
 
     layout = json.loads((CONF_DIR / "foxglove" / "exp1_layout.json").read_text())
     panels = layout["configById"]

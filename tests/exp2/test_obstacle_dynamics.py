@@ -4,12 +4,12 @@ import numpy as np
 import pytest
 
 from emds_lab.ds import EMDS, LinearDS
-from emds_lab.learning import estimate_activation
-from emds_lab.tasks.components_exp2 import (
+from emds_lab.experiments.exp2.components import (
     deflected_od,
     lateral_modulation,
     over_obstacle_modulation,
 )
+from emds_lab.learning import estimate_activation
 
 START, TARGET = np.array([0.55, -0.3, 0.72]), np.array([0.55, 0.3, 0.72])
 REGION = {"center": [0.55, 0.0, 0.72], "radius": 0.22, "inner_radius": 0.1}

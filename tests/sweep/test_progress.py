@@ -69,7 +69,7 @@ def test_trial_bar_follows_plant_time_of_a_real_loop(monkeypatch):
     from hydra import compose, initialize_config_dir
     from hydra.utils import instantiate
 
-    from emds_lab.cli.main import CONF_DIR
+    from emds_lab.paths import CONF_DIR
     from emds_lab.tasks.loop import run_loop
 
     monkeypatch.delenv("CI", raising=False)

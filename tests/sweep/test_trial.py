@@ -6,7 +6,7 @@ import pytest
 from hydra import compose, initialize_config_dir
 from omegaconf import open_dict
 
-from emds_lab.cli.main import CONF_DIR
+from emds_lab.paths import CONF_DIR
 from emds_lab.sweep import TrialFailed, config_hash, is_complete, run_trial
 from emds_lab.sweep.trial import incomplete_reason
 from emds_lab.tasks.runner import run_task

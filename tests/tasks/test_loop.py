@@ -3,7 +3,7 @@
 import numpy as np
 from hydra import compose, initialize_config_dir
 
-from emds_lab.cli.main import CONF_DIR
+from emds_lab.paths import CONF_DIR
 from emds_lab.tasks.runner import run_task
 
 

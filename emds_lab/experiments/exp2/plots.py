@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .loop import Trajectory
+from emds_lab.tasks.loop import Trajectory
 
 
 def _collision_spans(ax, t: np.ndarray, flag: np.ndarray) -> None:

@@ -8,7 +8,7 @@ from typing import Any, Optional
 
 from omegaconf import MISSING
 
-from .schemas import register
+from emds_lab.tasks.schemas import register
 
 
 # --- s-sources ---------------------------------------------------------------------------
@@ -34,7 +34,7 @@ class ContactAngleSignalConf(ContactTimerSignalConf):
 # --- dynamics ----------------------------------------------------------------------------
 @dataclass
 class OverObstacleModulationConf:
-    _target_: str = "emds_lab.tasks.components_exp2.over_obstacle_modulation"
+    _target_: str = "emds_lab.experiments.exp2.components.over_obstacle_modulation"
     start: list[float] = MISSING
     target: list[float] = MISSING
     z_safe: float = MISSING
@@ -55,7 +55,7 @@ def _region() -> dict:
 
 @dataclass
 class DeflectedODConf:
-    _target_: str = "emds_lab.tasks.components_exp2.deflected_od"
+    _target_: str = "emds_lab.experiments.exp2.components.deflected_od"
     A: float = 1.0
     attractor: list[float] = MISSING
     alpha_deg: float = 35.0
@@ -65,7 +65,7 @@ class DeflectedODConf:
 
 @dataclass
 class LateralModulationConf:
-    _target_: str = "emds_lab.tasks.components_exp2.lateral_modulation"
+    _target_: str = "emds_lab.experiments.exp2.components.lateral_modulation"
     alpha_deg: float = 35.0
     region: Any = field(default_factory=_region)  # center (3,), radius, inner_radius (m)
 
@@ -82,7 +82,7 @@ class DetectorConf:
 
 @dataclass
 class ObstacleTaskConf:
-    _target_: str = "emds_lab.tasks.obstacles.AvoidOverTask"
+    _target_: str = "emds_lab.experiments.exp2.obstacles.AvoidOverTask"
     name: str = "avoid_over"
     duration: float = 30.0
     x0: list[float] = MISSING
@@ -100,7 +100,7 @@ class ObstacleTaskConf:
 
 @dataclass
 class NavigateAngleTaskConf(ObstacleTaskConf):
-    _target_: str = "emds_lab.tasks.obstacles.NavigateAngleTask"
+    _target_: str = "emds_lab.experiments.exp2.obstacles.NavigateAngleTask"
     name: str = "navigate_angle"
     fixed_h: float = 0.5
     signal_dim: int = 2
@@ -115,7 +115,7 @@ class TeacherConf:
 
 @dataclass
 class TeachAvoidOverTaskConf(ObstacleTaskConf):
-    _target_: str = "emds_lab.tasks.obstacles_teach.TeachAvoidOverTask"
+    _target_: str = "emds_lab.experiments.exp2.obstacles_teach.TeachAvoidOverTask"
     name: str = "teach_avoid_over"
     teacher: TeacherConf = field(default_factory=TeacherConf)
     sample_every: int = 5
@@ -127,7 +127,7 @@ class TeachAvoidOverTaskConf(ObstacleTaskConf):
 
 @dataclass
 class TeachNavigateAngleTaskConf(TeachAvoidOverTaskConf):
-    _target_: str = "emds_lab.tasks.obstacles_teach.TeachNavigateAngleTask"
+    _target_: str = "emds_lab.experiments.exp2.obstacles_teach.TeachNavigateAngleTask"
     name: str = "demo_navigate_angle"
     fixed_h: float = 0.5
     signal_dim: int = 2

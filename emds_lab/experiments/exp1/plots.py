@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .loop import Trajectory
+from emds_lab.tasks.loop import Trajectory, first_time
 
 
 def plot_fig7(traj: Trajectory, path: str | Path, title: str = "search_grasp") -> Path:
@@ -24,8 +24,6 @@ def plot_fig7(traj: Trajectory, path: str | Path, title: str = "search_grasp") -
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-
-    from .search_grasp import first_time
 
     path = Path(path)
     fig, axes = plt.subplots(3, 1, figsize=(6.5, 6.0), sharex=True)

@@ -28,9 +28,8 @@ from omegaconf import DictConfig
 
 from emds_lab.log import foxglove as fg
 from emds_lab.signals.contact import CollisionDetector
-
-from .loop import LoopParts, Step, Trajectory
-from .robot import RobotTask
+from emds_lab.tasks.loop import LoopParts, Step, Trajectory
+from emds_lab.tasks.robot import RobotTask
 
 __all__ = ["AvoidOverTask", "NavigateAngleTask", "ObstacleTask", "obstacle_metrics"]
 
@@ -216,7 +215,7 @@ class ObstacleTask(RobotTask):
         return obstacle_metrics(traj, self.target, self.reach_tolerance)
 
     def plots(self, traj: Trajectory, out_dir: Path, cfg: DictConfig | None = None) -> list[Path]:
-        from .plotting_exp2 import plot_time_series
+        from .plots import plot_time_series
 
         if not self.plot:
             return []
@@ -245,7 +244,7 @@ class NavigateAngleTask(ObstacleTask):
         )
 
     def plots(self, traj: Trajectory, out_dir: Path, cfg: DictConfig | None = None) -> list[Path]:
-        from .plotting_exp2 import plot_top_view
+        from .plots import plot_top_view
 
         if not self.plot:
             return []

@@ -26,10 +26,9 @@ from omegaconf import DictConfig
 from emds_lab.estimation import ParticleFilter, ParticleFilterConfig
 from emds_lab.log import foxglove as fg
 from emds_lab.sim.clone import CloneConfig, CloneWorld
-
-from .base import build_component
-from .loop import LoopParts, Step, Trajectory
-from .robot import RobotTask
+from emds_lab.tasks.base import build_component
+from emds_lab.tasks.loop import LoopParts, Step, Trajectory, first_time
+from emds_lab.tasks.robot import RobotTask
 
 log = logging.getLogger(__name__)
 
@@ -67,12 +66,6 @@ def particle_filter(plant: Any, rng: np.random.Generator, clone: dict | None = N
                              base_position=(*wcfg.robot_base, wcfg.table_height),
                              base_yaw=wcfg.robot_base_yaw, config=CloneConfig(**(clone or {})))
     return ParticleFilter(pf_config, clone_world, rng)
-
-
-def first_time(t: np.ndarray, condition: np.ndarray) -> float | None:
-    """The first time at which ``condition`` holds, or None."""
-    idx = np.flatnonzero(condition)
-    return float(t[idx[0]]) if idx.size else None
 
 
 def seek_mode(points: np.ndarray, weights: np.ndarray, start: np.ndarray, bandwidth: float,
@@ -299,7 +292,7 @@ class SearchGraspTask(RobotTask):
     def plots(self, traj: Trajectory, out_dir: Path, cfg: DictConfig | None = None) -> list[Path]:
         if not self.plot:
             return []
-        from .exp1_plots import plot_fig7
+        from .plots import plot_fig7
         return [plot_fig7(traj, Path(out_dir) / "fig7_s_h_altitude.png", self.name)]
 
 

@@ -33,9 +33,9 @@ from emds_lab.learning import (
     save_activation_samples,
 )
 from emds_lab.signals.contact import contact_angle
+from emds_lab.tasks.base import build_ds
+from emds_lab.tasks.loop import LoopParts, Step, Trajectory
 
-from .base import build_ds
-from .loop import LoopParts, Step, Trajectory
 from .obstacles import AvoidOverTask
 
 log = logging.getLogger(__name__)
@@ -280,7 +280,7 @@ class TeachNavigateAngleTask(TeachAvoidOverTask):
                          **options)
 
     def plots(self, traj: Trajectory, out_dir: Path, cfg: DictConfig | None = None) -> list[Path]:
-        from .plotting_exp2 import plot_top_view
+        from .plots import plot_top_view
 
         return super().plots(traj, out_dir, cfg) + [
             plot_top_view(traj, Path(out_dir) / f"{self.name}_top.png", self.x0, self.target,

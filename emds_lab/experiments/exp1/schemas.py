@@ -1,7 +1,7 @@
-"""Config schemas and builders of Experiment 1 (search and grasp by touch).
+"""Config schemas of Experiment 1 (search and grasp by touch).
 
 Registered in the ConfigStore (``<option>_schema``) and in :data:`~emds_lab.tasks.schemas.SCHEMAS`
-on import (``schemas.py`` imports this module).
+on import (``emds_lab.experiments.exp1`` imports this module).
 """
 
 from __future__ import annotations
@@ -9,27 +9,12 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any, Optional
 
-from emds_lab.ds import Modulation
-from emds_lab.ds.approach import ApproachFromAboveMap
-
-from .schemas import DATA_DIR, data_path, register
-
-
-def approach_modulation(clearance: float = 0.08, climb_band: float = 0.03,
-                        descent_radius: float = 0.01, descent_band: float = 0.02,
-                        radius: float = 0.4, inner_radius: float = 0.3,
-                        identity_radius: float = 0.005,
-                        relative_to_attractor: bool = True) -> Modulation:
-    """The grasp approach from above (:class:`~emds_lab.ds.approach.ApproachFromAboveMap`)."""
-    reshaping = ApproachFromAboveMap(clearance, climb_band, descent_radius, descent_band,
-                                     radius, inner_radius)
-    return Modulation(reshaping, identity_radius=identity_radius,
-                      relative_to_attractor=relative_to_attractor)
+from emds_lab.tasks.schemas import register
 
 
 @dataclass
 class ApproachModulationConf:
-    _target_: str = "emds_lab.tasks.schemas_exp1.approach_modulation"
+    _target_: str = "emds_lab.experiments.exp1.components.approach_modulation"
     clearance: float = 0.08
     climb_band: float = 0.03
     descent_radius: float = 0.01
@@ -56,7 +41,7 @@ class CloneConf:
 
 @dataclass
 class ParticleFilterConf:
-    _target_: str = "emds_lab.tasks.search_grasp.particle_filter"
+    _target_: str = "emds_lab.experiments.exp1.search_grasp.particle_filter"
     n_particles: int = 300
     nominal_xy: list[float] = field(default_factory=lambda: [0.6, 0.0])
     nominal_yaw: float = 0.0
@@ -79,7 +64,7 @@ class ParticleFilterConf:
 
 @dataclass
 class SearchGraspTaskConf:
-    _target_: str = "emds_lab.tasks.search_grasp.SearchGraspTask"
+    _target_: str = "emds_lab.experiments.exp1.search_grasp.SearchGraspTask"
     name: str = "search_grasp"
     duration: float = 30.0
     x0: Optional[list[float]] = None
@@ -107,7 +92,7 @@ class TeacherConf:
 
 @dataclass
 class TeachHsTaskConf(SearchGraspTaskConf):
-    _target_: str = "emds_lab.tasks.teach_hs.TeachHsTask"
+    _target_: str = "emds_lab.experiments.exp1.teach_hs.TeachHsTask"
     name: str = "teach_hs_exp1"
     teacher: TeacherConf = field(default_factory=TeacherConf)
     samples_file: str = "teacher_samples.npz"
@@ -124,4 +109,3 @@ for _group, _option, _schema in (
 ):
     register(_group, _option, _schema)
 
-__all__ = ["DATA_DIR", "data_path", "approach_modulation"]

@@ -24,9 +24,9 @@ from emds_lab.learning.activation_learning import (
     fit_activation_from_samples,
     save_activation_samples,
 )
+from emds_lab.tasks.loop import LoopParts, Step, Trajectory
 from emds_lab.types import Belief
 
-from .loop import LoopParts, Step, Trajectory
 from .search_grasp import SearchGraspTask
 
 log = logging.getLogger(__name__)
@@ -185,7 +185,7 @@ class TeachHsTask(SearchGraspTask):
     gp : dict
         Hyper-parameters of the fitted GP activation
         (:func:`~emds_lab.learning.activation_learning.fit_activation_from_samples`).
-    Others : see :class:`~emds_lab.tasks.search_grasp.SearchGraspTask`.
+    Others : see :class:`~emds_lab.experiments.exp1.search_grasp.SearchGraspTask`.
 
     Notes
     -----
@@ -294,7 +294,7 @@ def merge_samples(
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m emds_lab.tasks.teach_hs OUT.npz RUN_DIR... [--every N]``."""
+    """``python -m emds_lab.experiments.exp1.teach_hs OUT.npz RUN_DIR... [--every N]``."""
     import argparse
 
     parser = argparse.ArgumentParser(description=merge_samples.__doc__.splitlines()[0])
