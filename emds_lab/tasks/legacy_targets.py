@@ -3,7 +3,9 @@
 The paper's experiments moved from ``emds_lab.tasks`` to ``emds_lab.experiments``; a log
 written before the move still names e.g. ``emds_lab.tasks.search_grasp.SearchGraspTask``.
 :func:`upgrade_targets` renames exactly the entries of :data:`LEGACY_TARGETS` (nothing is
-matched by prefix), so such a log replays and passes the usual target check.
+matched by prefix), so such a log replays and passes the usual target check;
+:func:`with_old_names` goes the other way, for the sweep's resume check
+(:func:`emds_lab.sweep.trial.legacy_config_hash`).
 """
 
 from __future__ import annotations
@@ -37,6 +39,9 @@ LEGACY_TARGETS: dict[str, str] = {
 }
 
 
+_OLD_NAMES: dict[str, str] = {new: old for old, new in LEGACY_TARGETS.items()}
+
+
 def current_target(target: str) -> str:
     """The current name of ``target`` (itself if it was never renamed)."""
     return LEGACY_TARGETS.get(target, target)
@@ -59,3 +64,23 @@ def upgrade_targets(cfg: DictConfig) -> DictConfig:
 
     visit(cfg, "")
     return cfg
+
+
+def with_old_names(data: Any) -> tuple[Any, bool]:
+    """A copy of a plain (resolved) config container with every renamed ``_target_`` under
+    its old name, and whether any was renamed: what the config looked like before the move
+    (the sweep's resume check compares config hashes recorded then)."""
+    if isinstance(data, dict):
+        renamed = False
+        out = {}
+        for key, value in data.items():
+            if key == "_target_" and isinstance(value, str) and value in _OLD_NAMES:
+                out[key], renamed = _OLD_NAMES[value], True
+            else:
+                out[key], sub = with_old_names(value)
+                renamed = renamed or sub
+        return out, renamed
+    if isinstance(data, list):
+        items = [with_old_names(v) for v in data]
+        return [v for v, _ in items], any(r for _, r in items)
+    return data, False
