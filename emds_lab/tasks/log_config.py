@@ -10,10 +10,11 @@ it is evaluated except a short allow-list:
   ``${.x}``) and ``${emds_data:NAME}`` (a file shipped in ``emds_lab/data``) are resolved,
   here and not by OmegaConf, with at most :data:`MAX_RESOLVED_NODES` nodes produced. Every
   other resolver (``oc.env``, ``oc.decode``, ``oc.create``, custom ones) is refused.
-- Targets: after resolution, every ``_target_`` anywhere (mappings, lists) must name one of
-  the project's registered components (:data:`emds_lab.tasks.schemas.SCHEMAS`), unless the
-  caller allows any target; a string that mentions ``_target_`` is refused (nothing here
-  decodes strings into configs).
+- Targets: after resolution (and renaming the components that moved since the log was
+  written, :mod:`emds_lab.tasks.legacy_targets`), every ``_target_`` anywhere (mappings,
+  lists) must name one of the project's registered components
+  (:data:`emds_lab.tasks.schemas.SCHEMAS`), unless the caller allows any target; a
+  string that mentions ``_target_`` is refused (nothing here decodes strings into configs).
 
 The result is a :class:`DictConfig` built from plain values with no interpolation left.
 """
@@ -27,6 +28,7 @@ import yaml
 from omegaconf import DictConfig, OmegaConf
 from omegaconf._utils import get_yaml_loader
 
+from .legacy_targets import current_target
 from .schemas import SCHEMAS, ConfigError, data_path
 
 MAX_YAML_BYTES = 1 << 20
@@ -198,6 +200,21 @@ def _name(path: tuple[str, ...]) -> str:
     return "'" + ".".join(path) + "'" if path else "(top level)"
 
 
+def upgrade_plain(data: Any) -> Any:
+    """Rename, in place, every legacy ``_target_`` of plain data to its current name
+    (exact names only, :mod:`emds_lab.tasks.legacy_targets`); returns ``data``."""
+    if isinstance(data, dict):
+        target = data.get("_target_")
+        if isinstance(target, str):
+            data["_target_"] = current_target(target)
+        for item in data.values():
+            upgrade_plain(item)
+    elif isinstance(data, list):
+        for item in data:
+            upgrade_plain(item)
+    return data
+
+
 def targets_of(data: Any, path: tuple[str, ...] = ()) -> list[tuple[str, str]]:
     """Every ``(key, _target_)`` of resolved plain data; refuses strings naming ``_target_``
     and anything left that looks like an interpolation."""
@@ -240,7 +257,7 @@ def config_from_text(text: str, allow_any_target: bool = False
         resolved = _Resolver(plain).value(plain, ())
     except RecursionError:
         raise LogConfigError("the config's interpolations nest too deeply") from None
-    found = targets_of(resolved)
+    found = targets_of(upgrade_plain(resolved))
     foreign = [(key, target) for key, target in found if target not in SCHEMAS]
     if foreign and not allow_any_target:
         listed = ", ".join(f"{k}: {t}" for k, t in foreign)
