@@ -16,11 +16,14 @@ it is evaluated except a short allow-list:
   (:data:`emds_lab.tasks.schemas.SCHEMAS`), unless the caller allows any target; a
   string that mentions ``_target_`` is refused (nothing here decodes strings into configs).
 
-The result is a :class:`DictConfig` built from plain values with no interpolation left.
+The result is a :class:`DictConfig` built from plain values with no interpolation left;
+paths to another checkout's shipped data files are pointed at this checkout's
+(:func:`relocate_package_data`).
 """
 
 from __future__ import annotations
 
+import os
 import re
 from typing import Any
 
@@ -29,7 +32,7 @@ from omegaconf import DictConfig, OmegaConf
 from omegaconf._utils import get_yaml_loader
 
 from .legacy_targets import current_target
-from .schemas import SCHEMAS, ConfigError, data_path
+from .schemas import DATA_DIR, SCHEMAS, ConfigError, data_path
 
 MAX_YAML_BYTES = 1 << 20
 MAX_DEPTH = 32
@@ -215,6 +218,31 @@ def upgrade_plain(data: Any) -> Any:
     return data
 
 
+def relocate_package_data(data: Any) -> Any:
+    """Point, in place, paths into another checkout's ``emds_lab/data`` at this one's.
+
+    A logged config holds ``${emds_data:NAME}`` resolved on the machine that wrote it (an
+    absolute path there). A string that is such a path, does not exist here, and names a
+    file shipped here is replaced by the local file; nothing else is touched.
+    """
+    def fix(value: Any) -> Any:
+        if isinstance(value, str) and "/emds_lab/data/" in value and value.startswith("/"):
+            name = value.rsplit("/", 1)[-1]
+            local = DATA_DIR / name
+            if value.split("/")[-3:-1] == ["emds_lab", "data"] and local.is_file() \
+                    and not os.path.exists(value):
+                return str(local)
+        return relocate_package_data(value) if isinstance(value, (dict, list)) else value
+
+    if isinstance(data, dict):
+        for key, value in data.items():
+            data[key] = fix(value)
+    elif isinstance(data, list):
+        for i, value in enumerate(data):
+            data[i] = fix(value)
+    return data
+
+
 def targets_of(data: Any, path: tuple[str, ...] = ()) -> list[tuple[str, str]]:
     """Every ``(key, _target_)`` of resolved plain data; refuses strings naming ``_target_``
     and anything left that looks like an interpolation."""
@@ -257,7 +285,7 @@ def config_from_text(text: str, allow_any_target: bool = False
         resolved = _Resolver(plain).value(plain, ())
     except RecursionError:
         raise LogConfigError("the config's interpolations nest too deeply") from None
-    found = targets_of(upgrade_plain(resolved))
+    found = targets_of(upgrade_plain(relocate_package_data(resolved)))
     foreign = [(key, target) for key, target in found if target not in SCHEMAS]
     if foreign and not allow_any_target:
         listed = ", ".join(f"{k}: {t}" for k, t in foreign)
