@@ -269,6 +269,15 @@ def scan(buf: bytes) -> Scan:
                 pos = end
                 continue
             out.chunk_records.extend((pos, r) for r in inner)
+        recorded = struct.unpack_from("<I", buf, end - 4)[0] \
+            if isinstance(record, Attachment) else 0  # mcap's Attachment drops its CRC
+        if recorded:
+            crc = zlib.crc32(buf[pos + 9:end - 4])  # every field before the CRC
+            if crc != recorded:
+                out.lose(pos, end, f"attachment {record.name!r}: CRC mismatch (recorded "
+                                   f"{recorded:#010x}, bytes give {crc:#010x})", "crc")
+                pos = end
+                continue
         if isinstance(record, DataEnd):
             data_end = (pos, record)
             summary_start = end

@@ -169,3 +169,26 @@ def test_damage_is_reported_by_summary_json_and_check(ref, tmp_path, cli):
     result = json.loads(check.stdout)
     assert result["check"]["ok"] is False and result["check"]["damaged"] is True
     assert result["problems"] and result["check"]["lost_messages"] > 0
+
+
+def test_an_attachment_crc_mismatch_is_reported(tmp_path):
+    from mcap.writer import Writer
+
+    path = tmp_path / "attached.mcap"
+    with path.open("wb") as fh:
+        writer = Writer(fh)
+        writer.start(profile="", library="hostile-test")
+        writer.add_attachment(create_time=1, log_time=2, name="notes.txt",
+                              media_type="text/plain", data=b"hello attachment")
+        schema = writer.register_schema("emds_lab.Metrics", "jsonschema", b"{}")
+        channel = writer.register_channel("/metrics", "json", schema)
+        writer.add_message(channel, log_time=0, publish_time=0, data=b'{"ok": true}')
+        writer.finish()
+    data = bytearray(path.read_bytes())
+    assert not read_run(path).damaged
+    data[data.index(b"hello attachment")] ^= 0x20
+    path.write_bytes(bytes(data))
+    run_log = read_run(path)
+    crc = [p for p in run_log.problems if p["kind"] == "crc"]
+    assert crc and "attachment 'notes.txt'" in crc[0]["what"]
+    assert run_log.n_messages == 1
