@@ -176,7 +176,7 @@ def _print_check(result: dict) -> None:
               f"{values}")
     for key in ("rows_logged", "rows_rerun", "rows_compared", "max_abs_diff",
                 "metrics_compared", "metrics_max_abs_diff", "salvaged", "damaged",
-                "lost_messages", "excluded_wall_clock"):
+                "lost_messages", "excluded_wall_clock", "excluded_outputs"):
         if key in result:
             print(f"  {key}  {_format_value(result[key])}")
 

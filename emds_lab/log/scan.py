@@ -259,10 +259,10 @@ def scan(buf: bytes) -> Scan:
             continue
         if isinstance(record, Chunk):
             try:
-                total += record.uncompressed_size
-                if total > MAX_TOTAL_BYTES:
+                if total + record.uncompressed_size > MAX_TOTAL_BYTES:
                     raise BadRecord(f"more than {MAX_TOTAL_BYTES} bytes of chunk data")
                 inner = chunk_contents(record)
+                total += record.uncompressed_size  # checked: it decompressed to that
             except BadRecord as exc:
                 kind = "crc" if "CRC" in str(exc) else "lost"
                 out.lose(pos, end, f"chunk: {exc}", kind)

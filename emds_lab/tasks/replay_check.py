@@ -3,8 +3,9 @@
 The rerun matches when it has as many ``/loop/state`` rows as the log, every logged field
 of every row is within the tolerance (``|logged - rerun| <= tol * max(1, |rerun|)``, NaN
 equal to NaN), the ``/metrics`` message is equal (numbers within the same tolerance) and
-the log itself is intact. Wall-clock timings (:func:`is_wall_clock`) cannot repeat and are
-left out, and the result says so.
+the log itself is intact. Wall-clock timings (:func:`is_wall_clock`) cannot repeat, and
+the names of files the run wrote (:data:`OUTPUT_METRICS`; the rerun writes none) are not
+compared; the result says so.
 """
 
 from __future__ import annotations
@@ -23,6 +24,8 @@ from .loop import Trajectory
 #: Default tolerance of --check (a rerun on the same machine is bit-identical).
 DEFAULT_TOLERANCE = 1e-9
 STATE_FIELDS = ("t", "x", "xdot", "xdot_des", "s", "h", "attractor")
+#: Metrics that name a file the run wrote (a rerun without a run directory writes none).
+OUTPUT_METRICS = ("artifact",)
 
 
 def is_wall_clock(key: str) -> bool:
@@ -114,7 +117,8 @@ def compare_metrics(logged: dict[str, Any] | None, rerun: dict[str, Any],
         return {"ok": False, "metrics_compared": 0, "metrics_max_abs_diff": float("nan"),
                 "first_difference": _difference(topic, "", None, None, None,
                                                 "the log has no metrics message")}
-    keys = sorted(k for k in set(logged) | set(rerun) if not is_wall_clock(k))
+    keys = sorted(k for k in set(logged) | set(rerun)
+                  if not is_wall_clock(k) and k not in OUTPUT_METRICS)
     max_diff, first = 0.0, None
     for key in keys:
         a, b = logged.get(key, "<missing>"), rerun.get(key, "<missing>")
@@ -140,6 +144,8 @@ def verdict(run_log: RunLog, state: dict[str, Any] | None, metrics: dict[str, An
     out: dict[str, Any] = dict(state or {})
     first = (state or {}).get("first_difference") or metrics["first_difference"]
     out.update({k: v for k, v in metrics.items() if k != "first_difference"})
+    if state is None:  # a task without a loop: the metrics are all there is to compare
+        out["max_abs_diff"] = metrics["metrics_max_abs_diff"]
     if first is None and run_log.damaged:
         first = _difference("", "", None, None, None,
                             f"the log is damaged ({run_log.salvage_note})")
@@ -152,4 +158,5 @@ def verdict(run_log: RunLog, state: dict[str, Any] | None, metrics: dict[str, An
     out["tolerance"] = tol
     out["tolerance_rule"] = TOLERANCE_RULE
     out["excluded_wall_clock"] = "fields and metrics named *time_s, *update_s"
+    out["excluded_outputs"] = list(OUTPUT_METRICS)
     return out

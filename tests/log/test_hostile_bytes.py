@@ -94,12 +94,17 @@ def test_the_reference_is_intact(ref):
             "statistics", "footer", "data_end", "summary_offset"} <= kinds
 
 
-@pytest.mark.parametrize("where", ["opcode", "length", "body_start", "body_middle", "last"])
+@pytest.mark.parametrize("where", ["opcode", "length", "body_start", "body_middle", "last",
+                                   "chunk_size"])
 def test_a_flip_in_every_record(ref, where, tmp_path):
-    """One flipped byte in every top-level record, at several places in it."""
-    for start, end, _ in ref.records:
+    """One flipped byte in every top-level record, at several places in it (chunk_size: a
+    chunk claiming terabytes of data, which must not make the later chunks unreadable)."""
+    for start, end, opcode in ref.records:
+        if where == "chunk_size" and opcode != 0x06:
+            continue
         pos = {"opcode": start, "length": start + 1, "body_start": start + 9,
-               "body_middle": (start + 9 + end) // 2, "last": end - 1}[where]
+               "body_middle": (start + 9 + end) // 2, "last": end - 1,
+               "chunk_size": start + 9 + 16 + 5}[where]
         if pos < end:
             _check_flip(ref, pos, 0xFF, tmp_path)
 
