@@ -14,6 +14,11 @@ killed without :meth:`RunLogger.close` therefore loses about the last
 ``flush_interval_s`` seconds of messages; :func:`emds_lab.log.read_run`
 salvages the rest.
 
+Interrupts: a Ctrl-C or SIGTERM that arrives while the main thread is inside mcap's
+Writer would leave a chunk and its message index disagreeing. The handlers of
+:mod:`emds_lab.sweep.interrupt` ask :func:`hold_interrupt` first; a held interrupt is
+raised as ``KeyboardInterrupt`` as soon as the record is written.
+
 Integrity: mcap's Writer records each chunk's CRC and the summary CRC but leaves the
 data section CRC (``DataEnd``) at 0; :meth:`RunLogger.close` fills it in, so a changed
 header or metadata record (the config) is detected by the reader too.
@@ -43,6 +48,46 @@ _log = logging.getLogger(__name__)
 
 LIBRARY = f"emds_lab/{__version__}"
 LOG_TOPIC = "/log"
+
+
+class _Held:
+    busy = 0  # main-thread calls into the mcap Writer under way
+    signum: int | None = None
+
+
+def hold_interrupt(signum: int) -> bool:
+    """For a signal handler: True (and the interrupt is held) if the main thread is inside
+    the mcap Writer; it is raised as KeyboardInterrupt when the record is complete."""
+    if _Held.busy and threading.current_thread() is threading.main_thread():
+        _Held.signum = signum
+        return True
+    return False
+
+
+_MAIN = threading.main_thread().ident
+
+
+def _release_held() -> None:
+    if _Held.signum is not None and not _Held.busy:
+        signum, _Held.signum = _Held.signum, None
+        raise KeyboardInterrupt(f"signal {signum}, held until the log record was written")
+
+
+class _WriterSection:
+    """Counts a main-thread call into the Writer; raises a held interrupt at its end."""
+
+    __slots__ = ("main",)
+
+    def __enter__(self) -> None:
+        self.main = threading.get_ident() == _MAIN
+        if self.main:
+            _Held.busy += 1
+
+    def __exit__(self, *exc: object) -> None:
+        if self.main:
+            _Held.busy -= 1
+            if exc[0] is None:
+                _release_held()
 
 
 def seconds_to_ns(t: float) -> int:
@@ -107,7 +152,7 @@ class RunLogger:
         self._pending = 0  # messages in the open chunk
         self._closed = False
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._file = self.path.open("w+b")
+        self._file = self.path.open("wb")
         self._writer = Writer(self._file, chunk_size=self.chunk_size,
                               compression=kinds[compression])
         self._writer.start(profile="", library=LIBRARY)
@@ -146,19 +191,28 @@ class RunLogger:
         """
         log_time = seconds_to_ns(t)
         data = encode_message(message)
+        main = threading.get_ident() == _MAIN
         with self._lock:
             if self._closed:
                 raise ValueError(f"RunLogger for {self.path} is closed; cannot write {topic!r}")
-            channel_id = self._channel(topic, schema_name)
-            seq = self._sequence[channel_id]
-            self._sequence[channel_id] = seq + 1
-            self._writer.add_message(channel_id, log_time=log_time, data=data,
-                                     publish_time=log_time, sequence=seq)
-            self.n_messages += 1
-            self._pending += 1
-            self.last_t = max(self.last_t, float(t))
-            if time.monotonic() - self._last_flush >= self.flush_interval_s:
-                self._flush_locked()
+            if main:
+                _Held.busy += 1
+            try:
+                channel_id = self._channel(topic, schema_name)
+                seq = self._sequence[channel_id]
+                self._sequence[channel_id] = seq + 1
+                self._writer.add_message(channel_id, log_time=log_time, data=data,
+                                         publish_time=log_time, sequence=seq)
+                self.n_messages += 1
+                self._pending += 1
+                self.last_t = max(self.last_t, float(t))
+                if time.monotonic() - self._last_flush >= self.flush_interval_s:
+                    self._flush_locked()
+            finally:
+                if main:
+                    _Held.busy -= 1
+        if main and _Held.signum is not None:
+            _release_held()
 
     def _channel(self, topic: str, schema_name: str) -> int:
         known = self._channels.get(topic)
@@ -191,7 +245,7 @@ class RunLogger:
             if not isinstance(key, str) or not isinstance(value, str):
                 raise TypeError(f"metadata {name!r} must map str to str; entry {key!r} has a "
                                 f"{type(value).__name__} value (convert it with str() or json)")
-        with self._lock:
+        with self._lock, _WriterSection():
             if self._closed:
                 raise ValueError(f"RunLogger for {self.path} is closed; cannot add {name!r}")
             self._writer.add_metadata(name, dict(data))
@@ -200,7 +254,7 @@ class RunLogger:
     # -- flushing and closing --------------------------------------------------
     def flush(self) -> None:
         """Close the open chunk and flush the file now."""
-        with self._lock:
+        with self._lock, _WriterSection():
             if not self._closed:
                 self._flush_locked()
 
@@ -221,15 +275,16 @@ class RunLogger:
 
     def close(self) -> None:
         """Write the summary and footer and close the file (idempotent)."""
-        with self._lock:
+        with self._lock, _WriterSection():
             if self._closed:
                 return
             self._closed = True
             try:
                 self._writer.finish()
-                write_data_section_crc(self._file)
             finally:
                 self._file.close()
+            with self.path.open("r+b") as fh:
+                write_data_section_crc(fh)
         self._stop.set()
         if self._thread is not None and self._thread is not threading.current_thread():
             self._thread.join()

@@ -30,6 +30,8 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
+from emds_lab.log.writer import hold_interrupt
+
 from .trial import COMPLETE_FILE, STATUS_FILE, read_status, write_status
 
 log = logging.getLogger(__name__)
@@ -47,6 +49,11 @@ class _TrialSignals:
 
 
 def _raise_interrupt(signum: int, frame: Any) -> None:
+    if hold_interrupt(signum):  # inside the MCAP writer: raised when the record is done
+        _TrialSignals.closing = True
+        if signum != signal.SIGINT:
+            _TrialSignals.signum = signum
+        return
     if _TrialSignals.closing:
         _TrialSignals.signum = _TrialSignals.signum or signum
         return
@@ -188,6 +195,8 @@ def _on_sweep_signal(signum: int, frame: Any) -> None:
     deadline = time.monotonic() + WORKER_GRACE_S
     while time.monotonic() < deadline and any(_alive(p) for p in workers):
         time.sleep(0.05)
+    if hold_interrupt(signum):  # a trial in this process is inside the MCAP writer
+        return
     raise KeyboardInterrupt(name)
 
 
