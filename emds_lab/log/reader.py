@@ -199,10 +199,11 @@ class _Collector:
     def collect(self) -> None:
         scan_result = self.scan
         has_chunks = any(isinstance(r, Chunk) for _, r in scan_result.records)
-        by_chunk: dict[int, list[Message]] = {}
+        by_chunk: dict[int, list[tuple[Message, int]]] = {}
         for offset, record in scan_result.chunk_records:
             if isinstance(record, Message):
-                by_chunk.setdefault(offset, []).append(record)
+                chunk = by_chunk.setdefault(offset, [])
+                chunk.append((record, scan_result.message_offsets[offset][len(chunk)]))
                 self.messages.append(record)
             else:
                 self._add_definition(record)
@@ -242,9 +243,10 @@ class _Collector:
                 "inconsistent", None, None, f"channel {record.id} is defined twice: "
                 f"{known[0]!r} and {record.topic!r}; the first definition is used"))
 
-    def _check_message_index(self, offset: int, index: MessageIndex, chunk: list[Message]) -> None:
-        logged = [m.log_time for m in chunk if m.channel_id == index.channel_id]
-        if [t for t, _ in index.records] != logged:
+    def _check_message_index(self, offset: int, index: MessageIndex,
+                             chunk: list[tuple[Message, int]]) -> None:
+        logged = [(m.log_time, at) for m, at in chunk if m.channel_id == index.channel_id]
+        if [tuple(entry) for entry in index.records] != logged:
             self.scan.problems.append(Problem(
                 "inconsistent", offset, None, f"message index of channel {index.channel_id} "
                 "disagrees with its chunk (the chunk's messages are used)"))

@@ -101,6 +101,8 @@ class Scan:
     size: int
     records: list[tuple[int, McapRecord]] = field(default_factory=list)  # top level, parsed
     chunk_records: list[tuple[int, McapRecord]] = field(default_factory=list)  # (chunk offset, r)
+    #: chunk offset -> offset of each of its messages in its uncompressed data
+    message_offsets: dict[int, list[int]] = field(default_factory=dict)
     problems: list[Problem] = field(default_factory=list)
     footer: Footer | None = None
     closed: bool = False  # footer and closing magic present
@@ -185,6 +187,11 @@ def _decompress(chunk: Chunk) -> bytes:
 
 def chunk_contents(chunk: Chunk) -> list[McapRecord]:
     """The schema, channel and message records of a chunk whose CRC checks (else BadRecord)."""
+    return _chunk_contents(chunk)[0]
+
+
+def _chunk_contents(chunk: Chunk) -> tuple[list[McapRecord], list[int]]:
+    """:func:`chunk_contents` and the offset of each message in the uncompressed data."""
     data = _decompress(chunk)
     if chunk.uncompressed_crc != 0:
         crc = zlib.crc32(data)
@@ -192,6 +199,7 @@ def chunk_contents(chunk: Chunk) -> list[McapRecord]:
             raise BadRecord(f"chunk CRC mismatch (recorded {chunk.uncompressed_crc:#010x}, "
                             f"data gives {crc:#010x})")
     out: list[McapRecord] = []
+    offsets: list[int] = []
     pos, size = 0, len(data)
     unpack = struct.unpack_from
     while pos < size:  # the data passed its CRC: messages take a fast path
@@ -208,12 +216,13 @@ def chunk_contents(chunk: Chunk) -> list[McapRecord]:
             channel_id, sequence, log_time, publish_time = unpack("<HIQQ", data, pos + 9)
             out.append(Message(channel_id=channel_id, sequence=sequence, log_time=log_time,
                                publish_time=publish_time, data=data[pos + 31:end]))
+            offsets.append(pos)
         elif opcode in (Opcode.SCHEMA, Opcode.CHANNEL):
             out.append(_parse_body(_RECORD_TYPES[opcode], data[pos + 9:end], length))
         else:
             raise BadRecord(f"chunk holds a record of opcode 0x{opcode:02x}")
         pos = end
-    return out
+    return out, offsets
 
 
 def _valid_at(buf: bytes, pos: int) -> bool:
@@ -261,7 +270,7 @@ def scan(buf: bytes) -> Scan:
             try:
                 if total + record.uncompressed_size > MAX_TOTAL_BYTES:
                     raise BadRecord(f"more than {MAX_TOTAL_BYTES} bytes of chunk data")
-                inner = chunk_contents(record)
+                inner, offsets = _chunk_contents(record)
                 total += record.uncompressed_size  # checked: it decompressed to that
             except BadRecord as exc:
                 kind = "crc" if "CRC" in str(exc) else "lost"
@@ -269,6 +278,14 @@ def scan(buf: bytes) -> Scan:
                 pos = end
                 continue
             out.chunk_records.extend((pos, r) for r in inner)
+            out.message_offsets[pos] = offsets
+            times = [r.log_time for r in inner if isinstance(r, Message)]
+            span = (min(times), max(times)) if times else (0, 0)
+            if span != (record.message_start_time, record.message_end_time):
+                out.problems.append(Problem(
+                    "inconsistent", pos, end, f"chunk header says its messages span "
+                    f"{record.message_start_time}..{record.message_end_time} ns, they span "
+                    f"{span[0]}..{span[1]} ns (the messages are used)"))
         recorded = struct.unpack_from("<I", buf, end - 4)[0] \
             if isinstance(record, Attachment) else 0  # mcap's Attachment drops its CRC
         if recorded:
