@@ -1,4 +1,10 @@
-"""Cost of the EMDS model itself: one ``velocity(x, s)`` call and a batch of 10^5 points."""
+"""Cost of the EMDS model itself: one ``velocity(x, s)`` call and a batch of 10^5 points.
+
+Each figure is measured for the fast path (``velocity``, ``velocity_at_h``: M applied to
+f(x) without building it, float arithmetic for one point) and, in the same process, for
+the general path it replaced (``velocity_general``, ``velocity_at_h_general``: build M,
+then multiply); ``*_speedup`` is general time / fast time.
+"""
 
 from __future__ import annotations
 
@@ -39,13 +45,19 @@ def run(quick: bool = False) -> dict:
         ds = _model(dim)
         x = rng.normal(size=dim)
         X = rng.normal(size=(batch, dim))
-        single = _time_per_call(lambda: ds.velocity(x, 0.3), repeat)
-        single_h = _time_per_call(lambda: ds.velocity_at_h(x, 0.3), repeat)
-        many = _time_per_call(lambda: ds.velocity(X, 0.3), 5)
-        out[f"d{dim}"] = {
-            "velocity_single_us": single * 1e6,
-            "velocity_at_h_single_us": single_h * 1e6,
-            "velocity_batch_s": many,
-            "batch_points_per_s": batch / many,
-        }
+        fig: dict = {}
+        for label, velocity, velocity_at_h in (
+            ("", ds.velocity, ds.velocity_at_h),
+            ("general_", ds.velocity_general, ds.velocity_at_h_general),
+        ):
+            fig[f"{label}velocity_single_us"] = _time_per_call(
+                lambda: velocity(x, 0.3), repeat) * 1e6
+            fig[f"{label}velocity_at_h_single_us"] = _time_per_call(
+                lambda: velocity_at_h(x, 0.3), repeat) * 1e6
+            many = _time_per_call(lambda: velocity(X, 0.3), 5)
+            fig[f"{label}velocity_batch_s"] = many
+            fig[f"{label}batch_points_per_s"] = batch / many
+        for key in ("velocity_single_us", "velocity_at_h_single_us", "velocity_batch_s"):
+            fig[f"{key}_speedup"] = fig[f"general_{key}"] / fig[key]
+        out[f"d{dim}"] = fig
     return out

@@ -35,7 +35,7 @@ def _signal_batch(s: np.ndarray | float, input_dim: int) -> tuple[np.ndarray, bo
 
 
 def _finish(h: np.ndarray, single: bool) -> np.ndarray | float:
-    h = np.clip(h, 0.0, 1.0)
+    h = np.minimum(np.maximum(h, 0.0), 1.0)  # np.clip, at a third of its call cost
     return float(h[0]) if single else h
 
 
@@ -74,6 +74,10 @@ class SmoothStepActivation:
         self.index, self.input_dim = int(index), int(input_dim)
 
     def __call__(self, s: np.ndarray | float) -> np.ndarray | float:
+        if isinstance(s, float) and self.input_dim == 1:  # one value: the same in floats
+            t = min(max((s - self.s0) / (self.s1 - self.s0), 0.0), 1.0)
+            h = self.h0 + (self.h1 - self.h0) * (t * t * (3.0 - 2.0 * t))
+            return min(max(h, 0.0), 1.0)
         S, single = _signal_batch(s, self.input_dim)
         t = smoothstep((S[:, self.index] - self.s0) / (self.s1 - self.s0))
         return _finish(self.h0 + (self.h1 - self.h0) * t, single)

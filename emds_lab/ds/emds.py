@@ -58,7 +58,7 @@ class EMDS:
     def matrix(self, x: np.ndarray, s: np.ndarray | float) -> np.ndarray:
         """M(x, s), shape (d, d) or (n, d, d)."""
         X, single = as_points(x, self.dim)
-        H = self._activation_batch(s, X.shape[0])
+        H = as_activation(self._activation_batch(s, X.shape[0]), X.shape[0])
         M = self.modulation.matrix_checked(X, H, self.od.attractor)
         return M[0] if single else M
 
@@ -79,14 +79,36 @@ class EMDS:
         return V[0] if single else V
 
     def velocity_at_h(self, x: np.ndarray, h: np.ndarray | float) -> np.ndarray:
-        """xdot = M(x, h) f(x) with the activation h (float or (n,)) given directly."""
+        """xdot = M(x, h) f(x) with the activation h (float or (n,)) given directly.
+
+        M is applied to f(x) without being built (:meth:`Modulation.apply`); the result
+        equals :meth:`velocity_at_h_general` up to rounding (tests/ds/test_fast_path.py).
+        """
+        X, single = as_points(x, self.dim)
+        V = self.modulation.apply(X, as_activation(h, X.shape[0]), self.od.attractor, self.od(X))
+        return V[0] if single else V
+
+    def velocity_general(self, x: np.ndarray, s: np.ndarray | float) -> np.ndarray:
+        """:meth:`velocity` by the general path: build M(x, s), then multiply (the
+        reference the fast path is tested and benchmarked against)."""
+        X, single = as_points(x, self.dim)
+        V = self.velocity_at_h_general(X, self._activation_batch_general(s, X.shape[0]))
+        return V[0] if single else V
+
+    def velocity_at_h_general(self, x: np.ndarray, h: np.ndarray | float) -> np.ndarray:
+        """:meth:`velocity_at_h` by the general path: ``einsum(M(x, h), f(x))``."""
         X, single = as_points(x, self.dim)
         F = self.od(X)
         M = self.modulation.matrix_checked(X, as_activation(h, X.shape[0]), self.od.attractor)
         V = np.einsum("nij,nj->ni", M, F)
         return V[0] if single else V
 
-    def _activation_batch(self, s: np.ndarray | float, n: int) -> np.ndarray:
+    def _activation_batch(self, s: np.ndarray | float, n: int) -> np.ndarray | float:
+        if isinstance(s, (float, int)) or (isinstance(s, np.ndarray) and s.ndim == 0):
+            return float(self.activation(float(s)))  # one value shared by all n points
+        return self._activation_batch_general(s, n)
+
+    def _activation_batch_general(self, s: np.ndarray | float, n: int) -> np.ndarray:
         S = as_signal(s, n)
         if S.shape[0] > 1 and np.all(S == S[0]):
             return np.full(n, float(self.activation(S[0])))

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 
@@ -51,12 +53,21 @@ class BumpLocality:
         -------
         l : array, shape (n,)
         """
-        r = np.sqrt(np.sum((np.asarray(X, dtype=float) - self.center) ** 2, axis=1))
-        q2 = (np.maximum(r - self.inner_radius, 0.0) / (self.radius - self.inner_radius)) ** 2
-        inside = q2 < 1.0
-        out = np.zeros(r.shape)
-        out[inside] = np.exp(1.0 - 1.0 / (1.0 - q2[inside]))
-        return out
+        D = np.asarray(X, dtype=float) - self.center
+        if D.shape[0] == 1:  # one point: the same formula in floats (numpy costs ~0.4 us an op)
+            return np.array([self._one(math.sqrt(sum(v * v for v in D[0].tolist())))])
+        r = np.sqrt(np.einsum("ij,ij->i", D, D))
+        q = np.maximum(r - self.inner_radius, 0.0) / (self.radius - self.inner_radius)
+        gap = 1.0 - q * q
+        inside = gap > 0.0
+        # outside the ball: exp(1 - 1/1) * 0 = 0, with no division by zero or overflow
+        return np.exp(1.0 - 1.0 / np.where(inside, gap, 1.0)) * inside
+
+
+    def _one(self, r: float) -> float:
+        q = max(r - self.inner_radius, 0.0) / (self.radius - self.inner_radius)
+        gap = 1.0 - q * q
+        return math.exp(1.0 - 1.0 / gap) if gap > 0.0 else 0.0
 
 
 class GaussianLocality:
@@ -75,5 +86,5 @@ class GaussianLocality:
 
 def smoothstep(t: np.ndarray) -> np.ndarray:
     """C1 ramp: 0 for t <= 0, ``3t^2 - 2t^3`` on [0, 1], 1 for t >= 1."""
-    t = np.clip(t, 0.0, 1.0)
+    t = np.minimum(np.maximum(t, 0.0), 1.0)  # np.clip, at a third of its call cost
     return t * t * (3.0 - 2.0 * t)

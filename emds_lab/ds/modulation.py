@@ -7,7 +7,7 @@ import numpy as np
 from ._arrays import as_activation, as_points
 from .locality import smoothstep
 from .maps import ReshapingMap
-from .rotations import rodrigues, rotation_matrix_2d
+from .rotations import rodrigues, rotate_2d, rotate_rodrigues, rotation_matrix_2d
 
 
 class Modulation:
@@ -70,7 +70,7 @@ class Modulation:
         h = self.effective_activation(X, h, attractor)
         evaluate = getattr(self.map, "evaluate", None)
         rot, kappa = evaluate(Xm) if evaluate else (self.map.rotation(Xm), self.map.speed(Xm))
-        kappa = np.clip(kappa, self.kappa_min, self.kappa_max)
+        kappa = np.minimum(np.maximum(kappa, self.kappa_min), self.kappa_max)  # np.clip
         rot = h * rot if rot.ndim == 1 else h[:, None] * rot
         return 1.0 + h * kappa, rot
 
@@ -106,3 +106,21 @@ class Modulation:
         else:
             R = np.broadcast_to(np.eye(self.dim), (X.shape[0], self.dim, self.dim))
         return speed[:, None, None] * R
+
+    def apply(
+        self, X: np.ndarray, H: np.ndarray, attractor: np.ndarray | None, F: np.ndarray
+    ) -> np.ndarray:
+        """``M(x, h) f`` for each row, without building M (the EMDS velocity's fast path).
+
+        Same parameters as :meth:`matrix_checked`, plus F (n, d), the vectors to modulate.
+        Equal to ``einsum("nij,nj->ni", matrix_checked(X, H, attractor), F)`` up to rounding.
+        """
+        speed, rot = self.parameters(X, H, attractor)
+        if self.dim == 2:
+            V = rotate_2d(rot, F)
+        elif self.dim == 3:
+            V = rotate_rodrigues(rot, F)
+        else:
+            V = F.copy()
+        V *= speed[:, None]
+        return V
