@@ -13,6 +13,7 @@ defaults:
   - condition: null   # emds | lmds | ... (conf/condition/, @package _global_)
   - experiment: null  # study presets (conf/experiment/, @package _global_)
   - override hydra/launcher: local  # -m runs trials in parallel (joblib, all cores)
+  - override hydra/sweeper: emds  # the basic sweep without composing every job up front
   - _self_
 
 seed: 0

@@ -1,4 +1,10 @@
-"""``emds-lab``: the Hydra app that runs one task (or a sweep with ``-m``)."""
+"""``emds-lab``: the Hydra app that runs one task (or a sweep with ``-m``).
+
+Start-up is kept short (``--help`` and config errors answer in well under a second): the
+runner, the tasks and what they import (pybullet, scipy, scikit-learn, matplotlib, the
+Foxglove SDK) are imported when a task runs, not when the module loads; only the config
+schemas are imported up front, because Hydra needs them to compose.
+"""
 
 from __future__ import annotations
 
@@ -11,12 +17,9 @@ import hydra
 from hydra.core.hydra_config import HydraConfig
 from hydra.types import RunMode
 from omegaconf import DictConfig
-from threadpoolctl import threadpool_limits
 
-from emds_lab.sweep import run_trial
-from emds_lab.sweep.progress import TrialProgress
-from emds_lab.tasks.runner import run_task
-from emds_lab.tasks.schemas import ConfigError
+from emds_lab.cli.help import help_flag
+from emds_lab.tasks.schemas import ConfigError  # registers the schemas Hydra composes with
 
 CONF_DIR = Path(__file__).resolve().parents[2] / "conf"
 log = logging.getLogger("emds_lab.cli")
@@ -26,11 +29,17 @@ log = logging.getLogger("emds_lab.cli")
 def _app(cfg: DictConfig) -> dict:
     # The models use small matrices: BLAS threads only contend (10-20x slower on 2 cores).
     # Set here, not in main(): submitit and ray workers call _app directly.
+    from threadpoolctl import threadpool_limits
+
     with threadpool_limits(limits=1, user_api="blas"):
         return _run(cfg)
 
 
 def _run(cfg: DictConfig) -> dict:
+    from emds_lab.sweep import run_trial
+    from emds_lab.sweep.progress import TrialProgress
+    from emds_lab.tasks.runner import run_task
+
     hydra_cfg = HydraConfig.get()
     run_dir = Path(hydra_cfg.runtime.output_dir)
     if hydra_cfg.mode == RunMode.MULTIRUN:
@@ -60,7 +69,22 @@ def main() -> None:
     if not (CONF_DIR / "config.yaml").is_file():
         sys.exit(f"emds-lab: config directory {CONF_DIR} not found; install emds_lab from a "
                  "source checkout with 'pip install -e .'")
+    argv = sys.argv[1:]
+    if help_flag(argv) and "--hydra-help" not in argv:
+        _print_help(argv)
+        return
     _app()
+
+
+def _print_help(argv: list[str]) -> None:
+    from emds_lab.cli.help import app_help
+
+    try:
+        text = app_help(CONF_DIR, argv)
+    except Exception as err:  # a bad override given with --help
+        print(f"emds-lab: config error: {err}", file=sys.stderr)
+        raise SystemExit(2) from None
+    print(text)
 
 
 if __name__ == "__main__":

@@ -16,12 +16,19 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import numpy as np
-from filterpy.monte_carlo import stratified_resample, systematic_resample
 
-RESAMPLERS: dict[str, Callable[[np.ndarray], np.ndarray]] = {
-    "systematic": systematic_resample,
-    "stratified": stratified_resample,
+#: Resampler names and their filterpy functions (imported on first use: filterpy imports
+#: scipy.stats, about 1 s, which a config error or ``--help`` should not wait for).
+RESAMPLERS: dict[str, str] = {
+    "systematic": "systematic_resample",
+    "stratified": "stratified_resample",
 }
+
+
+def _resampler(method: str) -> Callable[[np.ndarray], np.ndarray]:
+    from filterpy import monte_carlo
+
+    return getattr(monte_carlo, RESAMPLERS[method])
 
 # filterpy's loops index cumsum(weights)[j] until it exceeds a position < 1; if
 # round-off leaves cumsum[-1] slightly below 1 they run past the end. Inflating
@@ -46,7 +53,7 @@ def resample_indices(weights: np.ndarray, method: str, rng: np.random.Generator)
     indices : array of int, shape (n_particles,)
     """
     try:
-        resampler = RESAMPLERS[method]
+        resampler = _resampler(method)
     except KeyError:
         raise ValueError(
             f"resampler={method!r} is not known; expected one of {sorted(RESAMPLERS)}"

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import atexit
 import logging
+import math
 import os
 import shutil
 import sys
@@ -26,6 +27,7 @@ from typing import Any, TextIO
 
 from omegaconf import DictConfig, OmegaConf
 
+from .expand import sweep_values
 from .trial import STATUS_FILE, read_status
 
 log = logging.getLogger(__name__)
@@ -38,10 +40,14 @@ def interactive(stream: TextIO | None = None) -> bool:
     return not in_ci and hasattr(stream, "isatty") and stream.isatty()
 
 
+#: Sweepers that expand a multirun into the cartesian product of its sweep overrides.
+PRODUCT_SWEEPERS = ("BasicSweeper", "EMDSSweeper")
+
+
 def count_trials(
     task_overrides: list[str], sweeper_params: dict[str, Any] | None = None
 ) -> int | None:
-    """Number of jobs the basic sweeper makes of these overrides, or None if unknown.
+    """Number of jobs the basic (or emds) sweeper makes of these overrides, or None if unknown.
 
     Parameters
     ----------
@@ -50,22 +56,19 @@ def count_trials(
     sweeper_params : dict, optional
         ``hydra.sweeper.params`` (sweep values set in config files).
     """
-    from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
-    from hydra.core.override_parser.overrides_parser import OverridesParser
-
     params = [f"{k}={v}" for k, v in (sweeper_params or {}).items()]
     try:
-        parsed = OverridesParser.create().parse_overrides([*params, *task_overrides])
-        batches = BasicSweeper.split_arguments(parsed, None)
+        values = sweep_values([*params, *task_overrides])
     except Exception:  # glob sweeps, other sweepers' syntax: the total is unknown
         return None
-    return sum(len(batch) for batch in batches)
+    return math.prod(len(v) for v in values.values())
 
 
 def count_from_config(config: DictConfig) -> int | None:
-    """Number of trials of a multirun config (None unless Hydra's basic sweeper runs it)."""
+    """Number of trials of a multirun config (None unless a cartesian-product sweeper,
+    :data:`PRODUCT_SWEEPERS`, runs it)."""
     sweeper = OmegaConf.select(config, "hydra.sweeper._target_", default="")
-    if not str(sweeper).endswith("BasicSweeper"):
+    if not str(sweeper).endswith(PRODUCT_SWEEPERS):
         return None
     overrides = OmegaConf.to_container(config.hydra.overrides.task, resolve=False)
     params = OmegaConf.select(config, "hydra.sweeper.params", default=None)
@@ -273,6 +276,7 @@ def stop_monitor() -> SweepCounts | None:
 
 
 __all__ = [
+    "PRODUCT_SWEEPERS",
     "SweepCounts",
     "SweepMonitor",
     "TrialProgress",

@@ -16,7 +16,7 @@ from typing import Any
 import yaml
 from omegaconf import OmegaConf
 
-from .progress import count_trials
+from .progress import PRODUCT_SWEEPERS, count_trials
 from .trial import ERROR_FILE, METRICS_FILE, read_status
 
 #: Override keys that never define a group: replicates and bookkeeping.
@@ -129,7 +129,7 @@ def expected_trials(sweep_dir: str | Path) -> int | None:
         params = OmegaConf.to_container(params, resolve=False) if params is not None else None
     except Exception:
         return None
-    if not sweeper.endswith("BasicSweeper"):
+    if not sweeper.endswith(PRODUCT_SWEEPERS):
         return None
     return count_trials([str(o) for o in overrides], params)
 

@@ -7,12 +7,12 @@ on import (``schemas.py`` imports this module).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Optional
-
-from emds_lab.ds import Modulation
-from emds_lab.ds.approach import ApproachFromAboveMap
+from typing import TYPE_CHECKING, Any, Optional
 
 from .schemas import DATA_DIR, data_path, register
+
+if TYPE_CHECKING:  # emds_lab.ds (numpy) is imported when a task builds, not at CLI start-up
+    from emds_lab.ds import Modulation
 
 
 def approach_modulation(clearance: float = 0.08, climb_band: float = 0.03,
@@ -21,6 +21,9 @@ def approach_modulation(clearance: float = 0.08, climb_band: float = 0.03,
                         identity_radius: float = 0.005,
                         relative_to_attractor: bool = True) -> Modulation:
     """The grasp approach from above (:class:`~emds_lab.ds.approach.ApproachFromAboveMap`)."""
+    from emds_lab.ds import Modulation
+    from emds_lab.ds.approach import ApproachFromAboveMap
+
     reshaping = ApproachFromAboveMap(clearance, climb_band, descent_radius, descent_band,
                                      radius, inner_radius)
     return Modulation(reshaping, identity_radius=identity_radius,
