@@ -7,7 +7,9 @@ This sweeper expands the same cartesian product (:mod:`emds_lab.sweep.expand`), 
 configs of a few representative jobs that together use every swept value
 (``check: representative``, the default; ``check: all`` composes every job as Hydra does;
 ``check: none`` skips it), then hands the jobs to the launcher, which composes each job in
-its own worker, in parallel.
+its own worker, in parallel, and (``compose: template``, the default) composes each
+config structure once per worker and the other jobs of it from a copy
+(:mod:`emds_lab.sweep.compose`); ``compose: hydra`` composes every job as Hydra does.
 """
 
 import logging
@@ -24,11 +26,13 @@ from hydra.plugins.sweeper import Sweeper
 from hydra.types import HydraContext, TaskFunction
 from omegaconf import DictConfig, OmegaConf
 
+from emds_lab.sweep.compose import TemplateConfigLoader
 from emds_lab.sweep.expand import jobs_of, representative_jobs, sweep_values
 
 log = logging.getLogger(__name__)
 
 CHECKS = ("representative", "all", "none")
+COMPOSE = ("template", "hydra")
 
 
 @dataclass
@@ -37,6 +41,7 @@ class EMDSSweeperConf:
     max_batch_size: Optional[int] = None  # jobs handed to the launcher at once (None: all)
     params: Optional[Dict[str, str]] = None  # sweep values set in config files
     check: str = "representative"  # which job configs to compose before launching
+    compose: str = "template"  # template: compose once per structure (emds_lab.sweep.compose)
 
 
 ConfigStore.instance().store(group="hydra/sweeper", name="emds", node=EMDSSweeperConf,
@@ -47,10 +52,15 @@ class EMDSSweeper(Sweeper):
     """Cartesian-product sweeper (as Hydra's basic one) with a cheap up-front config check."""
 
     def __init__(self, max_batch_size: Optional[int] = None,
-                 params: Optional[Dict[str, str]] = None, check: str = "representative") -> None:
+                 params: Optional[Dict[str, str]] = None, check: str = "representative",
+                 compose: str = "template") -> None:
         super().__init__()
         if check not in CHECKS:
             raise ValueError(f"hydra.sweeper.check must be one of {list(CHECKS)}, got {check!r}")
+        if compose not in COMPOSE:
+            raise ValueError(f"hydra.sweeper.compose must be one of {list(COMPOSE)}, got "
+                             f"{compose!r}")
+        self.compose = compose
         if max_batch_size is not None and max_batch_size <= 0:
             raise ValueError(f"hydra.sweeper.max_batch_size must be > 0, got {max_batch_size}")
         self.max_batch_size, self.params, self.check = max_batch_size, dict(params or {}), check
@@ -60,6 +70,10 @@ class EMDSSweeper(Sweeper):
 
     def setup(self, *, hydra_context: HydraContext, task_function: TaskFunction,
               config: DictConfig) -> None:
+        if self.compose == "template":  # the launcher's workers compose through it too
+            hydra_context = HydraContext(
+                config_loader=TemplateConfigLoader(hydra_context.config_loader),
+                callbacks=hydra_context.callbacks)
         self.hydra_context, self.config = hydra_context, config
         self.launcher = Plugins.instance().instantiate_launcher(
             hydra_context=hydra_context, task_function=task_function, config=config)
