@@ -1,16 +1,18 @@
 """Cost of running a sweep: ``emds-lab -m`` with the joblib launcher against its trials.
 
-``run()`` launches the same sweep with Hydra's basic sweeper (``hydra/sweeper=basic``:
-every job composed in the sweep process before any starts, and again in its worker) and
-with the project's (``hydra/sweeper=emds``: a few representative jobs checked, each config
-structure composed once per worker), one after the other in subprocesses, as a user would
-(``CI=true``, so quiet). Per sweeper: ``sweep_wall_s`` (whole command),
+``run()`` launches the same sweep with Hydra's own machinery (``hydra``: the basic sweeper,
+which composes every job in the sweep process before any starts, and the joblib launcher,
+which pickles the whole Hydra state for every job and composes it again in the worker) and
+with the project's (``emds``: ``hydra/sweeper=emds``, a few representative jobs checked,
+each config structure composed once per worker; ``hydra/launcher=local``, the Hydra state
+sent to each worker once), one after the other in subprocesses, as a user would
+(``CI=true``, so quiet). Per machinery: ``sweep_wall_s`` (whole command),
 ``sum_trial_wall_s`` (the trials' own times, from ``.complete.json``, measured inside the
 workers), ``ideal_wall_s = sum_trial_wall_s / n_workers``, ``overhead_ratio =
 sweep_wall_s / ideal_wall_s`` (1.0 is perfect parallel use), ``first_trial_end_s`` (launch
 to the first trial's end: how long a user waits for the first sign of progress),
 ``resume_wall_s`` (the same command again: every trial skipped) and ``failed``. ``gain_*``
-compare basic / emds.
+compare hydra / emds.
 """
 
 from __future__ import annotations
@@ -27,14 +29,17 @@ from pathlib import Path
 QUICK_OVERRIDES = ["task=fig1a,fig1b", "seed=0,1", "task.plot=false"]
 FULL_OVERRIDES = ["experiment=exp1", "object=cylinder,cross", "condition=emds,lmds",
                   "seed=range(10)", "task.stop_after_grasp=null"]
-SWEEPERS = ("basic", "emds")
+MACHINERY = {
+    "hydra": ["hydra/sweeper=basic", "hydra/launcher=joblib"],
+    "emds": ["hydra/sweeper=emds", "hydra/launcher=local"],
+}
 
 
 def _launch(overrides: list[str], sweep_dir: Path, n_jobs: int | None,
-            sweeper: str) -> float:
+            machinery: str) -> float:
     env = {**os.environ, "CI": "true", "MPLBACKEND": "Agg", "HYDRA_FULL_ERROR": "0"}
-    args = [sys.executable, "-m", "emds_lab.cli.main", "-m", "hydra/launcher=local",
-            f"hydra/sweeper={sweeper}", *overrides, f"hydra.sweep.dir={sweep_dir}"]
+    args = [sys.executable, "-m", "emds_lab.cli.main", "-m", *MACHINERY[machinery],
+            *overrides, f"hydra.sweep.dir={sweep_dir}"]
     if n_jobs is not None:
         args.append(f"hydra.launcher.n_jobs={n_jobs}")
     start = time.perf_counter()
@@ -46,13 +51,13 @@ def _launch(overrides: list[str], sweep_dir: Path, n_jobs: int | None,
     return wall
 
 
-def _one(overrides: list[str], n_jobs: int | None, sweeper: str, tmp: Path) -> dict:
-    sweep_dir = tmp / sweeper
+def _one(overrides: list[str], n_jobs: int | None, machinery: str, tmp: Path) -> dict:
+    sweep_dir = tmp / machinery
     launched = time.time()
-    wall = _launch(overrides, sweep_dir, n_jobs, sweeper)
+    wall = _launch(overrides, sweep_dir, n_jobs, machinery)
     markers = [json.loads(p.read_text()) for p in sweep_dir.glob("*/.complete.json")]
     ends = [json.loads(p.read_text())["time"] for p in sweep_dir.glob("*/.trial.json")]
-    resume_wall = _launch(overrides, sweep_dir, n_jobs, sweeper)
+    resume_wall = _launch(overrides, sweep_dir, n_jobs, machinery)
     n_trials = len(ends)
     workers = n_jobs if n_jobs and n_jobs > 0 else (os.cpu_count() or 1)
     workers = min(workers, max(1, n_trials))
@@ -75,7 +80,7 @@ def _one(overrides: list[str], n_jobs: int | None, sweeper: str, tmp: Path) -> d
 
 def run(quick: bool = False, overrides: list[str] | None = None,
         n_jobs: int | None = None) -> dict:
-    """Time a sweep with each sweeper (see the module docstring).
+    """Time a sweep with each machinery (see the module docstring).
 
     Parameters
     ----------
@@ -89,9 +94,9 @@ def run(quick: bool = False, overrides: list[str] | None = None,
     overrides = overrides or (QUICK_OVERRIDES if quick else FULL_OVERRIDES)
     out: dict = {"overrides": " ".join(overrides)}
     with tempfile.TemporaryDirectory(prefix="emds_bench_sweep_") as tmp:
-        for sweeper in SWEEPERS:
-            out[sweeper] = _one(overrides, n_jobs, sweeper, Path(tmp))
-    old, new = out["basic"], out["emds"]
+        for machinery in MACHINERY:
+            out[machinery] = _one(overrides, n_jobs, machinery, Path(tmp))
+    old, new = out["hydra"], out["emds"]
     for key in ("sweep_wall_s", "overhead_s", "first_trial_end_s", "resume_wall_s"):
         if old[key] and new[key]:
             out[f"gain_{key}"] = round(old[key] / new[key], 2)

@@ -3,7 +3,7 @@
 The same expansion as Hydra's basic sweeper (``a=1,2 b=x,y`` -> 4 jobs; ``range(...)``,
 ``choice(...)``, ``sort``/``shuffle``; the last override of a key wins), written with
 Hydra's public override parser only. The project's sweeper (:mod:`hydra_plugins.
-emds_lab_sweeper`) launches these jobs, and the progress bar counts them.
+emds_lab_plugins`) launches these jobs, and the progress bar counts them.
 """
 
 from __future__ import annotations

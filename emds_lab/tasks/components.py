@@ -7,6 +7,8 @@ with ``_target_``; its schema, in :mod:`emds_lab.tasks.schemas`, says which keys
 
 from __future__ import annotations
 
+import hashlib
+import json
 from pathlib import Path
 
 import numpy as np
@@ -118,4 +120,20 @@ def gp_activation(
     if max_samples is not None and S.shape[0] > max_samples:
         keep = np.linspace(0, S.shape[0] - 1, int(max_samples)).round().astype(int)
         S, H = S[keep], H[keep]
-    return GPActivation(length_scale, signal_std, noise_std, prior_mean, optimize).fit(S, H)
+    key = (hashlib.sha256(np.ascontiguousarray(S).tobytes() + b"|" +
+                          np.ascontiguousarray(H).tobytes()).hexdigest(), S.shape,
+           json.dumps(np.asarray(length_scale, dtype=float).tolist()),
+           float(signal_std), float(noise_std), float(prior_mean), bool(optimize))
+    model = _GP_FITS.get(key)
+    if model is None:  # the fit is deterministic: every trial of a sweep worker shares it
+        model = GPActivation(length_scale, signal_std, noise_std, prior_mean, optimize).fit(S, H)
+        _GP_FITS[key] = model
+        while len(_GP_FITS) > 8:
+            _GP_FITS.pop(next(iter(_GP_FITS)))
+    return model
+
+
+#: Fitted GP activations of this process, by samples and hyper-parameters. Experiment 1
+#: fits the same 1,197 teacher samples in every trial (an n^3 Cholesky, ~0.2-0.5 s): a
+#: sweep worker now fits them once. GPActivation is not changed by predicting.
+_GP_FITS: dict[tuple, GPActivation] = {}

@@ -62,3 +62,21 @@ def test_teaching_run_records_settled_samples_and_fits_hs(tmp_path):
     assert traj.h[traj.t < 1.0].max() < 0.25 and traj.h[-50:].mean() > 0.8
     assert H[S[:, 0] > 0.8].max() < 0.25 and H[S[:, 0] < 0.12].mean() > 0.8
     assert (tmp_path / "fig4_hs.png").stat().st_size > 10_000
+
+
+def test_a_sweep_worker_fits_the_gp_activation_once_per_samples_and_settings():
+    from emds_lab.ds import GPActivation
+    from emds_lab.tasks import components
+
+    path = data_path("exp1_teacher_samples.npz")
+    components._GP_FITS.clear()
+    first = gp_activation(samples=path, length_scale=0.15, noise_std=0.1)
+    again = gp_activation(samples=path, length_scale=0.15, noise_std=0.1)
+    assert again is first  # the cached fit
+    other = gp_activation(samples=path, length_scale=0.3, noise_std=0.1)
+    assert other is not first
+    S, H = components.load_samples(path)
+    fresh = GPActivation(0.15, 1.0, 0.1, 0.0, False).fit(S, H)
+    grid = np.linspace(-0.5, 2.0, 101)[:, None]
+    assert np.array_equal(first(grid), fresh(grid))  # same model as fitting anew
+    assert not np.array_equal(other(grid), fresh(grid))

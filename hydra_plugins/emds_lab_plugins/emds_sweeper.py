@@ -37,7 +37,7 @@ COMPOSE = ("template", "hydra")
 
 @dataclass
 class EMDSSweeperConf:
-    _target_: str = "hydra_plugins.emds_lab_sweeper.emds_sweeper.EMDSSweeper"
+    _target_: str = "hydra_plugins.emds_lab_plugins.emds_sweeper.EMDSSweeper"
     max_batch_size: Optional[int] = None  # jobs handed to the launcher at once (None: all)
     params: Optional[Dict[str, str]] = None  # sweep values set in config files
     check: str = "representative"  # which job configs to compose before launching
