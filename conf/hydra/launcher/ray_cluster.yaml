@@ -10,5 +10,8 @@ defaults:
 ray:
   init:
     address: null  # null: start Ray on this machine
+    # hydra-ray-launcher 1.2.2 defaults this to 75 MiB, which Ray 2 refuses when joining a
+    # running cluster (address=auto); null lets Ray choose (and is required to join).
+    object_store_memory: null
   remote:
     num_cpus: 1  # one core per trial
