@@ -62,9 +62,10 @@ def representative_jobs(values: dict[str, list[str]]) -> list[int]:
     """Indices (into :func:`sweep_jobs` order) of a few jobs that use every swept value.
 
     For each key, every distinct value appears in at least one chosen job, except keys whose
-    values are all numbers (seeds, gains): their first and last value. Composition errors come
-    from a value (an unknown option, a wrong type), so checking these jobs finds them without
-    composing all of a 300-job study.
+    values are all numbers (seeds, gains): their first and last value and the first integer
+    and the first non-integer among them (``seed=0,1.5,2`` checks 1.5). Composition errors
+    come from a value (an unknown option, a wrong type), so checking these jobs finds them
+    without composing all of a 300-job study.
     """
     keys = list(values)
     sizes = [len(values[k]) for k in keys]
@@ -74,10 +75,23 @@ def representative_jobs(values: dict[str, list[str]]) -> list[int]:
     chosen = {0}
     for i, key in enumerate(keys):
         n = sizes[i]
-        numeric = all(_is_number(v.partition("=")[2]) for v in values[key])
-        for j in ({0, n - 1} if numeric else range(n)):
+        texts = [v.partition("=")[2] for v in values[key]]
+        if all(_is_number(t) for t in texts):
+            kinds = {_is_int(t): j for j, t in reversed(list(enumerate(texts)))}
+            picks = {0, n - 1, *kinds.values()}
+        else:
+            picks = set(range(n))
+        for j in picks:
             chosen.add(j * strides[i])  # this value, every other key at its first value
     return sorted(chosen)
+
+
+def _is_int(text: str) -> bool:
+    try:
+        int(text)
+    except ValueError:
+        return False
+    return True
 
 
 def _is_number(text: str) -> bool:

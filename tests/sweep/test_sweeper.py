@@ -14,7 +14,7 @@ from omegaconf import OmegaConf
 from emds_lab.cli.main import CONF_DIR
 from emds_lab.sweep.compose import TemplateConfigLoader, clear_templates
 from emds_lab.sweep.expand import representative_jobs, sweep_jobs, sweep_values
-from tests.conftest import run_cli
+from tests.conftest import REPO, run_cli
 
 EXP1 = ["object=cylinder,cross,drill", "condition=emds,lmds", "seed=range(50)"]
 
@@ -42,6 +42,20 @@ def test_representative_jobs_use_every_value_with_few_configs():
         for value in values[key]:
             assert any(value in job for job in picked), value
     assert any("seed=0" in job for job in picked) and any("seed=49" in job for job in picked)
+
+
+def test_a_number_of_another_kind_among_numbers_is_checked():
+    values = sweep_values(["seed=0,1,1.5,2,3", "od.A=5,10"])
+    jobs = sweep_jobs(["seed=0,1,1.5,2,3", "od.A=5,10"])
+    picked = [jobs[i] for i in representative_jobs(values)]
+    assert any("seed=1.5" in job for job in picked)
+    assert not any("seed=1" in job or "seed=2" in job for job in picked)
+
+
+def test_the_sweep_machinery_uses_no_private_hydra_api():
+    for folder in (REPO / "emds_lab" / "sweep", REPO / "hydra_plugins" / "emds_lab_plugins"):
+        for path in folder.glob("*.py"):
+            assert "hydra._internal" not in path.read_text(), path
 
 
 def test_every_job_config_equals_hydras_composition():
