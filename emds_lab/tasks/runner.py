@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import json
 import logging
 import subprocess
@@ -65,8 +66,10 @@ class LoopLogger:
             self.task.log_scene(self.logger, step, self.parts)
 
 
+@functools.lru_cache(maxsize=1)
 def git_commit() -> str:
-    """The commit of the emds_lab checkout, or '' outside a git checkout."""
+    """The commit of the emds_lab checkout, or '' outside a git checkout (asked once per
+    process: a sweep worker runs many trials)."""
     try:
         out = subprocess.run(
             ["git", "rev-parse", "HEAD"],
