@@ -18,10 +18,11 @@ from hydra.core.hydra_config import HydraConfig
 from hydra.types import RunMode
 from omegaconf import DictConfig
 
+import emds_lab.experiments  # noqa: F401  (registers the experiments' config schemas)
 from emds_lab.cli.help import help_flag
+from emds_lab.paths import CONF_DIR
 from emds_lab.tasks.schemas import ConfigError  # registers the schemas Hydra composes with
 
-CONF_DIR = Path(__file__).resolve().parents[2] / "conf"
 log = logging.getLogger("emds_lab.cli")
 
 

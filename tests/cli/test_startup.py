@@ -7,7 +7,7 @@ import sys
 from tests.conftest import REPO, run_cli
 
 HEAVY = ("pybullet", "sklearn", "matplotlib", "scipy", "filterpy", "foxglove", "numpy",
-         "mcap", "emds_lab.tasks.runner", "emds_lab.tasks.search_grasp", "emds_lab.sim")
+         "mcap", "emds_lab.tasks.runner", "emds_lab.experiments.exp1.search_grasp", "emds_lab.sim")
 
 PROBE = """
 import json, sys
