@@ -12,13 +12,16 @@ workers), ``ideal_wall_s = sum_trial_wall_s / n_workers``, ``overhead_ratio =
 sweep_wall_s / ideal_wall_s`` (1.0 is perfect parallel use), ``first_trial_end_s`` (launch
 to the first trial's end: how long a user waits for the first sign of progress),
 ``resume_wall_s`` (the same command again: every trial skipped) and ``failed``. ``gain_*``
-compare hydra / emds.
+compare hydra / emds. Not quick, it also starts the whole 300-trial Experiment-1 study with
+each machinery and stops it when its first trial has ended: ``study_first_trial_end_s``
+(Hydra's basic sweeper composes all 300 jobs before launching any).
 """
 
 from __future__ import annotations
 
 import json
 import os
+import signal
 import subprocess
 import sys
 import tempfile
@@ -49,6 +52,34 @@ def _launch(overrides: list[str], sweep_dir: Path, n_jobs: int | None,
         raise RuntimeError(f"sweep {' '.join(args)} exited with {proc.returncode}:\n"
                            f"{proc.stderr[-2000:]}")
     return wall
+
+
+STUDY_OVERRIDES = ["experiment=exp1", "task.stop_after_grasp=null"]
+
+
+def _first_trial_end(overrides: list[str], sweep_dir: Path, machinery: str,
+                     timeout_s: float = 900.0) -> float | None:
+    """Seconds from launching a sweep until its first trial ends; the sweep is then stopped."""
+    env = {**os.environ, "CI": "true", "MPLBACKEND": "Agg", "HYDRA_FULL_ERROR": "0"}
+    args = [sys.executable, "-m", "emds_lab.cli.main", "-m", *MACHINERY[machinery],
+            *overrides, f"hydra.sweep.dir={sweep_dir}"]
+    start = time.perf_counter()
+    proc = subprocess.Popen(args, env=env, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL, start_new_session=True)
+    try:
+        while time.perf_counter() - start < timeout_s and proc.poll() is None:
+            if next(sweep_dir.glob("*/.trial.json"), None) is not None:
+                return round(time.perf_counter() - start, 3)
+            time.sleep(0.2)
+        return None
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGTERM)  # the sweep and its workers (its own session)
+            try:
+                proc.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                os.killpg(proc.pid, signal.SIGKILL)
+                proc.wait()
 
 
 def _one(overrides: list[str], n_jobs: int | None, machinery: str, tmp: Path) -> dict:
@@ -96,9 +127,15 @@ def run(quick: bool = False, overrides: list[str] | None = None,
     with tempfile.TemporaryDirectory(prefix="emds_bench_sweep_") as tmp:
         for machinery in MACHINERY:
             out[machinery] = _one(overrides, n_jobs, machinery, Path(tmp))
+        if not quick and overrides == FULL_OVERRIDES:
+            for machinery in MACHINERY:
+                out[machinery]["study_first_trial_end_s"] = _first_trial_end(
+                    STUDY_OVERRIDES, Path(tmp) / f"study_{machinery}", machinery)
+            out["study_overrides"] = " ".join(STUDY_OVERRIDES)
     old, new = out["hydra"], out["emds"]
-    for key in ("sweep_wall_s", "overhead_s", "first_trial_end_s", "resume_wall_s"):
-        if old[key] and new[key]:
+    for key in ("sweep_wall_s", "overhead_s", "first_trial_end_s", "resume_wall_s",
+                "study_first_trial_end_s"):
+        if old.get(key) and new.get(key):
             out[f"gain_{key}"] = round(old[key] / new[key], 2)
     return out
 
