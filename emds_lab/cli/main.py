@@ -26,6 +26,24 @@ from emds_lab.tasks.schemas import ConfigError  # registers the schemas Hydra co
 log = logging.getLogger("emds_lab.cli")
 
 
+def _find_own_hydra_plugins() -> None:
+    """Let Hydra find this checkout's ``hydra_plugins/emds_lab_plugins`` (the default sweeper
+    and launcher) even when the editable install predates them (it maps only the packages
+    it had): the checkout goes last on ``sys.path``, which loky workers inherit."""
+    import importlib.util
+
+    root = CONF_DIR.parent
+    try:
+        found = importlib.util.find_spec("hydra_plugins.emds_lab_plugins") is not None
+    except ImportError:
+        found = False
+    if not found and (root / "hydra_plugins" / "emds_lab_plugins").is_dir():
+        sys.path.append(str(root))
+
+
+_find_own_hydra_plugins()
+
+
 @hydra.main(version_base="1.3", config_path=str(CONF_DIR), config_name="config")
 def _app(cfg: DictConfig) -> dict:
     # The models use small matrices: BLAS threads only contend (10-20x slower on 2 cores).
