@@ -35,6 +35,9 @@ import numpy as np
 
 from emds_lab.ds import EMDS, GPActivation
 
+from .demonstrations import read_csv_rows
+from .errors import DataError, check_finite_array, read_npz
+
 __all__ = [
     "ActivationEstimate",
     "estimate_activation",
@@ -193,6 +196,9 @@ def fit_activation_from_velocities(
 def load_activation_samples(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
     """Read teacher samples (see the module docstring).
 
+    Every failure (missing, empty, truncated or non-numeric file, wrong shapes, NaN,
+    h outside [0, 1]) raises :class:`~emds_lab.learning.DataError` naming the file and field.
+
     Returns
     -------
     S : array, shape (n, m)
@@ -200,39 +206,49 @@ def load_activation_samples(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
     """
     path = Path(path)
     if not path.is_file():
-        raise FileNotFoundError(f"activation samples file {path} not found")
+        raise DataError(f"activation samples file {path} not found", path)
     if path.suffix.lower() == ".npz":
-        with np.load(path, allow_pickle=False) as data:
-            missing = [k for k in ("s", "h") if k not in data.files]
-            if missing:
-                raise ValueError(f"{path}: arrays {missing} missing (expected 's' and 'h')")
-            S, H = np.array(data["s"], dtype=float), np.array(data["h"], dtype=float)
+        data = read_npz(path)
+        missing = [k for k in ("s", "h") if k not in data]
+        if missing:
+            raise DataError(f"{path}: arrays {missing} missing (expected 's' and 'h'; found "
+                            f"{sorted(data)})", path, missing[0])
+        S = check_finite_array(data["s"], str(path), "s")
+        H = check_finite_array(data["h"], str(path), "h")
     elif path.suffix.lower() == ".csv":
-        with open(path, newline="") as fh:
-            rows = [r for r in csv.reader(fh) if r and not r[0].lstrip().startswith("#")]
+        rows = read_csv_rows(path)
         header = [h.strip() for h in rows[0]] if rows else []
         s_cols = (["s"] if "s" in header else
                   [f"s{j}" for j in range(len(header)) if f"s{j}" in header])
         if "h" not in header or not s_cols:
-            raise ValueError(f"{path}: header {header} needs columns 's0'[, 's1', ...] (or 's') "
-                             "and 'h'")
-        try:
-            vals = np.array([[float(r[header.index(c)]) for c in s_cols + ["h"]]
-                             for r in rows[1:]])
-        except (ValueError, IndexError) as exc:
-            raise ValueError(f"{path}: a data row is not numeric or is short ({exc})") from exc
-        S, H = vals[:, :-1], vals[:, -1]
+            raise DataError(f"{path}: header {header} needs columns 's0'[, 's1', ...] (or 's') "
+                            "and 'h'", path, "header")
+        if len(rows) < 2:
+            raise DataError(f"{path}: header only, expected (s, h) data rows below it", path)
+        cols = [header.index(c) for c in s_cols + ["h"]]
+        vals = np.empty((len(rows) - 1, len(cols)))
+        for r, row in enumerate(rows[1:]):
+            if len(row) != len(header):
+                raise DataError(f"{path}: data row {r + 1} has {len(row)} fields, header has "
+                                f"{len(header)}", path, f"row {r + 1}")
+            for j, c in enumerate(cols):
+                try:
+                    vals[r, j] = float(row[c])
+                except ValueError:
+                    raise DataError(f"{path}: data row {r + 1}, column {header[c]!r}: "
+                                    f"{row[c]!r} is not a number", path, header[c]) from None
+        S = check_finite_array(vals[:, :-1], str(path), "s")
+        H = check_finite_array(vals[:, -1], str(path), "h")
     else:
-        raise ValueError(f"{path}: unknown samples format (expected .npz or .csv)")
+        raise DataError(f"{path}: unknown samples format (expected .npz or .csv)", path)
     S = S[:, None] if S.ndim == 1 else S
     if S.ndim != 2 or H.ndim != 1 or S.shape[0] != H.shape[0] or H.size == 0:
-        raise ValueError(
-            f"{path}: 's' has shape {S.shape} and 'h' {H.shape}; expected (n, m) and (n,)"
-        )
-    if not (np.all(np.isfinite(S)) and np.all(np.isfinite(H))):
-        raise ValueError(f"{path}: 's' or 'h' holds NaN or inf")
+        raise DataError(
+            f"{path}: 's' has shape {S.shape} and 'h' {H.shape}; expected (n, m) and (n,) with "
+            "n > 0", path, "s")
     if np.any(H < 0) or np.any(H > 1):
-        raise ValueError(f"{path}: 'h' must lie in [0, 1], got min {H.min()}, max {H.max()}")
+        raise DataError(f"{path}: 'h' must lie in [0, 1], got min {H.min()}, max {H.max()}",
+                        path, "h")
     return S, H
 
 

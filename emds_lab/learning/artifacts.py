@@ -27,6 +27,8 @@ from typing import Any
 
 import numpy as np
 
+from .errors import DataError, read_npz
+
 FORMAT = "emds_lab.artifact"
 VERSION = 1
 
@@ -37,11 +39,13 @@ __all__ = [
     "artifact_paths",
     "nest_state",
     "unnest_state",
+    "check_shape",
+    "check_param",
 ]
 
 
-class ArtifactError(ValueError):
-    """An artifact is missing, malformed, or not of the expected kind."""
+class ArtifactError(DataError):
+    """An artifact is missing, malformed, not of the expected kind, or fails validation."""
 
 
 def artifact_paths(path: str | Path, kind: str | None = None) -> tuple[Path, Path]:
@@ -146,36 +150,92 @@ def load_artifact(
     """
     json_path, npz_path = artifact_paths(path, kind)
     if not json_path.is_file():
-        raise ArtifactError(f"artifact file {json_path} not found (expected <prefix>.json)")
+        raise ArtifactError(f"artifact file {json_path} not found (expected <prefix>.json)",
+                            json_path)
     try:
-        doc = json.loads(json_path.read_text())
-    except ValueError as exc:
-        raise ArtifactError(f"artifact file {json_path} is not valid JSON: {exc}") from exc
+        doc = json.loads(json_path.read_text(encoding="utf-8"))
+    except (ValueError, OSError) as exc:  # UnicodeDecodeError is a ValueError
+        raise ArtifactError(f"artifact file {json_path} is not valid JSON: {exc}",
+                            json_path) from exc
     if not isinstance(doc, dict) or doc.get("format") != FORMAT:
-        raise ArtifactError(f"{json_path} is not an emds_lab artifact (no format={FORMAT!r})")
+        raise ArtifactError(f"{json_path} is not an emds_lab artifact (no format={FORMAT!r})",
+                            json_path, "format")
     if doc.get("version") != VERSION:
-        raise ArtifactError(f"{json_path}: version {doc.get('version')!r}, expected {VERSION}")
+        raise ArtifactError(f"{json_path}: version {doc.get('version')!r}, expected {VERSION}",
+                            json_path, "version")
     found = doc.get("kind")
+    if not isinstance(found, str):
+        raise ArtifactError(f"{json_path}: 'kind' is {found!r}, expected a model kind string",
+                            json_path, "kind")
     if kind is not None and found != kind:
-        raise ArtifactError(f"{json_path} holds a {found!r} model, expected {kind!r}")
-    npz_path = json_path.with_name(doc.get("npz", npz_path.name))
+        raise ArtifactError(f"{json_path} holds a {found!r} model, expected {kind!r}",
+                            json_path, "kind")
+    params, specs = doc.get("params", {}), doc.get("arrays", {})
+    if not isinstance(params, dict):
+        raise ArtifactError(f"{json_path}: 'params' must be an object, got {params!r}",
+                            json_path, "params")
+    if not isinstance(specs, dict):
+        raise ArtifactError(f"{json_path}: 'arrays' must be an object of name -> "
+                            "{shape, dtype}", json_path, "arrays")
+    npz_name = doc.get("npz", npz_path.name)
+    if not isinstance(npz_name, str) or Path(npz_name).name != npz_name:
+        raise ArtifactError(f"{json_path}: 'npz' must be a file name next to the JSON, got "
+                            f"{npz_name!r}", json_path, "npz")
+    npz_path = json_path.with_name(npz_name)
     if not npz_path.is_file():
-        raise ArtifactError(f"array file {npz_path} of artifact {json_path} not found")
+        raise ArtifactError(f"array file {npz_path} of artifact {json_path} not found", npz_path)
+    data = read_npz(npz_path, ArtifactError)
     arrays = {}
-    with np.load(npz_path, allow_pickle=False) as data:
-        for name, spec in doc.get("arrays", {}).items():
-            if name not in data.files:
-                raise ArtifactError(
-                    f"array {name!r} listed in {json_path} is missing from {npz_path}"
-                )
-            arr = data[name]
-            if list(arr.shape) != spec["shape"] or arr.dtype.str != spec["dtype"]:
-                raise ArtifactError(
-                    f"array {name!r} in {npz_path} has shape {arr.shape} dtype {arr.dtype.str}, "
-                    f"expected shape {tuple(spec['shape'])} dtype {spec['dtype']}"
-                )
-            arrays[name] = arr
-    return found, doc.get("params", {}), arrays
+    for name, spec in specs.items():
+        field = f"arrays.{name}"
+        if (not isinstance(spec, dict) or not isinstance(spec.get("shape"), list)
+                or not all(isinstance(n, int) and n >= 0 for n in spec["shape"])
+                or not isinstance(spec.get("dtype"), str)):
+            raise ArtifactError(f"{json_path}: {field} must be {{'shape': [int, ...], "
+                                f"'dtype': str}}, got {spec!r}", json_path, field)
+        if name not in data:
+            raise ArtifactError(f"array {name!r} listed in {json_path} is missing from {npz_path}",
+                                npz_path, name)
+        arr = data[name]
+        if list(arr.shape) != spec["shape"] or arr.dtype.str != spec["dtype"]:
+            raise ArtifactError(
+                f"array {name!r} in {npz_path} has shape {arr.shape} dtype {arr.dtype.str}, "
+                f"expected shape {tuple(spec['shape'])} dtype {spec['dtype']}", npz_path, name)
+        if arr.dtype.kind not in "biuf":
+            raise ArtifactError(f"array {name!r} in {npz_path} has dtype {arr.dtype}, expected "
+                                "real numbers", npz_path, name)
+        if not np.all(np.isfinite(arr)):
+            raise ArtifactError(f"array {name!r} in {npz_path} holds NaN or inf, expected "
+                                "finite values", npz_path, name)
+        arrays[name] = arr
+    return found, params, arrays
+
+
+def check_shape(arrays: dict[str, np.ndarray], name: str, shape: tuple, where: str) -> np.ndarray:
+    """``arrays[name]`` as float, checked against ``shape`` (None entries match any size)."""
+    require(arrays, [name], where)
+    arr = np.asarray(arrays[name], dtype=float)
+    if arr.ndim != len(shape) or any(s is not None and s != n for s, n in zip(shape, arr.shape)):
+        want = tuple("n" if s is None else s for s in shape)
+        raise ArtifactError(f"{where}: array {name!r} has shape {arr.shape}, expected {want}",
+                            None, name)
+    if not np.all(np.isfinite(arr)):
+        raise ArtifactError(f"{where}: array {name!r} holds NaN or inf", None, name)
+    return arr
+
+
+def check_param(params: dict[str, Any], name: str, where: str, default: Any = None,
+                positive: bool = True, allow_none: bool = False) -> Any:
+    """A numeric parameter of an artifact, checked finite (and > 0 when ``positive``)."""
+    value = params.get(name, default)
+    if value is None and allow_none:
+        return None
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ArtifactError(f"{where}: param {name!r} is {value!r}, expected a finite number",
+                            None, name)
+    if positive and not value > 0:
+        raise ArtifactError(f"{where}: param {name!r} is {value!r}, expected > 0", None, name)
+    return value
 
 
 def require(arrays: dict[str, np.ndarray], names: list[str], where: str) -> None:

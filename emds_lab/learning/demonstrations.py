@@ -47,6 +47,8 @@ from typing import Sequence
 
 import numpy as np
 
+from .errors import DataError, check_finite_array, read_npz
+
 __all__ = [
     "Demonstration",
     "DemonstrationError",
@@ -60,7 +62,7 @@ __all__ = [
 MIN_POINTS = 10
 
 
-class DemonstrationError(ValueError):
+class DemonstrationError(DataError):
     """A demonstration file or array does not have the documented form."""
 
 
@@ -126,6 +128,11 @@ class Demonstration:
                 f"{source}: 't' must be strictly increasing; t[{i}] = {t[i]} and "
                 f"t[{i + 1}] = {t[i + 1]}"
             )
+        extent = float(np.max(np.ptp(pos, axis=0)))
+        if not extent > 1e-12 * max(1.0, float(np.max(np.abs(pos)))):
+            raise DemonstrationError(
+                f"{source}: 'pos' is motionless (every row equal), expected a motion", source,
+                "pos")
         if vel is not None:
             vel = _as_float(vel, "vel", source)
             if vel.shape != pos.shape:
@@ -146,15 +153,11 @@ class Demonstration:
 
 def _as_float(a: np.ndarray, name: str, source: str) -> np.ndarray:
     try:
-        arr = np.array(a, dtype=float)
+        arr = np.asarray(a)
     except (TypeError, ValueError) as exc:
-        raise DemonstrationError(f"{source}: {name!r} is not numeric ({exc})") from exc
-    if not np.all(np.isfinite(arr)):
-        idx = tuple(int(i) for i in np.argwhere(~np.isfinite(arr))[0])
-        raise DemonstrationError(
-            f"{source}: {name!r} has a non-finite value (NaN or inf) at index {idx}"
-        )
-    return arr
+        raise DemonstrationError(f"{source}: {name!r} is not numeric ({exc})", source,
+                                 name) from exc
+    return check_finite_array(arr, source, name, DemonstrationError)
 
 
 def estimate_velocities(demo: Demonstration, window: int = 7) -> Demonstration:
@@ -274,64 +277,61 @@ def load_demonstrations(
 
 
 def _load_npz(path: Path, min_points: int) -> list[Demonstration]:
-    try:
-        data = np.load(path, allow_pickle=False)
-    except ValueError as exc:
-        raise DemonstrationError(f"{path}: cannot read as a pickle-free .npz ({exc})") from exc
-    with data:
-        names = set(data.files)
-        indexed = {}
-        for n in names:
-            m = re.fullmatch(r"(t|pos|vel|s)_(\d+)", n)
-            if m:
-                indexed.setdefault(int(m.group(2)), {})[m.group(1)] = n
-        plain = names & {"t", "pos", "vel", "s"}
-        if plain and indexed:
+    data = read_npz(path, DemonstrationError)
+    names = set(data)
+    indexed = {}
+    for n in names:
+        m = re.fullmatch(r"(t|pos|vel|s)_(\d+)", n)
+        if m:
+            indexed.setdefault(int(m.group(2)), {})[m.group(1)] = n
+    plain = names & {"t", "pos", "vel", "s"}
+    if plain and indexed:
+        raise DemonstrationError(
+            f"{path}: mixes single-demonstration arrays {sorted(plain)} with indexed ones; "
+            "use either t, pos[, vel, s] or t_0, pos_0, ..."
+        )
+    if plain:
+        groups = {0: {k: k for k in plain}}
+    elif indexed:
+        if sorted(indexed) != list(range(len(indexed))):
             raise DemonstrationError(
-                f"{path}: mixes single-demonstration arrays {sorted(plain)} with indexed ones; "
-                "use either t, pos[, vel, s] or t_0, pos_0, ..."
+                f"{path}: demonstration indices {sorted(indexed)} must run "
+                f"0..{len(indexed) - 1}"
             )
-        if plain:
-            groups = {0: {k: k for k in plain}}
-        elif indexed:
-            if sorted(indexed) != list(range(len(indexed))):
-                raise DemonstrationError(
-                    f"{path}: demonstration indices {sorted(indexed)} must run "
-                    f"0..{len(indexed) - 1}"
-                )
-            groups = indexed
-        else:
-            raise DemonstrationError(
-                f"{path}: no arrays 't' and 'pos' (or 't_0', 'pos_0', ...); found {sorted(names)}"
+        groups = indexed
+    else:
+        raise DemonstrationError(
+            f"{path}: no arrays 't' and 'pos' (or 't_0', 'pos_0', ...); found {sorted(names)}"
+        )
+    demos = []
+    for i in sorted(groups):
+        g = groups[i]
+        src = str(path) if plain else f"{path}[demo {i}]"
+        for req in ("t", "pos"):
+            if req not in g:
+                suffix = "" if plain else f"_{i}"
+                raise DemonstrationError(f"{src}: array '{req}{suffix}' missing")
+        arrays = {key: data[name] for key, name in g.items()}
+        demos.append(
+            Demonstration.from_arrays(
+                arrays["t"], arrays["pos"], arrays.get("vel"), arrays.get("s"),
+                source=src, min_points=min_points,
             )
-        demos = []
-        for i in sorted(groups):
-            g = groups[i]
-            src = str(path) if plain else f"{path}[demo {i}]"
-            for req in ("t", "pos"):
-                if req not in g:
-                    suffix = "" if plain else f"_{i}"
-                    raise DemonstrationError(f"{src}: array '{req}{suffix}' missing")
-            arrays = {}
-            for key, name in g.items():
-                try:
-                    arrays[key] = data[name]
-                except ValueError as exc:  # object arrays need pickle: refused
-                    raise DemonstrationError(
-                        f"{src}: array {name!r} cannot be read without pickle ({exc})"
-                    ) from exc
-            demos.append(
-                Demonstration.from_arrays(
-                    arrays["t"], arrays["pos"], arrays.get("vel"), arrays.get("s"),
-                    source=src, min_points=min_points,
-                )
-            )
+        )
     return demos
 
 
+def read_csv_rows(path: Path, error: type[DataError] = DataError) -> list[list[str]]:
+    """Non-empty, non-comment rows of a text CSV file (binary or unreadable files raise)."""
+    try:
+        with open(path, newline="", encoding="utf-8") as fh:
+            return [r for r in csv.reader(fh) if r and not r[0].lstrip().startswith("#")]
+    except (OSError, UnicodeDecodeError, csv.Error) as exc:
+        raise error(f"{path}: not a readable text CSV file ({exc})", path) from exc
+
+
 def _load_csv(path: Path, min_points: int) -> list[Demonstration]:
-    with open(path, newline="") as fh:
-        rows = [r for r in csv.reader(fh) if r and not r[0].lstrip().startswith("#")]
+    rows = read_csv_rows(path, DemonstrationError)
     if not rows:
         raise DemonstrationError(f"{path}: empty CSV (expected a header t, x0, x1, ...)")
     header = [h.strip() for h in rows[0]]
@@ -359,6 +359,8 @@ def _load_csv(path: Path, min_points: int) -> list[Demonstration]:
             f"{path}: unknown columns {unknown} (expected t, x0.., v0.., s0.., demo)"
         )
     body = rows[1:]
+    if not body:
+        raise DemonstrationError(f"{path}: header only, expected data rows below it", path)
     values = np.empty((len(body), len(header)))
     for r, row in enumerate(body):
         if len(row) != len(header):

@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 from scipy.linalg import solve_triangular
 
-from .artifacts import require
+from .artifacts import ArtifactError, check_param, check_shape
 
 __all__ = ["IncrementalGP"]
 
@@ -160,10 +160,28 @@ class IncrementalGP:
     @classmethod
     def from_state(cls, params: dict[str, Any], arrays: dict[str, np.ndarray],
                    where: str = "gp") -> "IncrementalGP":
-        """Rebuild exactly (the stored factor and weights are used, not recomputed)."""
-        require(arrays, ["X", "Y", "L", "w", "alpha"], where)
+        """Rebuild exactly (the stored factor and weights are used, not recomputed), after
+        checking the hyper-parameters (positive) and the arrays (finite, consistent shapes,
+        a lower-triangular factor with a positive diagonal)."""
+        for name in ("length_scale", "signal_std"):
+            check_param(params, name, where)
+        check_param(params, "noise_std", where, positive=False)
+        if not params["noise_std"] >= 0:
+            raise ArtifactError(f"{where}: param 'noise_std' is {params['noise_std']}, "
+                                "expected >= 0", None, "noise_std")
+        n_out = int(check_param(params, "n_outputs", where))
+        d = int(check_param(params, "input_dim", where))
+        Xs = check_shape(arrays, "X", (None, d), where)
+        n = Xs.shape[0]
+        check_shape(arrays, "Y", (n, n_out), where)
+        Lf = check_shape(arrays, "L", (n, n), where)
+        check_shape(arrays, "w", (n, n_out), where)
+        check_shape(arrays, "alpha", (n, n_out), where)
+        if n and not (np.all(np.diag(Lf) > 0) and np.allclose(Lf, np.tril(Lf))):
+            raise ArtifactError(f"{where}: array 'L' must be lower triangular with a positive "
+                                "diagonal", None, "L")
         gp = cls(params["length_scale"], params["signal_std"], params["noise_std"],
-                 params["n_outputs"], params["input_dim"])
+                 n_out, d)
         n = arrays["X"].shape[0]
         cap = max(16, n)
         gp._X = np.empty((cap, gp.input_dim))

@@ -1,22 +1,41 @@
 """GP-MDS: the LMDS reshaping learned from demonstrations (Kronander et al., 2015).
 
 A :class:`GPMDS` is a reshaping map (``dim``, ``rotation(X)``, ``speed(X)``) built on a
-given original dynamics f. It plugs into :class:`emds_lab.ds.Modulation` exactly where
-the programmed map does; the Modulation clamps kappa to ``[kappa_min, kappa_max]``
+given, fitted original dynamics f. It plugs into :class:`emds_lab.ds.Modulation` exactly
+where the programmed map does; the Modulation clamps kappa to ``[kappa_min, kappa_max]``
 (kappa_min > -1), so ``det M = (1 + h kappa)^d > 0``: M stays full rank.
 
 Learning: for each demonstration point the targets of :mod:`.targets` (signed angle in
-2-D, rotation vector in 3-D, speed kappa clamped to the Modulation's range) are
-regressed by independent zero-mean GPs with a squared-exponential kernel (one per
-output: angle and kappa in 2-D, the three rotation-vector components and kappa in
-3-D). The GPs share the support set and the hyper-parameters (from the constructor),
-so one Cholesky factor serves them all.
+2-D, unwrapped consistently across demonstrations; rotation vector in 3-D; speed kappa
+clamped to the Modulation's range) are regressed by independent zero-mean GPs with a
+squared-exponential kernel sharing the support set and the hyper-parameters, so one
+Cholesky factor serves them all.
+
+Hyper-parameters (``"auto"``, the default): the length scale, signal and noise std
+maximise the GP marginal likelihood of the targets (scikit-learn's optimiser, on at most
+200 points, length scale bounded to [0.02, 3] data length scales L, L the RMS distance of
+the demonstrations to the attractor). With ``validate=True`` and at least two
+demonstrations, that choice and the length scale halved and doubled are then compared by
+leave-one-demonstration-out velocity error (at most 4 folds) against the OD alone: the
+best is kept only if it beats the OD on held-out demonstrations, else the model keeps no
+support point (M = I, the OD itself). A final guard drops the support set if the fitted
+model is worse than the OD on its own training data. So GP-MDS is never worse than its OD
+on the data it could check. The choice is in ``validation_``.
 
 Sparse selection: points are visited in demonstration order and one joins the support
 set only if the current model mispredicts it: relative speed error
 ``|kappa_pred - kappa| / (1 + kappa)`` above ``speed_threshold``, or angle error above
 ``angle_threshold`` rad (2-D: difference of the unwrapped angles; 3-D: angle between
 the predicted and the demonstrated direction).
+
+Units: the length scale is chosen in units of L and ``min_speed="auto"`` is 1 % of the
+RMS demonstrated speed; the targets are unit-free. The same motion in mm or m (s or ms)
+gives the same field up to the scale.
+
+Local stability: :meth:`modulation` and :meth:`as_emds` use ``identity_radius_``
+(``"auto"``: 5 % of L): M = I within that distance of the attractor (blending to the full
+modulation at twice it), so the Jacobian at the attractor is the OD's and the attractor
+stays locally asymptotically stable for any signal.
 
 Incremental: :meth:`partial_fit` adds new demonstrations to a fitted model. Only the
 new points are considered, each accepted point extends the Cholesky factor by one row
@@ -33,47 +52,98 @@ decays like a Gaussian of the distance to the data.
 from __future__ import annotations
 
 import logging
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
+from sklearn.base import BaseEstimator
+from sklearn.exceptions import NotFittedError
 from threadpoolctl import threadpool_limits
 
 from emds_lab.ds import EMDS, Modulation, rodrigues
 
+from ._od_base import LearnedOD, check_points, check_xy
+from .artifacts import ArtifactError, check_param
 from .gp import IncrementalGP
+from .metrics import relative_velocity_error
 from .targets import reshaping_targets
 
 log = logging.getLogger(__name__)
 
 __all__ = ["GPMDS"]
 
+AUTO = "auto"
+_ML_POINTS = 200
+_IDENTITY_FRACTION = 0.05
+_MIN_SPEED_FRACTION = 0.01
 
-class GPMDS:
-    """Learned reshaping map (GP-MDS) on top of an original dynamics.
+
+def _is_auto(v: Any) -> bool:
+    return isinstance(v, str) and v == AUTO
+
+
+def _positive(name: str, v: Any, allow_zero: bool = False) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float, np.floating)) or not np.isfinite(v) \
+            or not (v >= 0 if allow_zero else v > 0):
+        raise ValueError(f"{name} must be {'>= 0' if allow_zero else 'positive'} or 'auto', "
+                         f"got {v!r}")
+    return float(v)
+
+
+def check_od(od: Any, where: str = "GPMDS") -> Any:
+    """A fitted original dynamics (``dim``, ``attractor``, callable) or a clear error."""
+    if od is None:
+        raise ValueError(f"{where}: od is None; pass a fitted original dynamics "
+                         "(e.g. SEDS().fit(X, y)) as od")
+    if isinstance(od, LearnedOD) and not hasattr(od, "attractor_"):
+        raise NotFittedError(f"{where}: the original dynamics {type(od).__name__} is not fitted; "
+                             "fit it first (GP-MDS reshapes a given, fitted OD)")
+    if not (callable(od) and hasattr(od, "dim") and hasattr(od, "attractor")):
+        raise ValueError(f"{where}: od {type(od).__name__} is not an original dynamics (needs "
+                         "dim, attractor and od(X) -> (n, d) velocities)")
+    return od
+
+
+class GPMDS(BaseEstimator):
+    """Learned reshaping map (GP-MDS) on top of a fitted original dynamics.
+
+    scikit-learn estimator: ``fit(X, y, groups=None)`` with positions X (n, d) and
+    velocities y (n, d); ``predict(X)`` gives the reshaped velocities (LMDS, h = 1).
 
     Parameters
     ----------
     od : OriginalDynamics
-        f(x), shape (n, d) -> (n, d), d = 2 or 3.
-    length_scale, signal_std, noise_std : float
-        Squared-exponential kernel hyper-parameters (shared by all outputs).
+        f(x), shape (n, d) -> (n, d), d = 2 or 3, already fitted (it is not refitted).
+    length_scale, signal_std, noise_std : float or "auto"
+        Squared-exponential kernel hyper-parameters (shared by all outputs); length scale
+        in the units of X. "auto": by marginal likelihood (see the module docstring).
     speed_threshold : float
         Relative speed error above which a point joins the model.
     angle_threshold : float
         Angle error (rad) above which a point joins the model.
-    min_speed : float
-        Points with ``|f(x)|`` or ``|xdot|`` below this are skipped (no direction).
+    min_speed : float or "auto"
+        Points with ``|f(x)|`` or ``|xdot|`` below this are skipped (no direction);
+        "auto": 1 % of the RMS demonstrated speed.
     kappa_min, kappa_max : float
         Clamp of kappa, applied to the targets and by the Modulation.
     max_support : int, optional
         Stop adding points once the support set has this size.
     relative_to_attractor : bool
         Learn on ``x - od.attractor``: the learned reshaping then moves with the attractor.
+    identity_radius : float or "auto"
+        M = I within this distance of the attractor (see the module docstring).
+    validate : bool
+        Check the hyper-parameters on held-out demonstrations (never worse than the OD).
 
     Attributes
     ----------
     gp_ : IncrementalGP
-    dim : int
+    length_scale_, signal_std_, noise_std_, min_speed_, identity_radius_ : float
+        The values used.
+    data_length_scale_ : float
+        L, the RMS distance of the training points to the attractor.
+    validation_ : dict
+        Held-out velocity errors of the OD and of each candidate, and what was chosen.
+    n_features_in_ : int
     n_seen_ : int
         Points considered so far; ``n_skipped_`` of them had no direction.
     """
@@ -82,17 +152,19 @@ class GPMDS:
 
     def __init__(
         self,
-        od: Callable[[np.ndarray], np.ndarray],
-        length_scale: float = 0.1,
-        signal_std: float = 1.0,
-        noise_std: float = 0.1,
+        od: Any = None,
+        length_scale: float | str = AUTO,
+        signal_std: float | str = AUTO,
+        noise_std: float | str = AUTO,
         speed_threshold: float = 0.3,
         angle_threshold: float = 0.3,
-        min_speed: float = 1e-3,
+        min_speed: float | str = AUTO,
         kappa_min: float = -0.9,
         kappa_max: float = 10.0,
         max_support: int | None = None,
         relative_to_attractor: bool = False,
+        identity_radius: float | str = AUTO,
+        validate: bool = True,
     ) -> None:
         self.od = od
         self.length_scale = length_scale
@@ -105,109 +177,229 @@ class GPMDS:
         self.kappa_max = kappa_max
         self.max_support = max_support
         self.relative_to_attractor = relative_to_attractor
-        self.dim = int(od.dim)
+        self.identity_radius = identity_radius
+        self.validate = validate
+
+    @property
+    def dim(self) -> int:
+        return int(check_od(self.od).dim)
 
     # -- learning ---------------------------------------------------------------------
-    def fit(self, X: np.ndarray, Xdot: np.ndarray, groups: np.ndarray | None = None) -> "GPMDS":
-        """Learn the reshaping from scratch.
-
-        Parameters
-        ----------
-        X, Xdot : array, shape (n, d)
-            Stacked demonstration points and velocities.
-        groups : array, shape (n,), optional
-            Demonstration id per row (angles are unwrapped along each demonstration;
-            without groups all rows are one demonstration).
-        """
-        if self.dim not in (2, 3):
-            raise ValueError(f"GP-MDS needs d = 2 or 3, got d = {self.dim}")
+    def _check_params(self) -> None:
+        for name in ("length_scale", "signal_std", "noise_std", "min_speed", "identity_radius"):
+            v = getattr(self, name)
+            if not _is_auto(v):
+                _positive(name, v, allow_zero=name in ("noise_std", "min_speed",
+                                                       "identity_radius"))
+        for name in ("speed_threshold", "angle_threshold"):
+            _positive(name, getattr(self, name), allow_zero=True)
         if not -1.0 < self.kappa_min <= 0.0 <= self.kappa_max:
             raise ValueError(
                 f"need -1 < kappa_min <= 0 <= kappa_max, got {self.kappa_min}, {self.kappa_max}"
             )
-        n_out = 2 if self.dim == 2 else 4
-        self.gp_ = IncrementalGP(self.length_scale, self.signal_std, self.noise_std, n_out,
-                                 self.dim)
+        if self.max_support is not None and not int(self.max_support) >= 0:
+            raise ValueError(f"max_support must be >= 0 or None, got {self.max_support}")
+
+    def fit(self, X: np.ndarray, y: np.ndarray, groups: np.ndarray | None = None) -> "GPMDS":
+        """Learn the reshaping from scratch.
+
+        Parameters
+        ----------
+        X : array, shape (n, d)
+            Stacked demonstration positions.
+        y : array, shape (n, d)
+            Velocities at X.
+        groups : array, shape (n,), optional
+            Demonstration id per row (angles are unwrapped along each demonstration;
+            without groups all rows are one demonstration).
+        """
+        od = check_od(self.od)
+        self._check_params()
+        X, V, groups = check_xy(X, y, groups, name_y="y")
+        d = int(od.dim)
+        if X.shape[1] != d:
+            raise ValueError(f"X must have shape (n, {d}) like the OD, got {X.shape}")
+        if d not in (2, 3):
+            raise ValueError(f"GP-MDS needs d = 2 or 3, got d = {d}")
+        groups = np.zeros(len(X), int) if groups is None else groups
+        self.n_features_in_ = d
+        self._no_support = False
+        L = float(np.sqrt(np.mean(np.sum((X - od.attractor) ** 2, axis=1))))
+        speed = float(np.sqrt(np.mean(np.sum(V * V, axis=1))))
+        self.data_length_scale_ = L
+        self.min_speed_ = (_MIN_SPEED_FRACTION * speed if _is_auto(self.min_speed)
+                           else float(self.min_speed))
+        self.identity_radius_ = (_IDENTITY_FRACTION * L if _is_auto(self.identity_radius)
+                                 else float(self.identity_radius))
+        with threadpool_limits(limits=1, user_api="blas"):
+            F = od(X)
+            tg = reshaping_targets(F, V, groups, self.min_speed_)
+            Y = np.column_stack([tg.rotation, np.clip(tg.kappa, self.kappa_min, self.kappa_max)])
+            hp = self._marginal_likelihood(X, Y, tg.valid, L)
+            self.validation_ = {"od_velocity_error": None, "candidates": [], "chosen": None}
+            if self.validate and len(set(groups.tolist())) >= 2:
+                hp = self._validated(hp, X, V, F, Y, tg.valid, groups)
+            self.length_scale_, self.signal_std_, self.noise_std_ = hp
+            self._build(X, V, F, Y, tg.valid, groups, hp)
+            if self.validate and self.n_support_:
+                od_err = relative_velocity_error(od, X, V)
+                err = relative_velocity_error(self.predict, X, V)
+                if not err < od_err:
+                    log.info("GP-MDS: training error %.4g >= the OD's %.4g: no reshaping",
+                             err, od_err)
+                    self._build(X, V, F, Y, tg.valid, groups, hp, max_support=0)
+                    self.validation_["chosen"] = "od"
+        log.info("GP-MDS: %d support points of %d points (%d skipped), length scale %.4g, "
+                 "signal std %.3g, noise std %.3g", self.n_support_, self.n_seen_,
+                 self.n_skipped_, *hp)
+        return self
+
+    def _marginal_likelihood(self, X, Y, valid, L) -> tuple[float, float, float]:
+        """(length_scale, signal_std, noise_std): given ones, the rest by marginal likelihood."""
+        given = [None if _is_auto(v) else float(v)
+                 for v in (self.length_scale, self.signal_std, self.noise_std)]
+        if all(v is not None for v in given):
+            return tuple(given)
+        from sklearn.gaussian_process import GaussianProcessRegressor
+        from sklearn.gaussian_process.kernels import RBF, ConstantKernel, WhiteKernel
+
+        idx = np.flatnonzero(valid)
+        if idx.size < 3:
+            ls, sig, noise = 0.3 * L, 1.0, 0.1
+        else:
+            idx = idx[np.linspace(0, idx.size - 1, min(idx.size, _ML_POINTS)).astype(int)]
+            U = self._inputs(X[idx]) / L
+            ls0, sig0, noise0 = given
+            kernel = (ConstantKernel(1.0 if sig0 is None else sig0**2,
+                                     (1e-2, 1e2) if sig0 is None else "fixed")
+                      * RBF(0.3 if ls0 is None else ls0 / L,
+                            (0.02, 3.0) if ls0 is None else "fixed")
+                      + WhiteKernel(1e-2 if noise0 is None else max(noise0**2, 1e-12),
+                                    (1e-4, 1.0) if noise0 is None else "fixed"))
+            gpr = GaussianProcessRegressor(kernel, normalize_y=False).fit(U, Y[idx])
+            k = gpr.kernel_
+            ls = float(k.k1.k2.length_scale) * L
+            sig, noise = float(np.sqrt(k.k1.k1.constant_value)), float(np.sqrt(k.k2.noise_level))
+        out = tuple(g if g is not None else v for g, v in zip(given, (ls, sig, noise)))
+        return out
+
+    def _validated(self, hp, X, V, F, Y, valid, groups) -> tuple[float, float, float]:
+        """The candidate with the lowest held-out error, if it beats the OD (else 0 support)."""
+        ids = list(dict.fromkeys(groups.tolist()))
+        folds = [np.isin(groups, [ids[i] for i in c])
+                 for c in np.array_split(np.arange(len(ids)), min(len(ids), 4))]
+        ls, sig, noise = hp
+        cands = [hp]
+        if _is_auto(self.length_scale):
+            cands += [(0.5 * ls, sig, noise), (2.0 * ls, sig, noise)]
+        od_err = float(np.mean([relative_velocity_error(self.od, X[t], V[t]) for t in folds]))
+        results = []
+        for c in cands:
+            errs = []
+            for t in folds:
+                self._build(X[~t], V[~t], F[~t], Y[~t], valid[~t], groups[~t], c)
+                errs.append(relative_velocity_error(self.predict, X[t], V[t]))
+            results.append(float(np.mean(errs)))
+        best = int(np.argmin(results))
+        self.validation_ = {
+            "od_velocity_error": od_err,
+            "candidates": [{"length_scale": c[0], "signal_std": c[1], "noise_std": c[2],
+                            "velocity_error": e} for c, e in zip(cands, results)],
+            "chosen": best if results[best] < od_err else "od",
+        }
+        log.info("GP-MDS validation: OD held-out error %.4g, candidates %s", od_err,
+                 [round(e, 4) for e in results])
+        self._no_support = not results[best] < od_err
+        return cands[best]
+
+    def _build(self, X, V, F, Y, valid, groups, hp, max_support=None) -> None:
+        """Sparse GP on the targets Y (n, n_out) with hyper-parameters hp."""
+        n_out = 2 if self.n_features_in_ == 2 else 4
+        self.gp_ = IncrementalGP(*hp, n_out, self.n_features_in_)
         self.n_seen_ = 0
         self.n_skipped_ = 0
-        return self.partial_fit(X, Xdot, groups)
+        if max_support is None:
+            max_support = 0 if getattr(self, "_no_support", False) else self.max_support
+        Xin = self._inputs(X)
+        Fh = F / np.maximum(np.linalg.norm(F, axis=1, keepdims=True), 1e-300)
+        Vh = V / np.maximum(np.linalg.norm(V, axis=1, keepdims=True), 1e-300)
+        for g in dict.fromkeys(groups.tolist()):
+            idx = np.flatnonzero(groups == g)
+            self._select(Xin[idx], Y[idx], Fh[idx], Vh[idx], valid[idx], max_support)
+
+    def _select(self, Xin, Y, Fh, Vh, valid, max_support) -> None:
+        self.n_seen_ += len(Xin)
+        self.n_skipped_ += int(np.sum(~valid))
+        for i in np.flatnonzero(valid):
+            if max_support is not None and self.gp_.n_support >= int(max_support):
+                break
+            pred = self.gp_.predict(Xin[i : i + 1])[0]
+            if self._mispredicted(pred, Y[i], Fh[i], Vh[i]):
+                self.gp_.add(Xin[i], Y[i], update_alpha=False)
+                self.gp_.update_alpha()
 
     def partial_fit(
-        self, X: np.ndarray, Xdot: np.ndarray, groups: np.ndarray | None = None
+        self, X: np.ndarray, y: np.ndarray, groups: np.ndarray | None = None
     ) -> "GPMDS":
         """Add demonstrations to the model without refitting (see the module docstring)."""
         if not hasattr(self, "gp_"):
-            return self.fit(X, Xdot, groups)
-        X = np.asarray(X, dtype=float)
-        Xdot = np.asarray(Xdot, dtype=float)
-        if X.ndim != 2 or X.shape[1] != self.dim or Xdot.shape != X.shape:
-            raise ValueError(
-                f"X and Xdot must both have shape (n, {self.dim}), got {X.shape} and {Xdot.shape}"
-            )
-        if not (np.all(np.isfinite(X)) and np.all(np.isfinite(Xdot))):
-            raise ValueError("X and Xdot must be finite (found NaN or inf)")
-        groups = np.zeros(len(X), int) if groups is None else np.asarray(groups).reshape(-1)
-        if groups.shape[0] != X.shape[0]:
-            raise ValueError(f"groups must have shape ({X.shape[0]},), got {groups.shape}")
+            return self.fit(X, y, groups)
+        X, V, groups = check_xy(X, y, groups, name_y="y")
+        if X.shape[1] != self.n_features_in_:
+            raise ValueError(f"X must have shape (n, {self.n_features_in_}), got {X.shape}")
+        groups = np.zeros(len(X), int) if groups is None else groups
         n_before = self.gp_.n_support
-        # Point-by-point selection is many small O(n^2) solves: one BLAS thread is faster.
         with threadpool_limits(limits=1, user_api="blas"):
             for g in dict.fromkeys(groups.tolist()):
                 idx = np.flatnonzero(groups == g)
-                self._add_demonstration(X[idx], Xdot[idx])
+                self._add_demonstration(X[idx], V[idx])
         log.info("GP-MDS: %d support points (+%d) after %d points seen, %d skipped",
                  self.gp_.n_support, self.gp_.n_support - n_before, self.n_seen_,
                  self.n_skipped_)
         return self
 
-    def _inputs(self, X: np.ndarray) -> np.ndarray:
-        return X - self.od.attractor if self.relative_to_attractor else X
-
     def _add_demonstration(self, X: np.ndarray, V: np.ndarray) -> None:
         F = self.od(X)
-        tg = reshaping_targets(F, V, None, self.min_speed)
+        tg = reshaping_targets(F, V, None, self.min_speed_)
         Xin = self._inputs(X)
-        self.n_seen_ += len(X)
-        self.n_skipped_ += int(np.sum(~tg.valid))
         kappa = np.clip(tg.kappa, self.kappa_min, self.kappa_max)
         rot = tg.rotation
         valid = np.flatnonzero(tg.valid)
-        if valid.size == 0:
-            return
-        if self.dim == 2:  # put the unwrapped angles on the model's branch
-            first = valid[0]
+        if self.n_features_in_ == 2 and valid.size:  # put the unwrapped angles on the model's
+            first = valid[0]                          # branch
             pred = self.gp_.predict(Xin[first : first + 1])[0, 0]
             rot = rot + 2.0 * np.pi * np.round((pred - rot[first]) / (2.0 * np.pi))
         Y = np.column_stack([rot, kappa])
         Fh = F / np.maximum(np.linalg.norm(F, axis=1, keepdims=True), 1e-300)
         Vh = V / np.maximum(np.linalg.norm(V, axis=1, keepdims=True), 1e-300)
-        for i in valid:
-            if self.max_support is not None and self.gp_.n_support >= self.max_support:
-                return
-            pred = self.gp_.predict(Xin[i : i + 1])[0]
-            if self._mispredicted(pred, Y[i], Fh[i], Vh[i]):
-                self.gp_.add(Xin[i], Y[i])
+        self._select(Xin, Y, Fh, Vh, tg.valid, self.max_support)
 
     def _mispredicted(self, pred: np.ndarray, y: np.ndarray, f_hat: np.ndarray,
                       v_hat: np.ndarray) -> bool:
         k_pred = np.clip(pred[-1], self.kappa_min, self.kappa_max)
         if abs(k_pred - y[-1]) / (1.0 + y[-1]) > self.speed_threshold:
             return True
-        if self.dim == 2:
+        if self.n_features_in_ == 2:
             return abs(pred[0] - y[0]) > self.angle_threshold
         d = rodrigues(pred[None, :3])[0] @ f_hat
         return float(np.arccos(np.clip(d @ v_hat, -1.0, 1.0))) > self.angle_threshold
 
     # -- the reshaping-map protocol -----------------------------------------------------
-    def _outputs(self, X: np.ndarray) -> np.ndarray:
+    def _inputs(self, X: np.ndarray) -> np.ndarray:
+        return X - self.od.attractor if self.relative_to_attractor else X
+
+    def _check_fitted(self) -> None:
         if not hasattr(self, "gp_"):
-            raise RuntimeError("GPMDS is not fitted: call fit(X, Xdot) or load an artifact")
+            raise NotFittedError("GPMDS is not fitted: call fit(X, y) or load an artifact")
+
+    def _outputs(self, X: np.ndarray) -> np.ndarray:
+        self._check_fitted()
         return self.gp_.predict(np.asarray(X, dtype=float))
 
     def evaluate(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(rotation(X), speed(X))`` from one GP evaluation (used by the Modulation)."""
         Y = self._outputs(X)
-        return (Y[:, 0] if self.dim == 2 else Y[:, :3]), Y[:, -1]
+        return (Y[:, 0] if self.n_features_in_ == 2 else Y[:, :3]), Y[:, -1]
 
     def rotation(self, X: np.ndarray) -> np.ndarray:
         """phi(x), shape (n,), for d = 2; rotation vector phi mu_R, shape (n, 3), for d = 3."""
@@ -239,49 +431,93 @@ class GPMDS:
         return self.gp_.X_
 
     # -- use as a DS ---------------------------------------------------------------------
-    def modulation(self, identity_radius: float = 0.0) -> Modulation:
-        """The :class:`emds_lab.ds.Modulation` using this map with its kappa clamp."""
+    def modulation(self, identity_radius: float | None = None) -> Modulation:
+        """The :class:`emds_lab.ds.Modulation` using this map with its kappa clamp.
+
+        ``identity_radius`` None: the fitted ``identity_radius_`` (local stability kept).
+        """
+        self._check_fitted()
+        radius = self.identity_radius_ if identity_radius is None else identity_radius
         return Modulation(self, kappa_min=self.kappa_min, kappa_max=self.kappa_max,
-                          identity_radius=identity_radius,
+                          identity_radius=radius,
                           relative_to_attractor=self.relative_to_attractor)
 
-    def as_emds(self, activation=None, identity_radius: float = 0.0) -> EMDS:
+    def as_emds(self, activation=None, identity_radius: float | None = None) -> EMDS:
         """EMDS ``M(x, h_s(s)) f(x)`` with this reshaping (LMDS when activation is None)."""
         return EMDS(self.od, self.modulation(identity_radius), activation)
 
     def predict(self, X: np.ndarray) -> np.ndarray:
         """Reshaped velocities at full activation (LMDS), shape (n, d)."""
-        X = np.asarray(X, dtype=float)
+        self._check_fitted()
+        X = check_points(X, self.n_features_in_)
         return self.as_emds().velocity_at_h(X, 1.0)
 
     # -- artifacts -------------------------------------------------------------------------
     def hyperparameters(self) -> dict[str, Any]:
-        """Constructor arguments except ``od`` (JSON values)."""
+        """Constructor arguments except ``od`` (JSON values; "auto" kept as given)."""
+        def num(v):
+            return v if _is_auto(v) else float(v)
         return {
-            "length_scale": float(self.length_scale), "signal_std": float(self.signal_std),
-            "noise_std": float(self.noise_std), "speed_threshold": float(self.speed_threshold),
-            "angle_threshold": float(self.angle_threshold), "min_speed": float(self.min_speed),
+            "length_scale": num(self.length_scale), "signal_std": num(self.signal_std),
+            "noise_std": num(self.noise_std), "speed_threshold": float(self.speed_threshold),
+            "angle_threshold": float(self.angle_threshold), "min_speed": num(self.min_speed),
             "kappa_min": float(self.kappa_min), "kappa_max": float(self.kappa_max),
             "max_support": None if self.max_support is None else int(self.max_support),
             "relative_to_attractor": bool(self.relative_to_attractor),
+            "identity_radius": num(self.identity_radius), "validate": bool(self.validate),
         }
+
+    def fitted_values(self) -> dict[str, Any]:
+        """The hyper-parameter values used and the validation record (for artifacts, logs)."""
+        self._check_fitted()
+        return {"length_scale_fitted": float(self.length_scale_),
+                "signal_std_fitted": float(self.signal_std_),
+                "noise_std_fitted": float(self.noise_std_),
+                "min_speed_fitted": float(self.min_speed_),
+                "identity_radius_fitted": float(self.identity_radius_),
+                "data_length_scale": float(self.data_length_scale_),
+                "validation": self.validation_}
 
     def get_state(self) -> tuple[str, dict[str, Any], dict[str, np.ndarray]]:
         """``(kind, params, arrays)`` without the OD (the registry nests the OD)."""
-        if not hasattr(self, "gp_"):
-            raise RuntimeError("GPMDS is not fitted")
+        self._check_fitted()
         gp_params, gp_arrays = self.gp_.get_state()
         params = self.hyperparameters()
+        params.update(self.fitted_values())
         params.update({"gp": gp_params, "n_seen": self.n_seen_, "n_skipped": self.n_skipped_})
         return self.kind, params, {f"gp.{k}": v for k, v in gp_arrays.items()}
 
     @classmethod
     def from_state(cls, od, params: dict[str, Any], arrays: dict[str, np.ndarray]) -> "GPMDS":
-        """Rebuild on ``od`` from :meth:`get_state` output (bit-identical predictions)."""
-        hp = {k: params[k] for k in cls(od).hyperparameters() if k in params}
+        """Rebuild on ``od`` from :meth:`get_state` output (bit-identical predictions),
+        validated: positive hyper-parameters, a consistent support set and factor."""
+        where = cls.kind
+        hp = {k: params[k] for k in cls().hyperparameters() if k in params}
         model = cls(od, **hp)
+        try:
+            model._check_params()
+        except ValueError as exc:
+            raise ArtifactError(f"{where}: {exc}") from exc
+        check_od(od, where)
+        if not isinstance(params.get("gp"), dict):
+            raise ArtifactError(f"{where}: param 'gp' missing or not an object", None, "gp")
         gp_arrays = {k[3:]: v for k, v in arrays.items() if k.startswith("gp.")}
-        model.gp_ = IncrementalGP.from_state(params["gp"], gp_arrays, where=cls.kind)
+        model.gp_ = IncrementalGP.from_state(params["gp"], gp_arrays, where=where)
+        model.n_features_in_ = int(od.dim)
+        if model.gp_.input_dim != model.n_features_in_:
+            raise ArtifactError(f"{where}: gp input_dim {model.gp_.input_dim} differs from the "
+                                f"OD's dimension {model.n_features_in_}", None, "gp.input_dim")
+        model.length_scale_ = model.gp_.length_scale
+        model.signal_std_ = model.gp_.signal_std
+        model.noise_std_ = model.gp_.noise_std
+        model.min_speed_ = float(check_param(params, "min_speed_fitted", where,
+                                             1e-3 if _is_auto(model.min_speed)
+                                             else model.min_speed, positive=False))
+        model.identity_radius_ = float(check_param(
+            params, "identity_radius_fitted", where,
+            0.0 if _is_auto(model.identity_radius) else model.identity_radius, positive=False))
+        model.data_length_scale_ = check_param(params, "data_length_scale", where, 1.0)
+        model.validation_ = params.get("validation")
         model.n_seen_ = int(params.get("n_seen", 0))
         model.n_skipped_ = int(params.get("n_skipped", 0))
         return model

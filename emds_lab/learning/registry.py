@@ -28,9 +28,10 @@ from emds_lab.ds import GPActivation, LinearDS
 
 from .artifacts import (
     ArtifactError,
+    check_param,
+    check_shape,
     load_artifact,
     nest_state,
-    require,
     save_artifact,
     unnest_state,
 )
@@ -75,8 +76,14 @@ def model_from_state(kind: str, params: dict[str, Any], arrays: dict[str, np.nda
     if kind == SEDS.kind:
         return SEDS.from_state(params, arrays)
     if kind == "linear_ds":
-        require(arrays, ["A", "attractor"], kind)
-        return LinearDS(arrays["A"], arrays["attractor"], max_speed=params.get("max_speed"))
+        A = check_shape(arrays, "A", (None, None), kind)
+        A = check_shape(arrays, "A", (A.shape[0], A.shape[0]), kind)
+        check_shape(arrays, "attractor", (A.shape[0],), kind)
+        max_speed = check_param(params, "max_speed", kind, allow_none=True)
+        try:
+            return LinearDS(arrays["A"], arrays["attractor"], max_speed=max_speed)
+        except ValueError as exc:
+            raise ArtifactError(f"{kind}: {exc}", None, "A") from exc
     if kind == GPMDS.kind:
         od = model_from_state(*unnest_state("od", params, arrays))
         return GPMDS.from_state(od, params, arrays)
@@ -89,7 +96,15 @@ def model_from_state(kind: str, params: dict[str, Any], arrays: dict[str, np.nda
 
 
 def _gp_activation_from_state(params: dict[str, Any], arrays: dict[str, np.ndarray]):
-    require(arrays, ["S", "H"], "gp_activation")
+    where = "gp_activation"
+    S = check_shape(arrays, "S", (None, None), where)
+    H = check_shape(arrays, "H", (S.shape[0],), where)
+    if S.shape[0] == 0 or np.any(H < 0) or np.any(H > 1):
+        raise ArtifactError(f"{where}: array 'H' must hold values in [0, 1] (n > 0)", None, "H")
+    for name in ("signal_std", "signal_variance", "noise_variance"):
+        check_param(params, name, where, 1.0, positive=name != "noise_variance")
+    for ls in np.atleast_1d(params.get("length_scale", 1.0)).tolist():
+        check_param({"length_scale": ls}, "length_scale", where)
     model = GPActivation.from_params_state(params, arrays)
     exact = params.get("kernel_exact")
     if exact is not None:

@@ -12,14 +12,26 @@ and ``V(z) = |z|^2`` decreases along every trajectory: ``z . f(z) <= -margin |z|
 Global asymptotic stability at x* therefore holds by construction, whatever the
 optimiser returns.
 
+Units: the fit runs on standardised data, ``z / L`` and ``xdot T / L`` (L the RMS
+distance to x*, T = L / RMS speed, see :mod:`._od_base`), so the result does not depend
+on the length or time unit of the data; ``margin="auto"`` is ``0.1 / T``.
+
 Objective: the SEDS *MSE* variant, mean squared velocity error normalised by the
-mean squared demonstrated speed, minimised with ``scipy.optimize.minimize``
+mean squared demonstrated speed, plus a penalty on ``|A_k|_F`` above a rate cap
+(``max_rate / T`` and ``0.5 / dt`` with dt the demonstrations' sampling step, so a
+rollout at that step cannot blow up), minimised with ``scipy.optimize.minimize``
 (L-BFGS-B, analytic gradient) over all mixture and expert parameters
 (priors as soft-max logits, ``Sigma_k = C_k C_k^T`` with log-diagonal Cholesky
-factors). Initialisation: a scikit-learn ``GaussianMixture`` over ``[z; xdot]``,
-whose regression matrices ``Sigma_xdot,z Sigma_zz^-1`` are projected onto the
-stable set. The number of components comes from ``n_components`` or, when it
-is None, from the lowest BIC of that joint mixture for 1..``max_components``.
+factors). Bounds keep the numerics sound for any K on any finite data: the
+Cholesky diagonals stay in ``[sqrt(reg_covar), 10]`` L (no singular covariance)
+and the means within the data's bounding box grown by L. Initialisation: a
+scikit-learn ``GaussianMixture`` over ``[z; xdot]``, whose regression matrices
+``Sigma_xdot,z Sigma_zz^-1`` are projected onto the stable set. The number of
+components comes from ``n_components`` or, when it is None, from held-out
+demonstrations: for K in 1..``max_components``, the mean normalised velocity error
+on each left-out demonstration (leave-one-demonstration-out, at most 4 folds; 3 random
+point folds without groups; the search stops once two more components do not help);
+the smallest K within 2 % of the best wins.
 """
 
 from __future__ import annotations
@@ -31,16 +43,16 @@ from typing import Any
 import numpy as np
 from scipy.linalg import solve_triangular
 from scipy.optimize import minimize
-from scipy.special import logsumexp
 from sklearn.mixture import GaussianMixture
 from threadpoolctl import threadpool_limits
 
-from ._od_base import LearnedOD, check_xy, end_points_mean
-from .artifacts import require
+from ._od_base import LearnedOD, attractor_from, check_xy, data_scales, sampling_step
+from .artifacts import ArtifactError, check_param, check_shape
+from .stable_linear import resolve_margin
 
 log = logging.getLogger(__name__)
 
-__all__ = ["SEDS", "select_n_components"]
+__all__ = ["SEDS"]
 
 
 @dataclass
@@ -82,29 +94,39 @@ def _unpack(theta: np.ndarray, lay: _Layout, margin: float):
     return w, mu, C, L, A
 
 
+def _lse(a: np.ndarray, axis=None, keepdims: bool = False) -> np.ndarray:
+    """log-sum-exp (numpy only: scipy's is several times slower on these small arrays)."""
+    m = np.max(a, axis=axis, keepdims=True)
+    out = m + np.log(np.sum(np.exp(a - m), axis=axis, keepdims=True))
+    return out if keepdims else np.squeeze(out, axis=axis)
+
+
 def _log_resp(Z: np.ndarray, w: np.ndarray, mu: np.ndarray, C: np.ndarray):
     """Log joint l (n, K), whitened residuals U (K, n, d)."""
     K, d = mu.shape
-    logpi = w - logsumexp(w)
+    logpi = w - _lse(w)
     U = np.empty((K, Z.shape[0], d))
     l = np.empty((Z.shape[0], K))
     for k in range(K):
-        U[k] = solve_triangular(C[k], (Z - mu[k]).T, lower=True).T
+        U[k] = solve_triangular(C[k], (Z - mu[k]).T, lower=True, check_finite=False).T
         logdet = np.sum(np.log(np.diag(C[k])))
         l[:, k] = logpi[k] - 0.5 * np.sum(U[k] ** 2, axis=1) - logdet - 0.5 * d * np.log(2 * np.pi)
     return l, U
 
 
-def _objective(theta, Z, Y, lay: _Layout, margin: float, scale: float):
-    """Normalised MSE and its gradient with respect to theta."""
+def _objective(theta, Z, Y, lay: _Layout, margin: float, scale: float, rate_cap: float):
+    """Normalised MSE plus the rate-cap penalty, and its gradient with respect to theta."""
     K, d = lay.K, lay.d
     w, mu, C, L, A = _unpack(theta, lay, margin)
     l, U = _log_resp(Z, w, mu, C)
-    g = np.exp(l - logsumexp(l, axis=1, keepdims=True))  # (n, K)
+    g = np.exp(l - _lse(l, axis=1, keepdims=True))  # (n, K)
     AZ = np.einsum("kij,nj->nki", A, Z)  # (n, K, d)
     F = np.einsum("nk,nki->ni", g, AZ)
     R = F - Y
     J = scale * np.sum(R * R)
+    norms = np.sqrt(np.sum(A * A, axis=(1, 2)))
+    excess = np.maximum(norms - rate_cap, 0.0) / rate_cap
+    J += float(np.sum(excess**2))
     dg = 2.0 * scale * np.einsum("ni,nki->nk", R, AZ)
     dl = g * (dg - np.sum(g * dg, axis=1, keepdims=True))
     grad = np.zeros_like(theta)
@@ -115,12 +137,14 @@ def _objective(theta, Z, Y, lay: _Layout, margin: float, scale: float):
     gS = np.empty((K, len(lay.stril[0])))
     for k in range(K):
         Ck_T = C[k].T
-        gmu[k] = solve_triangular(Ck_T, U[k].T @ dl[:, k], lower=False)
+        gmu[k] = solve_triangular(Ck_T, U[k].T @ dl[:, k], lower=False, check_finite=False)
         Mk = (U[k] * dl[:, k, None]).T @ U[k] - dl[:, k].sum() * np.eye(d)
-        GC = solve_triangular(Ck_T, Mk, lower=False)
+        GC = solve_triangular(Ck_T, Mk, lower=False, check_finite=False)
         GC[np.diag_indices(d)] *= np.diag(C[k])  # log-diagonal chain rule
         gC[k] = GC[lay.tril]
         GA = 2.0 * scale * (R * g[:, k, None]).T @ Z
+        if excess[k] > 0:
+            GA = GA + (2.0 * excess[k] / (rate_cap * norms[k])) * A[k]
         gL[k] = -(GA + GA.T) @ L[k]
         gS[k] = (GA - GA.T)[lay.stril]
     grad[lay.slices["w"]] = gw
@@ -131,24 +155,35 @@ def _objective(theta, Z, Y, lay: _Layout, margin: float, scale: float):
     return J, grad
 
 
-def select_n_components(
-    Z: np.ndarray, Y: np.ndarray, max_components: int, rng: np.random.Generator
-) -> tuple[int, list[float]]:
-    """Number of components with the lowest BIC of a GaussianMixture over ``[z; xdot]``.
+def _bounds(lay: _Layout, Z: np.ndarray, reg_covar: float) -> list[tuple]:
+    """L-BFGS-B bounds per entry of theta (standardised units, see the module docstring)."""
+    K, d = lay.K, lay.d
+    bounds: list[tuple] = [(None, None)] * lay.size
+    lo, hi = Z.min(axis=0) - 1.0, Z.max(axis=0) + 1.0
+    mu = lay.slices["mu"]
+    for i in range(K * d):
+        bounds[mu.start + i] = (float(lo[i % d]), float(hi[i % d]))
+    c0 = lay.slices["C"].start
+    diag = [j for j, (r, c) in enumerate(zip(*lay.tril)) if r == c]
+    size = lay.slices["C_size"]
+    for k in range(K):
+        for j in range(size):
+            bounds[c0 + k * size + j] = ((0.5 * np.log(reg_covar), np.log(10.0)) if j in diag
+                                         else (-10.0, 10.0))
+    w = lay.slices["w"]
+    for i in range(K):
+        bounds[w.start + i] = (-30.0, 30.0)
+    return bounds
 
-    Returns
-    -------
-    n_components : int
-    bic : list of float
-        BIC for 1..max_components.
-    """
-    data = np.hstack([Z, Y])
-    bics = []
-    for k in range(1, max_components + 1):
-        gm = GaussianMixture(k, covariance_type="full", reg_covar=1e-6,
-                             random_state=int(rng.integers(2**31 - 1))).fit(data)
-        bics.append(float(gm.bic(data)))
-    return int(np.argmin(bics)) + 1, bics
+
+def _folds(groups: np.ndarray | None, n: int, rng: np.random.Generator) -> list[np.ndarray]:
+    """Held-out row masks: one per demonstration (at most 5), or 4 random point folds."""
+    if groups is not None and len(set(groups.tolist())) >= 2:
+        ids = list(dict.fromkeys(groups.tolist()))
+        chunks = np.array_split(np.arange(len(ids)), min(len(ids), 4))
+        return [np.isin(groups, [ids[i] for i in c]) for c in chunks]
+    perm = rng.permutation(n)
+    return [np.isin(np.arange(n), c) for c in np.array_split(perm, 3)]
 
 
 class SEDS(LearnedOD):
@@ -157,16 +192,18 @@ class SEDS(LearnedOD):
     Parameters
     ----------
     n_components : int, optional
-        Number of Gaussians; None chooses by BIC in 1..max_components.
+        Number of Gaussians; None chooses by held-out demonstrations in 1..max_components.
     max_components : int
     attractor_init : array, shape (d,), optional
         x* used for fitting. None: mean of the demonstrations' last points.
-    margin : float
-        Smallest eigenvalue of ``-(A_k + A_k^T)/2`` (1/s).
+    margin : float or "auto"
+        Smallest eigenvalue of ``-(A_k + A_k^T)/2`` (1/s); "auto": ``0.1 / T``.
     max_iter : int
         L-BFGS-B iterations.
     reg_covar : float
-        Covariance regularisation of the GaussianMixture initialisation.
+        Variance floor of the components, in units of L^2 (standardised data).
+    max_rate : float
+        Cap on ``|A_k|_F`` in units of 1/T (soft, by penalty).
     random_state : int, optional
         Seed for the initialisation (or pass ``rng`` to :meth:`fit`).
 
@@ -179,10 +216,16 @@ class SEDS(LearnedOD):
     A_ : array, shape (K, d, d)
     attractor_ : array, shape (d,)
     n_components_ : int
-    bic_ : list of float or None
+    cv_errors_ : list of float or None
+        Held-out normalised velocity error for K = 1..max_components (when chosen).
+    margin_ : float
+    rate_cap_ : float
+        The cap on ``|A_k|_F`` used (1/s).
+    length_scale_, time_scale_ : float
     loss_ : float
-        Final normalised MSE.
+        Final normalised MSE (standardised units).
     n_iter_ : int
+    n_features_in_ : int
     """
 
     kind = "seds"
@@ -192,9 +235,10 @@ class SEDS(LearnedOD):
         n_components: int | None = None,
         max_components: int = 6,
         attractor_init: np.ndarray | None = None,
-        margin: float = 1e-3,
+        margin: float | str = "auto",
         max_iter: int = 500,
-        reg_covar: float = 1e-6,
+        reg_covar: float = 1e-3,
+        max_rate: float = 20.0,
         random_state: int | None = 0,
     ) -> None:
         self.n_components = n_components
@@ -203,12 +247,13 @@ class SEDS(LearnedOD):
         self.margin = margin
         self.max_iter = max_iter
         self.reg_covar = reg_covar
+        self.max_rate = max_rate
         self.random_state = random_state
 
     def fit(
         self,
         X: np.ndarray,
-        Xdot: np.ndarray,
+        y: np.ndarray,
         groups: np.ndarray | None = None,
         rng: np.random.Generator | None = None,
     ) -> "SEDS":
@@ -216,15 +261,24 @@ class SEDS(LearnedOD):
 
         Parameters
         ----------
-        X, Xdot : array, shape (n, d)
+        X : array, shape (n, d)
+            Positions.
+        y : array, shape (n, d)
+            Velocities at X.
         groups : array, shape (n,), optional
-            Demonstration ids (used to locate the attractor).
+            Demonstration ids (locate the attractor, choose K, estimate the sampling step).
         rng : numpy.random.Generator, optional
             Overrides ``random_state`` for the initialisation.
         """
-        X, Xdot, groups = check_xy(X, Xdot, groups)
-        if not self.margin > 0:
-            raise ValueError(f"margin must be positive, got {self.margin}")
+        X, Xdot, groups = check_xy(X, y, groups, name_y="y")
+        for name in ("reg_covar", "max_rate"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not (np.isfinite(v) and v > 0):
+                raise ValueError(f"{name} must be a positive number, got {v!r}")
+        if self.n_components is not None and not int(self.n_components) >= 1:
+            raise ValueError(f"n_components must be >= 1 or None, got {self.n_components}")
+        if not int(self.max_components) >= 1:
+            raise ValueError(f"max_components must be >= 1, got {self.max_components}")
         # The products here are tiny (d <= 3): multi-threaded BLAS only adds overhead (10x
         # slower fits were measured on a loaded 2-core machine).
         with threadpool_limits(limits=1, user_api="blas"):
@@ -233,34 +287,33 @@ class SEDS(LearnedOD):
     def _fit(self, X, Xdot, groups, rng) -> "SEDS":
         rng = rng if rng is not None else np.random.default_rng(self.random_state)
         n, d = X.shape
-        self.dim = d
-        if self.attractor_init is None:
-            x_star = end_points_mean(X, groups)
-        else:
-            x_star = np.asarray(self.attractor_init, dtype=float).reshape(-1)
-            if x_star.shape != (d,):
-                raise ValueError(f"attractor_init must have shape ({d},), got {x_star.shape}")
+        x_star = attractor_from(self.attractor_init, X, groups)
         Z = X - x_star
-        self.bic_ = None
+        Ls, T = data_scales(Z, Xdot)
+        margin = resolve_margin(self.margin, T)
+        dt = sampling_step(X, Xdot, groups)
+        cap_std = float(self.max_rate) if dt is None else min(float(self.max_rate), 0.5 * T / dt)
+        Zs, Ys = Z / Ls, Xdot * (T / Ls)
+        m_std = margin * T
+        self.cv_errors_ = None
         if self.n_components is None:
-            K, self.bic_ = select_n_components(Z, Xdot, self.max_components, rng)
+            K, self.cv_errors_ = self._select_k(Zs, Ys, groups, m_std, cap_std, rng)
         else:
             K = int(self.n_components)
-            if K < 1:
-                raise ValueError(f"n_components must be >= 1 or None, got {self.n_components}")
-        lay = _Layout(K, d)
-        theta0 = self._initial_theta(Z, Xdot, lay, rng)
-        scale = 1.0 / (n * max(np.mean(np.sum(Xdot**2, axis=1)), 1e-300))
-        res = minimize(_objective, theta0, args=(Z, Xdot, lay, self.margin, scale), jac=True,
-                       method="L-BFGS-B", options={"maxiter": int(self.max_iter)})
-        w, mu, C, _, A = _unpack(res.x, lay, self.margin)
-        self.priors_ = np.exp(w - logsumexp(w))
-        self.means_ = mu
-        self.chol_ = C
-        self.covariances_ = C @ C.transpose(0, 2, 1)
-        self.A_ = A
+        K = max(1, min(K, n // (2 * d + 1)))
+        res, lay = self._optimise(Zs, Ys, K, m_std, cap_std, int(self.max_iter), rng)
+        w, mu, C, _, A = _unpack(res.x, lay, m_std)
+        self.priors_ = np.exp(w - _lse(w))
+        self.means_ = mu * Ls
+        self.chol_ = C * Ls
+        self.covariances_ = self.chol_ @ self.chol_.transpose(0, 2, 1)
+        self.A_ = A / T
         self.attractor_ = x_star
+        self.n_features_in_ = d
         self.n_components_ = K
+        self.margin_ = margin
+        self.rate_cap_ = cap_std / T
+        self.length_scale_, self.time_scale_ = Ls, T
         self.loss_ = float(res.fun)
         self.n_iter_ = int(res.nit)
         self._prepare()
@@ -268,9 +321,47 @@ class SEDS(LearnedOD):
                  K, res.fun, res.nit, res.message)
         return self
 
-    def _initial_theta(self, Z, Y, lay: _Layout, rng: np.random.Generator) -> np.ndarray:
+    def _optimise(self, Zs, Ys, K, m_std, cap_std, max_iter, rng):
+        lay = _Layout(K, Zs.shape[1])
+        bounds = _bounds(lay, Zs, float(self.reg_covar))
+        theta0 = self._initial_theta(Zs, Ys, lay, m_std, rng)
+        theta0 = np.clip(theta0, [b[0] if b[0] is not None else -np.inf for b in bounds],
+                         [b[1] if b[1] is not None else np.inf for b in bounds])
+        scale = 1.0 / (Zs.shape[0] * max(np.mean(np.sum(Ys**2, axis=1)), 1e-300))
+        res = minimize(_objective, theta0, args=(Zs, Ys, lay, m_std, scale, cap_std), jac=True,
+                       method="L-BFGS-B", bounds=bounds, options={"maxiter": max_iter})
+        return res, lay
+
+    def _select_k(self, Zs, Ys, groups, m_std, cap_std, rng) -> tuple[int, list[float]]:
+        """K with the lowest held-out error (smallest within 2 % of the best)."""
+        folds = _folds(groups, Zs.shape[0], rng)
+        errors = []
+        for K in range(1, int(self.max_components) + 1):
+            fold_err = []
+            for test in folds:
+                train = np.flatnonzero(~test)
+                train = train[:: max(1, len(train) // 300)]  # cap the cost of selection
+                Kf = max(1, min(K, len(train) // (2 * Zs.shape[1] + 1)))
+                res, lay = self._optimise(Zs[train], Ys[train], Kf, m_std, cap_std,
+                                          min(int(self.max_iter), 100), rng)
+                w, mu, C, _, A = _unpack(res.x, lay, m_std)
+                l, _ = _log_resp(Zs[test], w, mu, C)
+                g = np.exp(l - _lse(l, axis=1, keepdims=True))
+                F = np.einsum("nk,kij,nj->ni", g, A, Zs[test])
+                fold_err.append(float(np.sum((F - Ys[test]) ** 2) / np.sum(Ys[test] ** 2)))
+            errors.append(float(np.mean(fold_err)))
+            if len(errors) >= 3 and min(errors[-2:]) > min(errors) * 1.02:
+                break  # two more components did not help: stop searching
+        best = min(errors)
+        K = next(k for k, e in enumerate(errors, 1) if e <= 1.02 * best + 1e-6)
+        log.info("SEDS: held-out errors per K %s -> K = %d",
+                 [round(e, 4) for e in errors], K)
+        return K, errors
+
+    def _initial_theta(self, Z, Y, lay: _Layout, m_std: float,
+                       rng: np.random.Generator) -> np.ndarray:
         K, d = lay.K, lay.d
-        gm = GaussianMixture(K, covariance_type="full", reg_covar=self.reg_covar,
+        gm = GaussianMixture(K, covariance_type="full", reg_covar=float(self.reg_covar),
                              random_state=int(rng.integers(2**31 - 1))).fit(np.hstack([Z, Y]))
         theta = np.zeros(lay.size)
         w = np.log(np.maximum(gm.weights_, 1e-12))
@@ -281,12 +372,13 @@ class SEDS(LearnedOD):
         for k in range(K):
             cov = gm.covariances_[k]
             Sxx, Syx = cov[:d, :d], cov[d:, :d]
-            C = np.linalg.cholesky(Sxx)
+            C = np.linalg.cholesky(Sxx + float(self.reg_covar) * np.eye(d))
             C[np.diag_indices(d)] = np.log(np.diag(C))
             Cp[k] = C[lay.tril]
-            Ak = np.linalg.solve(Sxx.T, Syx.T).T
+            Ak = np.linalg.lstsq(Sxx.T + float(self.reg_covar) * np.eye(d), Syx.T,
+                                 rcond=None)[0].T
             sym, skew = 0.5 * (Ak + Ak.T), 0.5 * (Ak - Ak.T)
-            ev, V = np.linalg.eigh(-sym - self.margin * np.eye(d))
+            ev, V = np.linalg.eigh(-sym - m_std * np.eye(d))
             Lp[k] = V * np.sqrt(np.maximum(ev, 1e-6))
             Sp[k] = skew[lay.stril]
         theta[lay.slices["w"]] = w
@@ -322,9 +414,13 @@ class SEDS(LearnedOD):
         """``(kind, params, arrays)`` for :func:`~emds_lab.learning.artifacts.save_artifact`."""
         self._check_fitted()
         params = {
-            "n_components": self.n_components_, "margin": float(self.margin),
+            "n_components": self.n_components_, "max_components": int(self.max_components),
+            "margin": self.margin if isinstance(self.margin, str) else float(self.margin),
+            "margin_fitted": float(self.margin_), "rate_cap": float(self.rate_cap_),
             "max_iter": int(self.max_iter), "reg_covar": float(self.reg_covar),
-            "loss": self.loss_, "n_iter": self.n_iter_, "bic": self.bic_,
+            "max_rate": float(self.max_rate), "loss": self.loss_, "n_iter": self.n_iter_,
+            "cv_errors": self.cv_errors_, "length_scale": float(self.length_scale_),
+            "time_scale": float(self.time_scale_),
         }
         arrays = {"priors": self.priors_, "means": self.means_, "chol": self.chol_,
                   "A": self.A_, "attractor": self.attractor_}
@@ -332,20 +428,51 @@ class SEDS(LearnedOD):
 
     @classmethod
     def from_state(cls, params: dict[str, Any], arrays: dict[str, np.ndarray]) -> "SEDS":
-        """Rebuild a fitted model from :meth:`get_state` output (bit-identical)."""
-        require(arrays, ["priors", "means", "chol", "A", "attractor"], cls.kind)
-        model = cls(n_components=params.get("n_components"), margin=params.get("margin", 1e-3),
-                    max_iter=params.get("max_iter", 500), reg_covar=params.get("reg_covar", 1e-6))
+        """Rebuild a fitted model from :meth:`get_state` output (bit-identical), validated:
+        finite arrays of consistent shapes, positive priors summing to 1, lower-triangular
+        Cholesky factors with a positive diagonal, every ``A_k + A_k^T`` negative definite."""
+        where = cls.kind
+        priors = check_shape(arrays, "priors", (None,), where)
+        K = priors.shape[0]
+        means = check_shape(arrays, "means", (K, None), where)
+        d = means.shape[1]
+        chol = check_shape(arrays, "chol", (K, d, d), where)
+        A = check_shape(arrays, "A", (K, d, d), where)
+        check_shape(arrays, "attractor", (d,), where)
+        if K == 0 or not (np.all(priors > 0) and abs(priors.sum() - 1.0) < 1e-6):
+            raise ArtifactError(f"{where}: array 'priors' = {priors.tolist()}, expected "
+                                "positive values summing to 1", None, "priors")
+        diag = np.diagonal(chol, axis1=1, axis2=2)
+        if not (np.all(diag > 0) and np.allclose(chol, np.tril(chol))):
+            raise ArtifactError(f"{where}: array 'chol' must hold lower-triangular factors "
+                                "with a positive diagonal", None, "chol")
+        high = np.linalg.eigvalsh(0.5 * (A + A.transpose(0, 2, 1))).max(axis=1)
+        if not np.all(high < 0):
+            k = int(np.argmax(high))
+            raise ArtifactError(f"{where}: array 'A' is not stable: A[{k}] + A[{k}]^T has "
+                                f"eigenvalue {2 * high[k]:.3g}, expected < 0", None, "A")
+        margin = params.get("margin", "auto")
+        if not isinstance(margin, str):
+            margin = check_param(params, "margin", where)
+        model = cls(n_components=K, margin=margin,
+                    max_components=int(check_param(params, "max_components", where, 6)),
+                    max_iter=int(check_param(params, "max_iter", where, 500)),
+                    reg_covar=check_param(params, "reg_covar", where, 1e-3),
+                    max_rate=check_param(params, "max_rate", where, 20.0))
         model.priors_ = np.array(arrays["priors"], dtype=float)
         model.means_ = np.array(arrays["means"], dtype=float)
         model.chol_ = np.array(arrays["chol"], dtype=float)
         model.covariances_ = model.chol_ @ model.chol_.transpose(0, 2, 1)
         model.A_ = np.array(arrays["A"], dtype=float)
         model.attractor_ = np.array(arrays["attractor"], dtype=float)
-        model.dim = model.means_.shape[1]
-        model.n_components_ = model.priors_.shape[0]
+        model.n_features_in_ = d
+        model.n_components_ = K
+        model.margin_ = float(check_param(params, "margin_fitted", where, -float(high.max())))
+        model.rate_cap_ = check_param(params, "rate_cap", where, np.inf)
+        model.length_scale_ = check_param(params, "length_scale", where, 1.0)
+        model.time_scale_ = check_param(params, "time_scale", where, 1.0)
         model.loss_ = params.get("loss")
         model.n_iter_ = params.get("n_iter")
-        model.bic_ = params.get("bic")
+        model.cv_errors_ = params.get("cv_errors")
         model._prepare()
         return model

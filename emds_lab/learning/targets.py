@@ -6,7 +6,10 @@ velocity ``v``:
 - speed: ``kappa = |v| / |f| - 1`` (so ``(1 + kappa) |f| = |v|``);
 - 2-D rotation: the signed angle ``phi = atan2(f x v, f . v)``, unwrapped along each
   demonstration (a jump of more than pi between consecutive points gets 2 pi added or
-  subtracted), so the GP sees a continuous target;
+  subtracted), so the GP sees a continuous target; then each demonstration is shifted by
+  a multiple of 2 pi so that its first target lies within pi of a common reference, the
+  circular mean of all demonstrations' first targets (taken in (-pi, pi]): the
+  demonstrations agree on the branch instead of sitting a full turn apart;
 - 3-D rotation: the rotation vector ``u = phi w / |w|`` with ``w = f_hat x v_hat`` and
   ``phi = atan2(|w|, f_hat . v_hat)``; parallel vectors give ``u = 0``; antiparallel
   ones (``|w|`` tiny and ``f . v < 0``) take the axis of the previous point of the same
@@ -46,13 +49,21 @@ class ReshapingTargets:
 
 
 def unwrap_by_group(angle: np.ndarray, groups: np.ndarray | None, valid: np.ndarray) -> np.ndarray:
-    """Unwrap angles (n,) along each group, over the valid points only, in row order."""
+    """Unwrap angles (n,) along each group, over the valid points only, in row order, on a
+    common branch (see the module docstring)."""
     out = np.array(angle, dtype=float)
     keys = [None] if groups is None else list(dict.fromkeys(np.asarray(groups).tolist()))
+    parts = []
     for g in keys:
         idx = np.flatnonzero(valid if groups is None else (valid & (groups == g)))
         if idx.size:
             out[idx] = np.unwrap(out[idx])
+            parts.append(idx)
+    if len(parts) > 1:
+        first = np.array([out[idx[0]] for idx in parts])
+        ref = float(np.arctan2(np.mean(np.sin(first)), np.mean(np.cos(first))))
+        for idx, f in zip(parts, first):
+            out[idx] += 2.0 * np.pi * np.round((ref - f) / (2.0 * np.pi))
     return out
 
 
