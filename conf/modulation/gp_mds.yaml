@@ -4,4 +4,4 @@ defaults:
   - gp_mds_schema
   - _self_
 path: ???
-identity_radius: 0.0
+identity_radius: null  # null: the identity ball fitted with the map (5 % of the data scale)

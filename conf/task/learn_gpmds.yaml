@@ -1,7 +1,8 @@
 # @package _global_
 # Learn a GP-MDS reshaping on top of an original dynamics artifact (from task=learn_od):
 #   emds-lab task=learn_gpmds task.learn.od_artifact=runs/.../od.json
-# Keys: emds_lab.learning.GPMDSLearnConfig.
+# Keys: emds_lab.learning.GPMDSLearnConfig. The GP hyper-parameters default to "auto" (from
+# the data); the map is kept only where it beats the OD on held-out demonstrations.
 defaults:
   - /task/learn_schema@task
   - _self_
@@ -11,6 +12,4 @@ task:
   learn:
     demos: ${emds_data:demos_curved_2d.npz}
     od_artifact: ???
-    length_scale: 0.2
-    noise_std: 0.1
     artifact: gp_mds

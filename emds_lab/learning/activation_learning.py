@@ -143,13 +143,28 @@ def estimate_activation(
 def fit_activation_from_samples(
     S: np.ndarray,
     H: np.ndarray,
-    length_scale: float | list[float] = 0.1,
+    length_scale: float | list[float] | str = "auto",
     signal_std: float = 1.0,
     noise_std: float = 0.05,
     prior_mean: float = 0.0,
     optimize: bool = False,
 ) -> GPActivation:
-    """GP activation model h_s(s) fitted on teacher samples (s (n,) or (n, m), h (n,))."""
+    """GP activation model h_s(s) fitted on teacher samples (s (n,) or (n, m), h (n,)).
+
+    ``length_scale="auto"``: all kernel hyper-parameters by marginal likelihood, the length
+    scale started at 0.3 std(s) per signal dimension; the optimiser works on log values, so
+    the result scales with the signal's unit (the fit does not depend on it).
+    """
+    if isinstance(length_scale, str):
+        if length_scale != "auto":
+            raise ValueError(f"length_scale must be positive numbers or 'auto', got "
+                             f"{length_scale!r}")
+        S2 = np.asarray(S, dtype=float)
+        S2 = S2[:, None] if S2.ndim == 1 else S2
+        std = np.std(S2, axis=0) if S2.ndim == 2 and S2.shape[0] > 1 else np.ones(1)
+        std = np.where(std > 0, std, 1.0)
+        length_scale = (0.3 * std).tolist() if std.size > 1 else float(0.3 * std[0])
+        optimize = True
     return GPActivation(length_scale=length_scale, signal_std=signal_std, noise_std=noise_std,
                         prior_mean=prior_mean, optimize=optimize).fit(S, H)
 

@@ -128,11 +128,6 @@ class Demonstration:
                 f"{source}: 't' must be strictly increasing; t[{i}] = {t[i]} and "
                 f"t[{i + 1}] = {t[i + 1]}"
             )
-        extent = float(np.max(np.ptp(pos, axis=0)))
-        if not extent > 1e-12 * max(1.0, float(np.max(np.abs(pos)))):
-            raise DemonstrationError(
-                f"{source}: 'pos' is motionless (every row equal), expected a motion", source,
-                "pos")
         if vel is not None:
             vel = _as_float(vel, "vel", source)
             if vel.shape != pos.shape:
@@ -148,6 +143,11 @@ class Demonstration:
                     f"{source}: 's' has shape {s.shape}, expected (T,) or (T, m) with T = "
                     f"{t.shape[0]}"
                 )
+        extent = float(np.max(np.ptp(pos, axis=0)))
+        if not extent > 1e-12 * max(1.0, float(np.max(np.abs(pos)))):
+            raise DemonstrationError(
+                f"{source}: 'pos' is motionless (every row equal), expected a motion", source,
+                "pos")
         return cls(t=t, pos=pos, vel=vel, s=s, source=source)
 
 

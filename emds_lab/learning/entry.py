@@ -48,14 +48,15 @@ class ODLearnConfig:
     demos: demonstrations file or folder (see :mod:`.demonstrations`).
     method: ``"linear"`` (:class:`.StableLinearDS`) or ``"seds"`` (:class:`.SEDS`).
     attractor: x* or null (mean of the demonstrations' last points).
-    n_components: SEDS components, null = by BIC up to ``max_components``.
+    n_components: SEDS components, null = by held-out demonstrations up to ``max_components``.
+    margin: contraction margin (1/s) or "auto" (0.1 / the data time scale).
     holdout: indices of demonstrations kept out of the fit and used for the report.
     """
 
     demos: str = "???"
     method: str = "seds"
     attractor: list[float] | None = None
-    margin: float = 1e-3
+    margin: Any = "auto"
     n_components: int | None = None
     max_components: int = 6
     max_iter: int = 500
@@ -71,20 +72,24 @@ class GPMDSLearnConfig:
     """Keys of ``learn_gpmds`` (the GP-MDS hyper-parameters are those of :class:`.GPMDS`).
 
     od_artifact: artifact of the original dynamics, unless an ``od`` object is passed.
+    length_scale, signal_std, noise_std, min_speed, identity_radius: numbers or "auto"
+        (chosen from the data, see :class:`.GPMDS`).
     """
 
     demos: str = "???"
     od_artifact: str | None = None
-    length_scale: float = 0.1
-    signal_std: float = 1.0
-    noise_std: float = 0.1
+    length_scale: Any = "auto"
+    signal_std: Any = "auto"
+    noise_std: Any = "auto"
     speed_threshold: float = 0.3
     angle_threshold: float = 0.3
-    min_speed: float = 1e-3
+    min_speed: Any = "auto"
     kappa_min: float = -0.9
     kappa_max: float = 10.0
     max_support: int | None = None
     relative_to_attractor: bool = False
+    identity_radius: Any = "auto"
+    validate: bool = True
     velocity_window: int = 7
     holdout: list[int] = field(default_factory=list)
     artifact: str = "gp_mds"
@@ -99,13 +104,15 @@ class HsLearnConfig:
         (eq. 6 on ``demos``, which must record ``s``, with the EMDS of ``gpmds_artifact``
         unless an ``emds`` object is passed).
     grid: h values of the eq. 6 line search (null = 0, 0.1, ..., 1).
+    length_scale: null = from the data (marginal likelihood, started at 0.3 std(s) per
+        signal dimension, so the fit does not depend on the signal's unit).
     """
 
     source: str = "samples"
     samples: str | None = None
     demos: str | None = None
     gpmds_artifact: str | None = None
-    length_scale: list[float] = field(default_factory=lambda: [0.1])
+    length_scale: list[float] | None = None
     signal_std: float = 1.0
     noise_std: float = 0.05
     prior_mean: float = 0.0
@@ -257,9 +264,12 @@ def fit_od_from_config(
     report: dict[str, Any] = {"method": c.method, "fit_time_s": time.perf_counter() - t0,
                               "n_points": int(X.shape[0]), "n_train_demos": len(train),
                               "n_test_demos": len(test)}
+    report["margin"] = model.margin_
+    report["time_scale_s"] = model.time_scale_
     if isinstance(model, SEDS):
         report["n_components"] = model.n_components_
         report["loss"] = model.loss_
+        report["rate_cap"] = model.rate_cap_
     return _field_result(model, report, demos, train, test, model.attractor, c,
                          f"{c.method} OD", out_dir, "learn_od")
 
@@ -284,8 +294,16 @@ def fit_gpmds_from_config(
     model.fit(X, Xdot, groups)
     report: dict[str, Any] = {"fit_time_s": time.perf_counter() - t0,
                               "n_points": int(X.shape[0]), "n_support": model.n_support_,
-                              "n_skipped": model.n_skipped_,
-                              "od_train_velocity_error": relative_velocity_error(od, X, Xdot)}
+                              "n_skipped": model.n_skipped_}
+    fitted = model.fitted_values()
+    validation = fitted.pop("validation")
+    report.update(fitted)
+    report["validation_od_velocity_error"] = validation.get("od_velocity_error")
+    report["validation_chosen"] = validation.get("chosen")
+    # The OD alone, side by side with the reshaped system (never-worse check).
+    for name, subset in (("train", train), ("test", test)):
+        report.update(reproduction_report(od, subset, od.attractor, f"od_{name}",
+                                          c.velocity_window))
     return _field_result(model, report, demos, train, test, od.attractor, c, "GP-MDS",
                          out_dir, "learn_gpmds")
 
@@ -297,7 +315,10 @@ def fit_hs_from_config(
 ) -> LearnResult:
     """Fit h_s(s) from teacher samples or from demonstrated velocities (``learn_hs``)."""
     c = _config(HsLearnConfig, cfg)
-    ls = c.length_scale[0] if len(c.length_scale) == 1 else list(c.length_scale)
+    if c.length_scale is None:
+        ls = "auto"
+    else:
+        ls = c.length_scale[0] if len(c.length_scale) == 1 else list(c.length_scale)
     gp_kwargs = dict(length_scale=ls, signal_std=c.signal_std, noise_std=c.noise_std,
                      prior_mean=c.prior_mean, optimize=c.optimize)
     report: dict[str, Any] = {"source": c.source}
@@ -360,8 +381,10 @@ def load_od(path: str) -> Any:
     return model
 
 
-def load_gpmds_modulation(path: str, identity_radius: float = 0.0):
+def load_gpmds_modulation(path: str, identity_radius: float | None = None):
     """The :class:`emds_lab.ds.Modulation` of a GP-MDS artifact (its kappa clamp kept).
+
+    ``identity_radius`` None: the identity ball fitted with the map (local stability).
 
     The artifact also holds the OD the map was learned on (``load_model(path).od``):
     use that OD in the same task, the reshaping is only meaningful on top of it.

@@ -220,7 +220,7 @@ class FitODConf:
 class GPMDSModulationConf:
     _target_: str = "emds_lab.learning.load_gpmds_modulation"
     path: str = MISSING
-    identity_radius: float = 0.0
+    identity_radius: Optional[float] = None  # None: the artifact's data-sized identity ball
 
 
 @dataclass

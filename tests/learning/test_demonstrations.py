@@ -88,16 +88,21 @@ def test_validation_errors(kwargs, match):
         Demonstration.from_arrays(source="demo.npz", **kwargs)
 
 
+def _moving(d: int) -> np.ndarray:
+    """12 points of a straight motion in d dimensions."""
+    return np.outer(np.arange(12.0), np.ones(d))
+
+
 def test_file_errors_name_file_and_array(tmp_path):
     t = np.arange(12.0)
-    np.savez(tmp_path / "mixed.npz", t_0=t, pos_0=np.zeros((12, 2)), t_1=t,
-             pos_1=np.zeros((12, 3)))
+    np.savez(tmp_path / "mixed.npz", t_0=t, pos_0=_moving(2), t_1=t,
+             pos_1=_moving(3))
     with pytest.raises(DemonstrationError, match="mixed dimensions: .*demo 0.* d = 2, .*d = 3"):
         load_demonstrations(tmp_path / "mixed.npz")
-    np.savez(tmp_path / "gap.npz", t_0=t, pos_0=np.zeros((12, 2)), t_2=t, pos_2=np.zeros((12, 2)))
+    np.savez(tmp_path / "gap.npz", t_0=t, pos_0=_moving(2), t_2=t, pos_2=_moving(2))
     with pytest.raises(DemonstrationError, match=r"indices \[0, 2\] must run 0..1"):
         load_demonstrations(tmp_path / "gap.npz")
-    np.savez(tmp_path / "nopos.npz", t_0=t, vel_0=np.zeros((12, 2)))
+    np.savez(tmp_path / "nopos.npz", t_0=t, vel_0=_moving(2))
     with pytest.raises(DemonstrationError, match=r"nopos.npz\[demo 0\]: array 'pos_0' missing"):
         load_demonstrations(tmp_path / "nopos.npz")
     np.savez(tmp_path / "nothing.npz", q=t)
@@ -129,8 +134,8 @@ def test_file_errors_name_file_and_array(tmp_path):
 
 def test_mixed_dimensions_across_files(tmp_path):
     t = np.arange(12.0)
-    np.savez(tmp_path / "a.npz", t=t, pos=np.zeros((12, 2)))
-    np.savez(tmp_path / "b.npz", t=t, pos=np.zeros((12, 3)))
+    np.savez(tmp_path / "a.npz", t=t, pos=_moving(2))
+    np.savez(tmp_path / "b.npz", t=t, pos=_moving(3))
     with pytest.raises(DemonstrationError, match=r"a.npz has d = 2, .*b.npz has d = 3"):
         load_demonstrations(tmp_path)
 

@@ -1,6 +1,7 @@
 import numpy as np
 import pytest
 from scipy.spatial import cKDTree
+from sklearn.exceptions import NotFittedError
 from sklearn.gaussian_process import GaussianProcessRegressor
 from sklearn.gaussian_process.kernels import RBF, ConstantKernel, WhiteKernel
 
@@ -30,7 +31,8 @@ def train_xy(split_demos):
 @pytest.fixture(scope="module")
 def gpmds(train_xy):
     X, Xdot, groups = train_xy
-    return GPMDS(WRONG_OD, length_scale=0.1, speed_threshold=0.1, angle_threshold=0.1).fit(
+    return GPMDS(WRONG_OD, length_scale=0.1, signal_std=1.0, noise_std=0.1, speed_threshold=0.1,
+                 angle_threshold=0.1).fit(
         X, Xdot, groups)
 
 
@@ -82,8 +84,8 @@ def test_stays_full_rank_with_extreme_demonstrations():
 
 
 def test_gp_posterior_equals_a_batch_gp_on_the_support(gpmds):
-    k = (ConstantKernel(gpmds.signal_std**2, "fixed") * RBF(gpmds.length_scale, "fixed")
-         + WhiteKernel(gpmds.noise_std**2, "fixed"))
+    k = (ConstantKernel(gpmds.signal_std_**2, "fixed") * RBF(gpmds.length_scale_, "fixed")
+         + WhiteKernel(gpmds.noise_std_**2, "fixed"))
     ref = GaussianProcessRegressor(k, optimizer=None).fit(gpmds.support_, gpmds.gp_.Y_)
     P = np.random.default_rng(2).uniform(-1.2, 1.2, (500, 2))
     np.testing.assert_allclose(np.column_stack([gpmds.rotation(P), gpmds.speed(P)]),
@@ -94,8 +96,9 @@ def test_partial_fit_is_incremental(split_demos):
     train = split_demos[0]
     X, Xdot, groups = stack_demonstrations(train)
     first = groups < 4
-    full = GPMDS(WRONG_OD).fit(X, Xdot, groups)
-    inc = GPMDS(WRONG_OD).fit(X[first], Xdot[first], groups[first])
+    fixed = dict(length_scale=0.1, signal_std=1.0, noise_std=0.1, min_speed=1e-3, validate=False)
+    full = GPMDS(WRONG_OD, **fixed).fit(X, Xdot, groups)
+    inc = GPMDS(WRONG_OD, **fixed).fit(X[first], Xdot[first], groups[first])
     n_first, L_first = inc.n_support_, inc.gp_.L_.copy()
     inc.partial_fit(X[~first], Xdot[~first], groups[~first])
     assert inc.n_seen_ == X.shape[0] and inc.n_support_ > n_first
@@ -156,12 +159,13 @@ def test_three_dimensional_gpmds():
 
 def test_input_errors():
     m = GPMDS(WRONG_OD)
-    with pytest.raises(RuntimeError, match="not fitted"):
+    with pytest.raises(NotFittedError, match="not fitted"):
         m.rotation(np.zeros((1, 2)))
+    X3 = np.outer(np.arange(6.0), [1.0, 2.0, 3.0])
     with pytest.raises(ValueError, match=r"shape \(n, 2\)"):
-        m.fit(np.zeros((5, 3)), np.zeros((5, 3)))
+        m.fit(X3, X3)
     with pytest.raises(ValueError, match="kappa_min"):
-        GPMDS(WRONG_OD, kappa_min=-1.0).fit(np.ones((5, 2)), np.ones((5, 2)))
+        GPMDS(WRONG_OD, kappa_min=-1.0).fit(X3[:, :2], X3[:, :2])
 
 
 def test_partial_fit_puts_new_angles_on_the_model_branch():

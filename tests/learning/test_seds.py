@@ -29,8 +29,8 @@ def test_analytic_gradient_matches_finite_differences(d):
     lay = _Layout(3, d)
     theta = 0.5 * rng.normal(size=lay.size)
     Z, Y = rng.normal(size=(40, d)), rng.normal(size=(40, d))
-    f = lambda th: _objective(th, Z, Y, lay, 1e-3, 0.01)[0]  # noqa: E731
-    g = lambda th: _objective(th, Z, Y, lay, 1e-3, 0.01)[1]  # noqa: E731
+    f = lambda th: _objective(th, Z, Y, lay, 1e-3, 0.01, 0.5)[0]  # noqa: E731
+    g = lambda th: _objective(th, Z, Y, lay, 1e-3, 0.01, 0.5)[1]  # noqa: E731
     assert check_grad(f, g, theta) < 1e-5 * max(1.0, np.linalg.norm(g(theta)))
 
 
@@ -77,12 +77,14 @@ def test_converges_from_many_start_points(seds_fit):
     assert np.all(np.linalg.norm(X - seds_fit.attractor, axis=1) < 1e-6)
 
 
-def test_bic_selection_and_seeded_reproducibility(split_demos):
+def test_heldout_selection_and_seeded_reproducibility(split_demos):
     train, _ = split_demos
     X, Xdot, groups = stack_demonstrations(train[:4])
-    a = SEDS(n_components=None, max_components=3, max_iter=30, random_state=5).fit(X, Xdot, groups)
-    b = SEDS(n_components=None, max_components=3, max_iter=30, random_state=5).fit(X, Xdot, groups)
-    assert len(a.bic_) == 3 and a.n_components_ == int(np.argmin(a.bic_)) + 1
+    a = SEDS(n_components=None, max_components=3, max_iter=150, random_state=5).fit(X, Xdot, groups)
+    b = SEDS(n_components=None, max_components=3, max_iter=150, random_state=5).fit(X, Xdot, groups)
+    errs = a.cv_errors_
+    assert len(errs) == 3 and a.n_components_ == next(
+        k for k, e in enumerate(errs, 1) if e <= 1.02 * min(errs) + 1e-6)
     assert a.n_components_ > 1  # one linear expert cannot fit the curved field
     assert np.array_equal(a.A_, b.A_)
 

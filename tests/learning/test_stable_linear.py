@@ -1,5 +1,6 @@
 import numpy as np
 import pytest
+from sklearn.exceptions import NotFittedError
 
 from emds_lab.ds import LinearDS, rollout
 from emds_lab.learning import StableLinearDS, load_model, make_demonstrations, save_model
@@ -50,7 +51,7 @@ def test_globally_stable_from_many_starts_and_attractor_moves():
     rng = np.random.default_rng(2)
     X = rng.uniform(-5, 5, (5000, 2))
     # |x - x*|^2 is a Lyapunov function: x . f(x) <= -margin |x|^2 everywhere.
-    assert np.all(np.sum(X * m.predict(X), axis=1) <= -m.margin * np.sum(X**2, axis=1) + 1e-12)
+    assert np.all(np.sum(X * m.predict(X), axis=1) <= -m.margin_ * np.sum(X**2, axis=1) + 1e-12)
     for x0 in X[:5]:
         traj = rollout(lambda _t, x: m(x), x0, 0.05, 4000)
         assert np.linalg.norm(traj[-1]) < 1e-6 * np.linalg.norm(x0)
@@ -76,9 +77,9 @@ def test_attractor_from_demonstration_ends_and_linear_ds(tmp_path):
 
 
 def test_input_errors():
-    with pytest.raises(ValueError, match="Xdot must have the shape of X"):
+    with pytest.raises(ValueError, match="y must have the shape of X"):
         StableLinearDS().fit(np.zeros((5, 2)), np.zeros((5, 3)))
     with pytest.raises(ValueError, match="finite"):
         StableLinearDS().fit(np.full((5, 2), np.nan), np.zeros((5, 2)))
-    with pytest.raises(RuntimeError, match="not fitted"):
+    with pytest.raises(NotFittedError, match="not fitted"):
         StableLinearDS().predict(np.zeros((1, 2)))

@@ -12,7 +12,8 @@ def test_2d_targets_reproduce_the_demonstrated_velocity():
     V = (1 + kappa)[:, None] * np.einsum("nij,nj->ni", rotation_matrix_2d(phi), F)
     tg = reshaping_targets(F, V, groups=np.arange(500))  # one point per group: no unwrapping
     assert tg.valid.all()
-    np.testing.assert_allclose(tg.rotation, phi, atol=1e-10)
+    # Each group may sit on another branch (a common one is chosen): compare modulo 2 pi.
+    np.testing.assert_allclose(np.angle(np.exp(1j * (tg.rotation - phi))), 0.0, atol=1e-10)
     np.testing.assert_allclose(tg.kappa, kappa, atol=1e-10)
 
 

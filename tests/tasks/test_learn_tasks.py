@@ -20,7 +20,11 @@ def test_learn_chain_od_gpmds_hs_then_rollout(cli, tmp_path):
         assert list(run_dir.glob("*.png"))
     assert runs["learn_od"]["test_velocity_error"] < 0.1
     assert runs["learn_od"]["test_final_distance_max"] < 0.1
-    assert runs["learn_gpmds"]["n_support"] > 10
+    gp = runs["learn_gpmds"]
+    # On this accurate SEDS the map is kept only if it beats the OD on held-out demos.
+    assert gp["length_scale_fitted"] > 0 and gp["validation_od_velocity_error"] > 0
+    assert gp["train_velocity_error"] <= gp["od_train_velocity_error"] + 1e-12
+    assert (gp["n_support"] > 0) == (gp["validation_chosen"] != "od")
     assert runs["learn_hs"]["train_rmse"] < 0.1
     hs = load_model(tmp_path / "learn_hs" / "hs.json")
     assert hs(0.05) > 0.8 and hs(0.9) < 0.2  # the teacher's falling step
