@@ -1,18 +1,23 @@
-"""Cost of learning and of querying learned models (SEDS, GP-MDS).
+"""``emds-lab-bench learning``: the learners on handwriting-like 2-D shapes, in mm and in m.
 
-``run()`` fits SEDS (K = 3, 2-D, on the synthetic curved-field demonstrations) and
-GP-MDS on top of a linear OD with the support set forced to 100, 300 and 1000 points
-(thresholds 0 and ``max_support``), and times:
+For each shape family of :func:`emds_lab.learning.synthetic.handwriting_demonstrations`
+(a loop, sharp corners, an S-curve; 7 noisy, time-warped demonstrations each), fit on
+demonstrations 0-3 and test on 4-6, with default hyper-parameters only, for the models
+``linear`` (StableLinearDS), ``seds`` (SEDS), ``seds_gpmds`` (GP-MDS on that SEDS) and
+``linear_gpmds`` (GP-MDS on the linear fit). Figures per model and shape:
 
-- ``*_fit_s``: one fit;
-- ``*_query_us``: one ``EMDS.velocity(x, s)`` call on a single point (what a 1 kHz
-  control loop pays), median of repeated calls;
-- ``*_batch_1e5_s``: one ``EMDS.velocity`` call on 10^5 points (field plots, particle
-  sweeps).
+- ``velocity_rmse``: held-out velocity RMSE (m/s);
+- ``direction_error``: mean ``|1 - cos|`` between predicted and demonstrated velocity;
+- ``dtw``: mean DTW distance (m) of RK4 rollouts at the demos' step from the held-out
+  starts to the held-out demonstrations;
+- ``converged``: fraction of random starts (uniform in the data's bounding box doubled
+  about its centre) within 1 % of the data's extent from the attractor after 10 times the
+  longest demonstration's duration;
+- ``fit_s``: fit time (the GP-MDS rows include their OD's fit), one BLAS thread.
 
-BLAS is limited to one thread while timing (``blas_threads``): on this 2-core shared
-machine, multi-threaded OpenBLAS made the small matrix products of these models 10-20x
-slower under load. Prints nothing.
+Everything is computed in mm and in m (figures converted to m); ``mm_vs_m_max_rel_diff``
+is the largest relative difference between the two. ``targets`` says whether the issue's
+targets hold. The query-cost figures of :mod:`.learning_cost` are under ``cost``.
 """
 
 from __future__ import annotations
@@ -22,60 +27,122 @@ import time
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from emds_lab.ds import EMDS, LinearDS
 from emds_lab.learning.demonstrations import stack_demonstrations
 from emds_lab.learning.gpmds import GPMDS
+from emds_lab.learning.metrics import dtw_distance, reproduce
 from emds_lab.learning.seds import SEDS
-from emds_lab.learning.synthetic import CurvedDS, make_demonstrations
+from emds_lab.learning.stable_linear import StableLinearDS
+from emds_lab.learning.synthetic import SHAPES, handwriting_demonstrations
+
+from . import learning_cost
+
+MODELS = ("linear", "seds", "seds_gpmds", "linear_gpmds")
+UNITS = {"mm": 1.0, "m": 1e-3}
 
 
-def _demos(n_demos: int, n_steps: int, rng: np.random.Generator):
-    ang = np.linspace(0, 2 * np.pi, n_demos, endpoint=False) + 0.1
-    starts = np.column_stack([np.cos(ang), np.sin(ang)])
-    return make_demonstrations(CurvedDS(np.zeros(2), curl=2.0), starts, 0.01, n_steps,
-                               noise_std=0.002, rng=rng)
-
-
-def _query_cost(emds: EMDS, n_query: int, n_batch: int, rng: np.random.Generator) -> tuple:
-    pts = rng.uniform(-1, 1, (n_query, 2))
-    s = np.array([0.5])
-    times = []
-    for x in pts:
+def _fit_models(train) -> dict:
+    X, V, g = stack_demonstrations(train)
+    out = {}
+    for name, cls in (("linear", StableLinearDS), ("seds", SEDS)):
         t0 = time.perf_counter()
-        emds.velocity(x, s)
-        times.append(time.perf_counter() - t0)
-    batch = rng.uniform(-1, 1, (n_batch, 2))
-    t0 = time.perf_counter()
-    emds.velocity(batch, s)
-    batch_s = time.perf_counter() - t0
-    return float(np.median(times) * 1e6), batch_s
+        od = cls().fit(X, V, g)
+        od_s = time.perf_counter() - t0
+        out[name] = (od, od_s)
+        t0 = time.perf_counter()
+        gp = GPMDS(od).fit(X, V, g)
+        out[f"{name}_gpmds"] = (gp, od_s + time.perf_counter() - t0)
+    return out
+
+
+def _field(model):
+    return model.predict
+
+
+def _rollout_batch(field, X0: np.ndarray, dt: float, n_steps: int) -> np.ndarray:
+    X = X0.copy()
+    for _ in range(n_steps):
+        k1 = field(X)
+        k2 = field(X + 0.5 * dt * k1)
+        k3 = field(X + 0.5 * dt * k2)
+        k4 = field(X + dt * k3)
+        X = X + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        X[~np.all(np.isfinite(X), axis=1)] = np.inf
+    return X
+
+
+def _evaluate(model, fit_s, test, all_pos, starts01, horizon_steps, dt, unit) -> dict:
+    Xt, Vt, _ = stack_demonstrations(test)
+    P = model.predict(Xt)
+    cos = np.sum(P * Vt, axis=1) / np.maximum(
+        np.linalg.norm(P, axis=1) * np.linalg.norm(Vt, axis=1), 1e-300)
+    dtw = [dtw_distance(r, d.pos) for r, d in zip(reproduce(model.predict, test), test)]
+    lo, hi = all_pos.min(axis=0), all_pos.max(axis=0)
+    centre, half = 0.5 * (lo + hi), (hi - lo)  # doubled box: half-width = full extent
+    extent = float(np.max(hi - lo))
+    X0 = centre + (2.0 * starts01 - 1.0) * half
+    end = _rollout_batch(model.predict, X0, dt, horizon_steps)
+    dist = np.linalg.norm(end - model.od.attractor if isinstance(model, GPMDS)
+                          else end - model.attractor, axis=1)
+    to_m = 1e-3 / unit
+    return {"velocity_rmse": float(np.sqrt(np.mean(np.sum((P - Vt) ** 2, axis=1)))) * to_m,
+            "direction_error": float(np.mean(np.abs(1.0 - cos))),
+            "dtw": float(np.mean(dtw)) * to_m,
+            "converged": float(np.mean(dist < 0.01 * extent)),
+            "fit_s": float(fit_s)}
+
+
+def _rel(a: float, b: float) -> float:
+    return abs(a - b) / max(abs(a), abs(b), 1e-300)
 
 
 def run(quick: bool = False, blas_threads: int | None = 1) -> dict:
-    """Benchmark figures (JSON-able dict); ``quick`` shrinks the sizes for smoke tests."""
-    rng = np.random.default_rng(0)
-    n_query = 50 if quick else 500
-    n_batch = 10**4 if quick else 10**5
-    sizes = (100, 300) if quick else (100, 300, 1000)
-    out: dict = {"quick": quick, "blas_threads": blas_threads, "batch_points": n_batch}
+    """Benchmark figures (JSON-able dict); ``quick``: one shape, fewer random starts."""
+    shapes = ["s_curve"] if quick else list(SHAPES)
+    n_starts = 20 if quick else 100
+    out: dict = {"quick": quick, "n_random_starts": n_starts, "shapes": {}}
     with threadpool_limits(limits=blas_threads, user_api="blas"):
-        demos = _demos(12, 100 if quick else 400, rng)
-        X, Xdot, groups = stack_demonstrations(demos)
-        out["seds_points"] = int(X.shape[0])
-        t0 = time.perf_counter()
-        seds = SEDS(n_components=3, max_iter=100 if quick else 500).fit(X, Xdot, groups)
-        out["seds_fit_s"] = time.perf_counter() - t0
-        out["seds_n_iter"] = seds.n_iter_
-        q, b = _query_cost(EMDS(seds), n_query, n_batch, rng)
-        out["seds_query_us"], out["seds_batch_s"] = q, b
-        od = LinearDS(np.eye(2), np.zeros(2))
-        for n in sizes:
-            model = GPMDS(od, length_scale=0.1, noise_std=0.1, speed_threshold=0.0,
-                          angle_threshold=0.0, max_support=n)
-            t0 = time.perf_counter()
-            model.fit(X, Xdot, groups)
-            out[f"gpmds_{n}_fit_s"] = time.perf_counter() - t0
-            out[f"gpmds_{n}_support"] = model.n_support_
-            q, b = _query_cost(model.as_emds(), n_query, n_batch, rng)
-            out[f"gpmds_{n}_query_us"], out[f"gpmds_{n}_batch_s"] = q, b
+        for shape in shapes:
+            per_unit = {}
+            starts01 = np.random.default_rng(1).uniform(0.0, 1.0, (n_starts, 2))
+            for unit_name, unit in UNITS.items():
+                demos = handwriting_demonstrations(shape, np.random.default_rng(0), unit=unit)
+                train, test = demos[:4], demos[4:]
+                all_pos = np.concatenate([d.pos for d in demos])
+                dt = float(np.mean(np.diff(demos[0].t)))
+                horizon = int(10 * max(d.t[-1] for d in demos) / dt)
+                models = _fit_models(train)
+                per_unit[unit_name] = {
+                    name: _evaluate(models[name][0], models[name][1], test, all_pos, starts01,
+                                    horizon, dt, unit) for name in MODELS}
+                per_unit[unit_name]["_chosen"] = {
+                    "seds_n_components": models["seds"][0].n_components_,
+                    "seds_gpmds_n_support": models["seds_gpmds"][0].n_support_,
+                    "linear_gpmds_n_support": models["linear_gpmds"][0].n_support_,
+                    "seds_gpmds_length_scale": models["seds_gpmds"][0].length_scale_,
+                }
+            mm, m = per_unit["mm"], per_unit["m"]
+            diff = max(_rel(mm[k][f], m[k][f]) for k in MODELS
+                       for f in ("velocity_rmse", "direction_error", "dtw", "converged"))
+            out["shapes"][shape] = {"m": m, "mm": mm, "mm_vs_m_max_rel_diff": diff}
+        out["targets"] = _targets(out["shapes"])
+        out["cost"] = learning_cost.run(quick=True if quick else False, blas_threads=blas_threads)
     return out
+
+
+def _targets(shapes: dict) -> dict:
+    """The issue's targets, per shape and overall."""
+    res = {}
+    for shape, r in shapes.items():
+        m = r["m"]
+        cut = 1.0 - m["seds_gpmds"]["velocity_rmse"] / m["seds"]["velocity_rmse"]
+        res[shape] = {
+            "seds_gpmds_velocity_cut": cut,
+            "velocity_cut_ge_30pct": cut >= 0.3,
+            "dtw_not_worse": m["seds_gpmds"]["dtw"] <= m["seds"]["dtw"] * (1 + 1e-9),
+            "all_converge": all(m[k]["converged"] == 1.0 for k in MODELS),
+            "mm_m_within_1pct": r["mm_vs_m_max_rel_diff"] <= 0.01,
+            "fit_under_2s": all(r[u][k]["fit_s"] < 2.0 for u in UNITS for k in MODELS),
+        }
+    keys = [k for k in next(iter(res.values())) if k != "seds_gpmds_velocity_cut"]
+    res["all"] = {k: all(v[k] for v in res.values()) for k in keys}
+    return res

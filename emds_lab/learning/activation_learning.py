@@ -151,20 +151,33 @@ def fit_activation_from_samples(
 ) -> GPActivation:
     """GP activation model h_s(s) fitted on teacher samples (s (n,) or (n, m), h (n,)).
 
-    ``length_scale="auto"``: all kernel hyper-parameters by marginal likelihood, the length
-    scale started at 0.3 std(s) per signal dimension; the optimiser works on log values, so
-    the result scales with the signal's unit (the fit does not depend on it).
+    ``length_scale="auto"``: all kernel hyper-parameters by marginal likelihood on the
+    signal divided by its std per dimension (bounds in those units), then fixed: the fit
+    does not depend on the signal's unit.
     """
     if isinstance(length_scale, str):
         if length_scale != "auto":
             raise ValueError(f"length_scale must be positive numbers or 'auto', got "
                              f"{length_scale!r}")
+        from sklearn.gaussian_process import GaussianProcessRegressor
+        from sklearn.gaussian_process.kernels import RBF, ConstantKernel, WhiteKernel
+
         S2 = np.asarray(S, dtype=float)
         S2 = S2[:, None] if S2.ndim == 1 else S2
-        std = np.std(S2, axis=0) if S2.ndim == 2 and S2.shape[0] > 1 else np.ones(1)
+        H2 = np.asarray(H, dtype=float).reshape(-1)
+        if S2.ndim != 2 or S2.shape[0] != H2.shape[0] or S2.shape[0] < 2:
+            raise ValueError(f"need S (n, m) and H (n,) with n >= 2, got {S2.shape}, {H2.shape}")
+        std = np.std(S2, axis=0)
         std = np.where(std > 0, std, 1.0)
-        length_scale = (0.3 * std).tolist() if std.size > 1 else float(0.3 * std[0])
-        optimize = True
+        kernel = (ConstantKernel(signal_std**2, (1e-4, 1e4))
+                  * RBF(np.full(S2.shape[1], 0.3), (1e-3, 1e3))
+                  + WhiteKernel(noise_std**2, (1e-10, 1e2)))
+        k = GaussianProcessRegressor(kernel).fit(S2 / std, H2 - prior_mean).kernel_
+        ls = np.atleast_1d(k.k1.k2.length_scale) * std
+        length_scale = ls.tolist() if ls.size > 1 else float(ls[0])
+        signal_std = float(np.sqrt(k.k1.k1.constant_value))
+        noise_std = float(np.sqrt(k.k2.noise_level))
+        optimize = False
     return GPActivation(length_scale=length_scale, signal_std=signal_std, noise_std=noise_std,
                         prior_mean=prior_mean, optimize=optimize).fit(S, H)
 

@@ -49,7 +49,7 @@ class ODLearnConfig:
     method: ``"linear"`` (:class:`.StableLinearDS`) or ``"seds"`` (:class:`.SEDS`).
     attractor: x* or null (mean of the demonstrations' last points).
     n_components: SEDS components, null = by held-out demonstrations up to ``max_components``.
-    margin: contraction margin (1/s) or "auto" (0.1 / the data time scale).
+    margin: contraction margin (1/s) or "auto" (0.3 / the data time scale).
     holdout: indices of demonstrations kept out of the fit and used for the report.
     """
 

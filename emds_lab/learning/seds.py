@@ -14,7 +14,7 @@ optimiser returns.
 
 Units: the fit runs on standardised data, ``z / L`` and ``xdot T / L`` (L the RMS
 distance to x*, T = L / RMS speed, see :mod:`._od_base`), so the result does not depend
-on the length or time unit of the data; ``margin="auto"`` is ``0.1 / T``.
+on the length or time unit of the data; ``margin="auto"`` is ``0.3 / T``.
 
 Objective: the SEDS *MSE* variant, mean squared velocity error normalised by the
 mean squared demonstrated speed, plus a penalty on ``|A_k|_F`` above a rate cap
@@ -197,7 +197,7 @@ class SEDS(LearnedOD):
     attractor_init : array, shape (d,), optional
         x* used for fitting. None: mean of the demonstrations' last points.
     margin : float or "auto"
-        Smallest eigenvalue of ``-(A_k + A_k^T)/2`` (1/s); "auto": ``0.1 / T``.
+        Smallest eigenvalue of ``-(A_k + A_k^T)/2`` (1/s); "auto": ``0.3 / T``.
     max_iter : int
         L-BFGS-B iterations.
     reg_covar : float
@@ -292,7 +292,7 @@ class SEDS(LearnedOD):
         Ls, T = data_scales(Z, Xdot)
         margin = resolve_margin(self.margin, T)
         dt = sampling_step(X, Xdot, groups)
-        cap_std = float(self.max_rate) if dt is None else min(float(self.max_rate), 0.5 * T / dt)
+        cap_std = float(self.max_rate) if not dt else min(float(self.max_rate), 0.5 * T / dt)
         Zs, Ys = Z / Ls, Xdot * (T / Ls)
         m_std = margin * T
         self.cv_errors_ = None
@@ -340,10 +340,10 @@ class SEDS(LearnedOD):
             fold_err = []
             for test in folds:
                 train = np.flatnonzero(~test)
-                train = train[:: max(1, len(train) // 300)]  # cap the cost of selection
+                train = train[:: max(1, len(train) // 150)]  # cap the cost of selection
                 Kf = max(1, min(K, len(train) // (2 * Zs.shape[1] + 1)))
                 res, lay = self._optimise(Zs[train], Ys[train], Kf, m_std, cap_std,
-                                          min(int(self.max_iter), 100), rng)
+                                          min(int(self.max_iter), 60), rng)
                 w, mu, C, _, A = _unpack(res.x, lay, m_std)
                 l, _ = _log_resp(Zs[test], w, mu, C)
                 g = np.exp(l - _lse(l, axis=1, keepdims=True))

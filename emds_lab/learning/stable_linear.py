@@ -25,7 +25,7 @@ def _project_stable(W: np.ndarray, margin: float) -> np.ndarray:
     return (V * np.minimum(w, -margin)) @ V.T + skew
 
 
-AUTO_MARGIN = 0.1  # default contraction margin, in units of 1 / T (T: the data time scale)
+AUTO_MARGIN = 0.3  # default contraction margin, in units of 1 / T (T: the data time scale)
 
 
 def resolve_margin(margin, T: float) -> float:
@@ -58,7 +58,7 @@ class StableLinearDS(LearnedOD):
         groups are given.
     margin : float or "auto"
         Smallest allowed eigenvalue of the symmetric part of A (1/s). ``"auto"``:
-        ``0.1 / T`` with T the data time scale (RMS distance to x* over RMS speed).
+        ``0.3 / T`` with T the data time scale (RMS distance to x* over RMS speed).
     max_iter : int
     tol : float
         Stop when the relative change of A is below this.

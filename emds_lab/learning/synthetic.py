@@ -105,3 +105,56 @@ class CurvedDS:
         V[:, 0] += self.rate * c * Z[:, 1]
         V[:, 1] -= self.rate * c * Z[:, 0]
         return V[0] if np.ndim(x) == 1 else V
+
+
+# -- handwriting-like 2-D shapes (the learning benchmark's data) ------------------------------
+SHAPES: dict[str, np.ndarray] = {
+    # way points in mm, ending at the attractor (0, 0)
+    "loop": np.array([[-100.0, 0.0], [-45.0, 5.0], [-20.0, 35.0], [-45.0, 50.0],
+                      [-60.0, 25.0], [-35.0, -10.0], [0.0, 0.0]]),
+    "corners": np.array([[-100.0, 80.0], [-70.0, 0.0], [-40.0, 70.0], [-20.0, 10.0],
+                         [0.0, 0.0]]),
+    "s_curve": np.array([[-100.0, 40.0], [-75.0, 65.0], [-50.0, 30.0], [-35.0, -20.0],
+                         [-12.0, -25.0], [0.0, 0.0]]),
+}
+_SMOOTH = {"loop": True, "corners": False, "s_curve": True}
+
+
+def _path(name: str, u: np.ndarray) -> np.ndarray:
+    """Point of shape ``name`` at arc-length fraction u in [0, 1] (spline or polyline)."""
+    from scipy.interpolate import CubicSpline
+
+    P = SHAPES[name]
+    chord = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(P, axis=0), axis=1))]
+    chord /= chord[-1]
+    if not _SMOOTH[name]:  # sharp corners: straight segments
+        return np.column_stack([np.interp(u, chord, P[:, j]) for j in range(2)])
+    return CubicSpline(chord, P, bc_type="natural")(u)
+
+
+def handwriting_demonstrations(
+    name: str, rng: np.random.Generator, n_demos: int = 7, n_points: int = 200,
+    duration: float = 2.0, noise_mm: float = 0.3, unit: float = 1.0,
+) -> list[Demonstration]:
+    """Demonstrations of a handwriting-like 2-D shape (``"loop"``, ``"corners"``, ``"s_curve"``).
+
+    Each demonstration is the shape rotated by up to 5 degrees and scaled by up to 5 %
+    about the attractor, traversed with a bell-shaped speed profile (at rest at both
+    ends, like handwriting data) under a random time warp and a +-10 % duration change,
+    with Gaussian position noise of ``noise_mm``. Positions are in mm times ``unit``
+    (``unit=1e-3`` gives metres), times in seconds.
+    """
+    demos = []
+    for i in range(n_demos):
+        T = duration * rng.uniform(0.9, 1.1)
+        t = np.linspace(0.0, T, n_points)
+        s = t / T
+        a = rng.uniform(-0.6, 0.6)
+        warped = s + a * s * (1.0 - s)  # monotone time warp (|a| < 1)
+        u = warped * warped * (3.0 - 2.0 * warped)
+        ang = np.deg2rad(rng.uniform(-5.0, 5.0))
+        R = np.array([[np.cos(ang), -np.sin(ang)], [np.sin(ang), np.cos(ang)]])
+        pos = rng.uniform(0.95, 1.05) * _path(name, u) @ R.T
+        pos = pos + rng.normal(0.0, noise_mm, pos.shape)
+        demos.append(Demonstration.from_arrays(t, pos * unit, source=f"{name}[{i}]"))
+    return demos

@@ -1,6 +1,6 @@
 import json
 
-from emds_lab.bench.learning import run
+from emds_lab.bench.learning_cost import run
 
 
 def test_quick_benchmark_reports_json_figures(capsys):
