@@ -17,7 +17,7 @@ from sklearn.exceptions import NotFittedError
 from sklearn.utils.validation import check_is_fitted
 
 __all__ = ["LearnedOD", "check_xy", "check_points", "data_scales", "end_points_mean",
-           "sampling_step"]
+           "sampling_step", "standardise"]
 
 
 def _real_2d(A, name: str) -> np.ndarray:
@@ -85,6 +85,13 @@ def data_scales(Z: np.ndarray, Y: np.ndarray) -> tuple[float, float]:
     if not (L > 0 and V > 0):
         raise ValueError("X all at the attractor or Xdot all zero: no scale to learn from")
     return L, L / V
+
+
+def standardise(A: np.ndarray, scale: float) -> np.ndarray:
+    """``A / scale`` rounded to 1e-9: a change of unit only changes the last bits of A / scale,
+    and a non-convex optimiser can amplify those; after rounding the inputs are identical
+    (except for values within 1e-16 of a rounding boundary)."""
+    return np.round(A / scale, 9)
 
 
 def sampling_step(X: np.ndarray, Xdot: np.ndarray, groups: np.ndarray | None) -> float | None:

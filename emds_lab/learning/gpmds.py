@@ -61,7 +61,7 @@ from threadpoolctl import threadpool_limits
 
 from emds_lab.ds import EMDS, Modulation, rodrigues
 
-from ._od_base import LearnedOD, check_points, check_xy
+from ._od_base import LearnedOD, check_points, check_xy, standardise
 from .artifacts import ArtifactError, check_param
 from .gp import IncrementalGP
 from .metrics import relative_velocity_error
@@ -227,6 +227,9 @@ class GPMDS(BaseEstimator):
         L = float(np.sqrt(np.mean(np.sum((X - od.attractor) ** 2, axis=1))))
         speed = float(np.sqrt(np.mean(np.sum(V * V, axis=1))))
         self.data_length_scale_ = L
+        # GP inputs in units of L when the length scale is chosen from the data (unit
+        # invariance); a given length scale is in the units of X and used as it is.
+        self.input_scale_ = L if _is_auto(self.length_scale) else 1.0
         self.min_speed_ = (_MIN_SPEED_FRACTION * speed if _is_auto(self.min_speed)
                            else float(self.min_speed))
         self.identity_radius_ = (_IDENTITY_FRACTION * L if _is_auto(self.identity_radius)
@@ -234,7 +237,10 @@ class GPMDS(BaseEstimator):
         with threadpool_limits(limits=1, user_api="blas"):
             F = od(X)
             tg = reshaping_targets(F, V, groups, self.min_speed_)
-            Y = np.column_stack([tg.rotation, np.clip(tg.kappa, self.kappa_min, self.kappa_max)])
+            # rounded like the inputs (see _od_base.standardise): unit changes cannot flip a
+            # support-point decision through the last bits of the targets
+            Y = np.round(np.column_stack([tg.rotation, np.clip(tg.kappa, self.kappa_min,
+                                                               self.kappa_max)]), 9)
             hp = self._marginal_likelihood(X, Y, tg.valid, L)
             self.validation_ = {"od_velocity_error": None, "candidates": [], "chosen": None}
             if self.validate and len(set(groups.tolist())) >= 2:
@@ -268,7 +274,7 @@ class GPMDS(BaseEstimator):
             ls, sig, noise = 0.3 * L, 1.0, 0.1
         else:
             idx = idx[np.linspace(0, idx.size - 1, min(idx.size, _ML_POINTS)).astype(int)]
-            U = self._inputs(X[idx]) / L
+            U = standardise(self._inputs(X[idx]), L)
             ls0, sig0, noise0 = given
             kernel = (ConstantKernel(1.0 if sig0 is None else sig0**2,
                                      (1e-2, 1e2) if sig0 is None else "fixed")
@@ -315,12 +321,13 @@ class GPMDS(BaseEstimator):
     def _build(self, X, V, F, Y, valid, groups, hp, max_support=None) -> None:
         """Sparse GP on the targets Y (n, n_out) with hyper-parameters hp."""
         n_out = 2 if self.n_features_in_ == 2 else 4
-        self.gp_ = IncrementalGP(*hp, n_out, self.n_features_in_)
+        ls, sig, noise = hp  # the GP works on inputs in units of L (input_scale_)
+        self.gp_ = IncrementalGP(ls / self.input_scale_, sig, noise, n_out, self.n_features_in_)
         self.n_seen_ = 0
         self.n_skipped_ = 0
         if max_support is None:
             max_support = 0 if getattr(self, "_no_support", False) else self.max_support
-        Xin = self._inputs(X)
+        Xin = self._fit_inputs(X)
         Fh = F / np.maximum(np.linalg.norm(F, axis=1, keepdims=True), 1e-300)
         Vh = V / np.maximum(np.linalg.norm(V, axis=1, keepdims=True), 1e-300)
         for g in dict.fromkeys(groups.tolist()):
@@ -361,7 +368,7 @@ class GPMDS(BaseEstimator):
     def _add_demonstration(self, X: np.ndarray, V: np.ndarray) -> None:
         F = self.od(X)
         tg = reshaping_targets(F, V, None, self.min_speed_)
-        Xin = self._inputs(X)
+        Xin = self._fit_inputs(X)
         kappa = np.clip(tg.kappa, self.kappa_min, self.kappa_max)
         rot = tg.rotation
         valid = np.flatnonzero(tg.valid)
@@ -369,7 +376,7 @@ class GPMDS(BaseEstimator):
             first = valid[0]                          # branch
             pred = self.gp_.predict(Xin[first : first + 1])[0, 0]
             rot = rot + 2.0 * np.pi * np.round((pred - rot[first]) / (2.0 * np.pi))
-        Y = np.column_stack([rot, kappa])
+        Y = np.round(np.column_stack([rot, kappa]), 9)  # as in fit
         Fh = F / np.maximum(np.linalg.norm(F, axis=1, keepdims=True), 1e-300)
         Vh = V / np.maximum(np.linalg.norm(V, axis=1, keepdims=True), 1e-300)
         self._select(Xin, Y, Fh, Vh, tg.valid, self.max_support)
@@ -392,9 +399,19 @@ class GPMDS(BaseEstimator):
         if not hasattr(self, "gp_"):
             raise NotFittedError("GPMDS is not fitted: call fit(X, y) or load an artifact")
 
+    def _fit_inputs(self, X: np.ndarray) -> np.ndarray:
+        """Training inputs in the GP's units, rounded when standardised (see _od_base)."""
+        if self.input_scale_ == 1.0:
+            return self._inputs(X)
+        return standardise(self._inputs(X), self.input_scale_)
+
+    def _gp_inputs(self, X: np.ndarray) -> np.ndarray:
+        """Map inputs (X, or X - x* when relative) in the GP's units."""
+        return np.asarray(X, dtype=float) / self.input_scale_
+
     def _outputs(self, X: np.ndarray) -> np.ndarray:
         self._check_fitted()
-        return self.gp_.predict(np.asarray(X, dtype=float))
+        return self.gp_.predict(self._gp_inputs(X))
 
     def evaluate(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(rotation(X), speed(X))`` from one GP evaluation (used by the Modulation)."""
@@ -411,15 +428,17 @@ class GPMDS(BaseEstimator):
 
     def std(self, X: np.ndarray) -> np.ndarray:
         """Posterior std of the latent GPs (shared by all outputs), shape (n,)."""
-        return self.gp_.predict(np.asarray(X, dtype=float), return_std=True)[1]
+        self._check_fitted()
+        return self.gp_.predict(self._gp_inputs(X), return_std=True)[1]
 
     def influence_bound(self, X: np.ndarray) -> np.ndarray:
         """Upper bound of every |GP output| at X, shape (n,): how active the map still is.
 
         ``signal_std^2 * sum_i max_j |alpha_ij| exp(-|x - x_i|^2 / (2 length_scale^2))``.
         """
+        self._check_fitted()
         A = np.max(np.abs(self.gp_.alpha_), axis=1)
-        return self.gp_.kernel(np.asarray(X, dtype=float), self.gp_.X_) @ A
+        return self.gp_.kernel(self._gp_inputs(X), self.gp_.X_) @ A
 
     @property
     def n_support_(self) -> int:
@@ -428,7 +447,7 @@ class GPMDS(BaseEstimator):
     @property
     def support_(self) -> np.ndarray:
         """Support points, shape (n_support, d) (attractor-centred if relative)."""
-        return self.gp_.X_
+        return self.gp_.X_ * self.input_scale_
 
     # -- use as a DS ---------------------------------------------------------------------
     def modulation(self, identity_radius: float | None = None) -> Modulation:
@@ -470,7 +489,8 @@ class GPMDS(BaseEstimator):
     def fitted_values(self) -> dict[str, Any]:
         """The hyper-parameter values used and the validation record (for artifacts, logs)."""
         self._check_fitted()
-        return {"length_scale_fitted": float(self.length_scale_),
+        return {"input_scale": float(self.input_scale_),
+                "length_scale_fitted": float(self.length_scale_),
                 "signal_std_fitted": float(self.signal_std_),
                 "noise_std_fitted": float(self.noise_std_),
                 "min_speed_fitted": float(self.min_speed_),
@@ -507,7 +527,8 @@ class GPMDS(BaseEstimator):
         if model.gp_.input_dim != model.n_features_in_:
             raise ArtifactError(f"{where}: gp input_dim {model.gp_.input_dim} differs from the "
                                 f"OD's dimension {model.n_features_in_}", None, "gp.input_dim")
-        model.length_scale_ = model.gp_.length_scale
+        model.input_scale_ = check_param(params, "input_scale", where, 1.0)
+        model.length_scale_ = model.gp_.length_scale * model.input_scale_
         model.signal_std_ = model.gp_.signal_std
         model.noise_std_ = model.gp_.noise_std
         model.min_speed_ = float(check_param(params, "min_speed_fitted", where,

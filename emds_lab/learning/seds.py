@@ -29,7 +29,7 @@ scikit-learn ``GaussianMixture`` over ``[z; xdot]``, whose regression matrices
 ``Sigma_xdot,z Sigma_zz^-1`` are projected onto the stable set. The number of
 components comes from ``n_components`` or, when it is None, from held-out
 demonstrations: for K in 1..``max_components``, the mean normalised velocity error
-on each left-out demonstration (leave-one-demonstration-out, at most 4 folds; 3 random
+on each left-out demonstration (leave-demonstrations-out, at most 3 folds; 3 random
 point folds without groups; the search stops once two more components do not help);
 the smallest K within 2 % of the best wins.
 """
@@ -41,18 +41,26 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from scipy.linalg import solve_triangular
 from scipy.optimize import minimize
 from sklearn.mixture import GaussianMixture
 from threadpoolctl import threadpool_limits
 
-from ._od_base import LearnedOD, attractor_from, check_xy, data_scales, sampling_step
+from ._od_base import (
+    LearnedOD,
+    attractor_from,
+    check_xy,
+    data_scales,
+    sampling_step,
+    standardise,
+)
 from .artifacts import ArtifactError, check_param, check_shape
 from .stable_linear import resolve_margin
 
 log = logging.getLogger(__name__)
 
 __all__ = ["SEDS"]
+
+FTOL = 1e-7  # L-BFGS-B: stop when the loss improves by less than this fraction per step
 
 
 @dataclass
@@ -102,23 +110,24 @@ def _lse(a: np.ndarray, axis=None, keepdims: bool = False) -> np.ndarray:
 
 
 def _log_resp(Z: np.ndarray, w: np.ndarray, mu: np.ndarray, C: np.ndarray):
-    """Log joint l (n, K), whitened residuals U (K, n, d)."""
+    """Log joint l (n, K), whitened residuals U (K, n, d), inverse factors (K, d, d).
+
+    The Cholesky diagonals are bounded away from 0 (see :func:`_bounds`), so the batched
+    inverse of the small triangular factors is well conditioned."""
     K, d = mu.shape
     logpi = w - _lse(w)
-    U = np.empty((K, Z.shape[0], d))
-    l = np.empty((Z.shape[0], K))
-    for k in range(K):
-        U[k] = solve_triangular(C[k], (Z - mu[k]).T, lower=True, check_finite=False).T
-        logdet = np.sum(np.log(np.diag(C[k])))
-        l[:, k] = logpi[k] - 0.5 * np.sum(U[k] ** 2, axis=1) - logdet - 0.5 * d * np.log(2 * np.pi)
-    return l, U
+    Cinv = np.linalg.inv(C)
+    U = np.einsum("kij,knj->kni", Cinv, Z[None, :, :] - mu[:, None, :])
+    logdet = np.sum(np.log(np.diagonal(C, axis1=1, axis2=2)), axis=1)
+    l = (logpi - logdet - 0.5 * d * np.log(2 * np.pi))[None, :] - 0.5 * np.sum(U * U, axis=2).T
+    return l, U, Cinv
 
 
 def _objective(theta, Z, Y, lay: _Layout, margin: float, scale: float, rate_cap: float):
     """Normalised MSE plus the rate-cap penalty, and its gradient with respect to theta."""
-    K, d = lay.K, lay.d
+    d = lay.d
     w, mu, C, L, A = _unpack(theta, lay, margin)
-    l, U = _log_resp(Z, w, mu, C)
+    l, U, Cinv = _log_resp(Z, w, mu, C)
     g = np.exp(l - _lse(l, axis=1, keepdims=True))  # (n, K)
     AZ = np.einsum("kij,nj->nki", A, Z)  # (n, K, d)
     F = np.einsum("nk,nki->ni", g, AZ)
@@ -131,25 +140,19 @@ def _objective(theta, Z, Y, lay: _Layout, margin: float, scale: float, rate_cap:
     dl = g * (dg - np.sum(g * dg, axis=1, keepdims=True))
     grad = np.zeros_like(theta)
     gw = dl.sum(axis=0)
-    gmu = np.empty((K, d))
-    gC = np.empty((K, len(lay.tril[0])))
-    gL = np.empty((K, d, d))
-    gS = np.empty((K, len(lay.stril[0])))
-    for k in range(K):
-        Ck_T = C[k].T
-        gmu[k] = solve_triangular(Ck_T, U[k].T @ dl[:, k], lower=False, check_finite=False)
-        Mk = (U[k] * dl[:, k, None]).T @ U[k] - dl[:, k].sum() * np.eye(d)
-        GC = solve_triangular(Ck_T, Mk, lower=False, check_finite=False)
-        GC[np.diag_indices(d)] *= np.diag(C[k])  # log-diagonal chain rule
-        gC[k] = GC[lay.tril]
-        GA = 2.0 * scale * (R * g[:, k, None]).T @ Z
-        if excess[k] > 0:
-            GA = GA + (2.0 * excess[k] / (rate_cap * norms[k])) * A[k]
-        gL[k] = -(GA + GA.T) @ L[k]
-        gS[k] = (GA - GA.T)[lay.stril]
+    gmu = np.einsum("kji,knj,nk->ki", Cinv, U, dl)
+    M = np.einsum("kni,nk,knj->kij", U, dl, U) - dl.sum(axis=0)[:, None, None] * np.eye(d)
+    GC = np.einsum("kji,kjl->kil", Cinv, M)
+    diag = np.arange(d)
+    GC[:, diag, diag] *= C[:, diag, diag]  # log-diagonal chain rule
+    GA = 2.0 * scale * np.einsum("ni,nk,nj->kij", R, g, Z)
+    GA += (2.0 * excess / (rate_cap * np.maximum(norms, 1e-300)))[:, None, None] * A
+    GAs = GA + GA.transpose(0, 2, 1)
+    gL = -GAs @ L
+    gS = (GA - GA.transpose(0, 2, 1))[:, lay.stril[0], lay.stril[1]]
     grad[lay.slices["w"]] = gw
     grad[lay.slices["mu"]] = gmu.ravel()
-    grad[lay.slices["C"]] = gC.ravel()
+    grad[lay.slices["C"]] = GC[:, lay.tril[0], lay.tril[1]].ravel()
     grad[lay.slices["L"]] = gL.ravel()
     grad[lay.slices["S"]] = gS.ravel()
     return J, grad
@@ -180,7 +183,7 @@ def _folds(groups: np.ndarray | None, n: int, rng: np.random.Generator) -> list[
     """Held-out row masks: one per demonstration (at most 5), or 4 random point folds."""
     if groups is not None and len(set(groups.tolist())) >= 2:
         ids = list(dict.fromkeys(groups.tolist()))
-        chunks = np.array_split(np.arange(len(ids)), min(len(ids), 4))
+        chunks = np.array_split(np.arange(len(ids)), min(len(ids), 3))
         return [np.isin(groups, [ids[i] for i in c]) for c in chunks]
     perm = rng.permutation(n)
     return [np.isin(np.arange(n), c) for c in np.array_split(perm, 3)]
@@ -293,7 +296,7 @@ class SEDS(LearnedOD):
         margin = resolve_margin(self.margin, T)
         dt = sampling_step(X, Xdot, groups)
         cap_std = float(self.max_rate) if not dt else min(float(self.max_rate), 0.5 * T / dt)
-        Zs, Ys = Z / Ls, Xdot * (T / Ls)
+        Zs, Ys = standardise(Z, Ls), standardise(Xdot, Ls / T)
         m_std = margin * T
         self.cv_errors_ = None
         if self.n_components is None:
@@ -329,7 +332,8 @@ class SEDS(LearnedOD):
                          [b[1] if b[1] is not None else np.inf for b in bounds])
         scale = 1.0 / (Zs.shape[0] * max(np.mean(np.sum(Ys**2, axis=1)), 1e-300))
         res = minimize(_objective, theta0, args=(Zs, Ys, lay, m_std, scale, cap_std), jac=True,
-                       method="L-BFGS-B", bounds=bounds, options={"maxiter": max_iter})
+                       method="L-BFGS-B", bounds=bounds,
+                       options={"maxiter": max_iter, "ftol": FTOL})
         return res, lay
 
     def _select_k(self, Zs, Ys, groups, m_std, cap_std, rng) -> tuple[int, list[float]]:
@@ -345,7 +349,7 @@ class SEDS(LearnedOD):
                 res, lay = self._optimise(Zs[train], Ys[train], Kf, m_std, cap_std,
                                           min(int(self.max_iter), 60), rng)
                 w, mu, C, _, A = _unpack(res.x, lay, m_std)
-                l, _ = _log_resp(Zs[test], w, mu, C)
+                l, _, _ = _log_resp(Zs[test], w, mu, C)
                 g = np.exp(l - _lse(l, axis=1, keepdims=True))
                 F = np.einsum("nk,kij,nj->ni", g, A, Zs[test])
                 fold_err.append(float(np.sum((F - Ys[test]) ** 2) / np.sum(Ys[test] ** 2)))

@@ -79,7 +79,7 @@ def test_converges_from_many_start_points(seds_fit):
 
 def test_heldout_selection_and_seeded_reproducibility(split_demos):
     train, _ = split_demos
-    X, Xdot, groups = stack_demonstrations(train[:4])
+    X, Xdot, groups = stack_demonstrations(train)  # 8 demos: held-out ones lie between others
     a = SEDS(n_components=None, max_components=3, max_iter=150, random_state=5).fit(X, Xdot, groups)
     b = SEDS(n_components=None, max_components=3, max_iter=150, random_state=5).fit(X, Xdot, groups)
     errs = a.cv_errors_
