@@ -10,7 +10,10 @@
 All learners follow scikit-learn's conventions (hyper-parameters in ``__init__``,
 ``fit`` returns self, learned state ends in ``_``, ``predict(X)`` gives (n, d)
 velocities), save with :func:`save_model` and load with :func:`load_model`
-(JSON + npz, no pickle). This package imports neither pybullet nor hydra.
+(JSON + npz, no pickle). Every damaged or malformed input file raises
+:class:`DataError` (a ``ValueError``; :class:`DemonstrationError` and
+:class:`ArtifactError` are kinds of it) naming the file and the field. This package
+imports neither pybullet nor hydra.
 """
 
 from .activation_learning import (
@@ -43,6 +46,7 @@ from .entry import (
     load_gpmds_modulation,
     load_od,
 )
+from .errors import DataError
 from .gp import IncrementalGP
 from .gpmds import GPMDS
 from .metrics import dtw_distance, relative_velocity_error, reproduce
@@ -54,7 +58,8 @@ from .synthetic import CurvedDS, make_demonstrations
 from .targets import reshaping_targets
 
 __all__ = [
-    "ActivationEstimate", "ArtifactError", "CurvedDS", "Demonstration", "DemonstrationError",
+    "ActivationEstimate", "ArtifactError", "CurvedDS", "DataError", "Demonstration",
+    "DemonstrationError",
     "GPMDS", "GPMDSLearnConfig", "HsLearnConfig", "IncrementalGP", "LearnResult",
     "ODLearnConfig", "SEDS", "StableLinearDS", "dtw_distance", "estimate_activation",
     "estimate_velocities", "fit_activation_from_samples", "fit_activation_from_velocities",
