@@ -13,7 +13,9 @@ demonstrations 0-3 and test on 4-6, with default hyper-parameters only, for the 
 - ``converged``: fraction of random starts (uniform in the data's bounding box doubled
   about its centre) within 1 % of the data's extent from the attractor after 10 times the
   longest demonstration's duration;
-- ``fit_s``: fit time (the GP-MDS rows include their OD's fit), one BLAS thread.
+- ``fit_s``: fit time as process CPU time (the GP-MDS rows include their OD's fit), one
+  BLAS thread: CPU time, not wall time, because the shared machine is often loaded many
+  times over; ``fit_wall_s`` is the wall time.
 
 Everything is computed in mm and in m (figures converted to m); ``mm_vs_m_max_rel_diff``
 is the largest relative difference between the two. ``targets`` says whether the issue's
@@ -44,18 +46,15 @@ def _fit_models(train) -> dict:
     X, V, g = stack_demonstrations(train)
     out = {}
     for name, cls in (("linear", StableLinearDS), ("seds", SEDS)):
-        t0 = time.perf_counter()
+        c0, w0 = time.process_time(), time.perf_counter()
         od = cls().fit(X, V, g)
-        od_s = time.perf_counter() - t0
+        od_s = (time.process_time() - c0, time.perf_counter() - w0)
         out[name] = (od, od_s)
-        t0 = time.perf_counter()
+        c0, w0 = time.process_time(), time.perf_counter()
         gp = GPMDS(od).fit(X, V, g)
-        out[f"{name}_gpmds"] = (gp, od_s + time.perf_counter() - t0)
+        out[f"{name}_gpmds"] = (gp, (od_s[0] + time.process_time() - c0,
+                                     od_s[1] + time.perf_counter() - w0))
     return out
-
-
-def _field(model):
-    return model.predict
 
 
 def _rollout_batch(field, X0: np.ndarray, dt: float, n_steps: int) -> np.ndarray:
@@ -88,7 +87,7 @@ def _evaluate(model, fit_s, test, all_pos, starts01, horizon_steps, dt, unit) ->
             "direction_error": float(np.mean(np.abs(1.0 - cos))),
             "dtw": float(np.mean(dtw)) * to_m,
             "converged": float(np.mean(dist < 0.01 * extent)),
-            "fit_s": float(fit_s)}
+            "fit_s": float(fit_s[0]), "fit_wall_s": float(fit_s[1])}
 
 
 def _rel(a: float, b: float) -> float:
@@ -119,6 +118,9 @@ def run(quick: bool = False, blas_threads: int | None = 1) -> dict:
                     "seds_gpmds_n_support": models["seds_gpmds"][0].n_support_,
                     "linear_gpmds_n_support": models["linear_gpmds"][0].n_support_,
                     "seds_gpmds_length_scale": models["seds_gpmds"][0].length_scale_,
+                    "seds_gpmds_validation": models["seds_gpmds"][0].validation_.get("chosen"),
+                    "linear_gpmds_validation":
+                        models["linear_gpmds"][0].validation_.get("chosen"),
                 }
             mm, m = per_unit["mm"], per_unit["m"]
             diff = max(_rel(mm[k][f], m[k][f]) for k in MODELS

@@ -14,7 +14,6 @@ from abc import ABC, abstractmethod
 import numpy as np
 from sklearn.base import BaseEstimator
 from sklearn.exceptions import NotFittedError
-from sklearn.utils.validation import check_is_fitted
 
 __all__ = ["LearnedOD", "check_xy", "check_points", "data_scales", "end_points_mean",
            "sampling_step", "standardise"]
@@ -170,11 +169,11 @@ class LearnedOD(BaseEstimator, ABC):
         self.attractor_ = value
 
     def _check_fitted(self) -> None:
-        try:
-            check_is_fitted(self, "attractor_")
-        except NotFittedError:
+        # what check_is_fitted(self, "attractor_") checks, without its cost (this runs on
+        # every velocity query)
+        if "attractor_" not in self.__dict__:
             raise NotFittedError(f"{type(self).__name__} is not fitted: call fit(X, y) first "
-                                 "or load an artifact") from None
+                                 "or load an artifact")
 
     def predict(self, X: np.ndarray) -> np.ndarray:
         """Velocities of the learned field.

@@ -19,8 +19,11 @@ demonstrations, that choice and the length scale halved and doubled are then com
 leave-one-demonstration-out velocity error (at most 4 folds) against the OD alone: the
 best is kept only if it beats the OD on held-out demonstrations, else the model keeps no
 support point (M = I, the OD itself). A final guard drops the support set if the fitted
-model is worse than the OD on its own training data. So GP-MDS is never worse than its OD
-on the data it could check. The choice is in ``validation_``.
+model is worse than the OD on its own training data, or if RK4 rollouts from the
+demonstrations' starts and 16 seeded random starts in the data's box (doubled) do not all
+reach the attractor (within 1 % of the data's extent, after 10 times the longest
+demonstration). So GP-MDS is never worse than its OD on the data it could check. The
+choice is in ``validation_``.
 
 Sparse selection: points are visited in demonstration order and one joins the support
 set only if the current model mispredicts it: relative speed error
@@ -61,7 +64,7 @@ from threadpoolctl import threadpool_limits
 
 from emds_lab.ds import EMDS, Modulation, rodrigues
 
-from ._od_base import LearnedOD, check_points, check_xy, standardise
+from ._od_base import LearnedOD, check_points, check_xy, sampling_step, standardise
 from .artifacts import ArtifactError, check_param
 from .gp import IncrementalGP
 from .metrics import relative_velocity_error
@@ -250,15 +253,48 @@ class GPMDS(BaseEstimator):
             if self.validate and self.n_support_:
                 od_err = relative_velocity_error(od, X, V)
                 err = relative_velocity_error(self.predict, X, V)
+                reason = None
                 if not err < od_err:
-                    log.info("GP-MDS: training error %.4g >= the OD's %.4g: no reshaping",
-                             err, od_err)
+                    reason = f"training error {err:.4g} >= the OD's {od_err:.4g}"
+                elif not self._rollouts_converge(X, V, groups):
+                    reason = "rollouts from random starts did not all converge"
+                if reason is not None:
+                    log.info("GP-MDS: %s: no reshaping", reason)
                     self._build(X, V, F, Y, tg.valid, groups, hp, max_support=0)
                     self.validation_["chosen"] = "od"
+                    self.validation_["rejected"] = reason
         log.info("GP-MDS: %d support points of %d points (%d skipped), length scale %.4g, "
                  "signal std %.3g, noise std %.3g", self.n_support_, self.n_seen_,
                  self.n_skipped_, *hp)
         return self
+
+    def _rollouts_converge(self, X: np.ndarray, V: np.ndarray, groups: np.ndarray) -> bool:
+        """Do RK4 rollouts from the demonstrations' starts and 16 seeded random starts (box
+        around the data, doubled) end within 1 % of the data's extent from the attractor
+        after 10 times the longest demonstration's duration? (No groups: True.)"""
+        dt = sampling_step(X, V, groups)
+        if not dt:
+            return True
+        ids = list(dict.fromkeys(groups.tolist()))
+        duration = dt * max(int(np.sum(groups == g)) for g in ids)
+        lo, hi = X.min(axis=0), X.max(axis=0)
+        extent = float(np.max(hi - lo))
+        rng = np.random.default_rng(0)
+        starts = np.vstack([X[[np.flatnonzero(groups == g)[0] for g in ids]],
+                            0.5 * (lo + hi) + rng.uniform(-1, 1, (16, X.shape[1])) * (hi - lo)])
+        step = max(dt, duration / 50.0)
+        P, x_star = starts, np.asarray(self.od.attractor, dtype=float)
+        for k in range(int(np.ceil(10 * duration / step))):
+            k1 = self.predict(P)
+            k2 = self.predict(P + 0.5 * step * k1)
+            k3 = self.predict(P + 0.5 * step * k2)
+            k4 = self.predict(P + step * k3)
+            P = P + (step / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+            if not np.all(np.isfinite(P)):
+                return False
+            if k % 20 == 0 and np.all(np.linalg.norm(P - x_star, axis=1) < 0.01 * extent):
+                return True
+        return bool(np.all(np.linalg.norm(P - x_star, axis=1) < 0.01 * extent))
 
     def _marginal_likelihood(self, X, Y, valid, L) -> tuple[float, float, float]:
         """(length_scale, signal_std, noise_std): given ones, the rest by marginal likelihood."""

@@ -43,15 +43,16 @@ def test_ods_are_unit_invariant(make, s_curve):
     (Xm, Vm, _), (Tm, _, _) = s_curve["m"]
     a = make().fit(Xmm, Vmm, g)
     b = make().fit(Xm, Vm, g)
-    assert _rel(a.predict(Tmm) * 1e-3, b.predict(Tm)) < 0.01
+    assert _rel(a.predict(Tmm) * 1e-3, b.predict(Tm)) < 1e-9  # measured 1e-14 (SEDS)
+    assert a.margin_ == pytest.approx(b.margin_, rel=1e-12)
 
 
 def test_gpmds_and_hs_are_unit_invariant(s_curve):
     (Xmm, Vmm, g), (Tmm, _, _) = s_curve["mm"]
     (Xm, Vm, _), (Tm, _, _) = s_curve["m"]
     # A deliberately poor OD so the reshaping has something to do.
-    fits = [GPMDS(LinearDS(np.eye(2), np.zeros(2))).fit(X, V, g) for X, V in
-            ((Xmm, Vmm), (Xm, Vm))]
+    fits = [GPMDS(LinearDS(np.eye(2), np.zeros(2)), validate=False).fit(X, V, g)
+            for X, V in ((Xmm, Vmm), (Xm, Vm))]
     assert fits[0].n_support_ > 0 and fits[0].n_support_ == fits[1].n_support_
     assert fits[0].length_scale_ * 1e-3 == pytest.approx(fits[1].length_scale_, rel=1e-3)
     assert _rel(fits[0].predict(Tmm) * 1e-3, fits[1].predict(Tm)) < 0.01
