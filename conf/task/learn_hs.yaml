@@ -11,6 +11,4 @@ task:
   learn:
     source: samples
     samples: ${emds_data:hs_samples_1d.npz}
-    length_scale: [0.1]
-    noise_std: 0.05
     artifact: hs

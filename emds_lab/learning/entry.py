@@ -104,8 +104,8 @@ class HsLearnConfig:
         (eq. 6 on ``demos``, which must record ``s``, with the EMDS of ``gpmds_artifact``
         unless an ``emds`` object is passed).
     grid: h values of the eq. 6 line search (null = 0, 0.1, ..., 1).
-    length_scale: null = from the data (marginal likelihood, started at 0.3 std(s) per
-        signal dimension, so the fit does not depend on the signal's unit).
+    length_scale: null = from the data (marginal likelihood on the signal divided by its
+        std, so the fit does not depend on the signal's unit).
     """
 
     source: str = "samples"
@@ -357,6 +357,8 @@ def fit_hs_from_config(
     report["n_samples"] = int(S.shape[0])
     report["signal_dim"] = int(S.shape[1])
     report["train_rmse"] = float(np.sqrt(np.mean((model.predict(S) - H) ** 2)))
+    for k, v in model.fitted_hyperparameters().items():  # the values chosen, for the run log
+        report[f"{k}_fitted"] = v
     artifact = _save(model, out_dir, c.artifact)
     figure = None
     if c.plot and S.shape[1] <= 2:

@@ -6,7 +6,8 @@ where the programmed map does; the Modulation clamps kappa to ``[kappa_min, kapp
 (kappa_min > -1), so ``det M = (1 + h kappa)^d > 0``: M stays full rank.
 
 Learning: for each demonstration point the targets of :mod:`.targets` (signed angle in
-2-D, unwrapped consistently across demonstrations; rotation vector in 3-D; speed kappa
+2-D, unwrapped consistently across demonstrations (a common branch for the medians);
+rotation vector in 3-D; speed kappa
 clamped to the Modulation's range) are regressed by independent zero-mean GPs with a
 squared-exponential kernel sharing the support set and the hyper-parameters, so one
 Cholesky factor serves them all.
@@ -15,8 +16,9 @@ Hyper-parameters (``"auto"``, the default): the length scale, signal and noise s
 maximise the GP marginal likelihood of the targets (scikit-learn's optimiser, on at most
 200 points, length scale bounded to [0.02, 3] data length scales L, L the RMS distance of
 the demonstrations to the attractor). With ``validate=True`` and at least two
-demonstrations, that choice and the length scale halved and doubled are then compared by
-leave-one-demonstration-out velocity error (at most 4 folds) against the OD alone: the
+demonstrations, that choice, the length scales 0.05, 0.1 and 0.2 L with the same signal
+and noise, and 0.05 and 0.1 L with signal std 1 and noise std 0.3 are then compared by
+leave-demonstrations-out velocity error (at most 3 folds) against the OD alone: the
 best is kept only if it beats the OD on held-out demonstrations, else the model keeps no
 support point (M = I, the OD itself). A final guard drops the support set if the fitted
 model is worse than the OD on its own training data, or if RK4 rollouts from the
@@ -43,8 +45,9 @@ stays locally asymptotically stable for any signal.
 Incremental: :meth:`partial_fit` adds new demonstrations to a fitted model. Only the
 new points are considered, each accepted point extends the Cholesky factor by one row
 (O(n^2)); nothing is refitted and no hyper-parameter is re-optimised. In 2-D, each new
-demonstration's unwrapped angles are shifted by a multiple of 2 pi to match the model
-at its first point, so a new demonstration cannot contradict the model by a full turn.
+demonstration's unwrapped angles are shifted by the multiple of 2 pi nearest the median
+difference to the model's prediction along it, so a new demonstration cannot contradict
+the model by a full turn.
 
 Locally active: a zero-mean GP returns to 0 far from its support points, so M -> I
 there. This is asymptotic: ``|output(x)| <= signal_std^2 sum_i |alpha_i|
@@ -78,6 +81,7 @@ AUTO = "auto"
 _ML_POINTS = 200
 _IDENTITY_FRACTION = 0.05
 _MIN_SPEED_FRACTION = 0.01
+_GRID = (0.05, 0.1, 0.2)  # validated length scales, in units of L
 
 
 def _is_auto(v: Any) -> bool:
@@ -329,11 +333,14 @@ class GPMDS(BaseEstimator):
         """The candidate with the lowest held-out error, if it beats the OD (else 0 support)."""
         ids = list(dict.fromkeys(groups.tolist()))
         folds = [np.isin(groups, [ids[i] for i in c])
-                 for c in np.array_split(np.arange(len(ids)), min(len(ids), 4))]
+                 for c in np.array_split(np.arange(len(ids)), min(len(ids), 3))]
         ls, sig, noise = hp
         cands = [hp]
-        if _is_auto(self.length_scale):
-            cands += [(0.5 * ls, sig, noise), (2.0 * ls, sig, noise)]
+        if _is_auto(self.length_scale):  # a small grid in units of L beside the ML choice
+            L = self.data_length_scale_
+            cands += [(f * L, sig, noise) for f in _GRID]
+            if _is_auto(self.signal_std) and _is_auto(self.noise_std):
+                cands += [(f * L, 1.0, 0.3) for f in _GRID[:2]]
         od_err = float(np.mean([relative_velocity_error(self.od, X[t], V[t]) for t in folds]))
         results = []
         for c in cands:
@@ -409,9 +416,8 @@ class GPMDS(BaseEstimator):
         rot = tg.rotation
         valid = np.flatnonzero(tg.valid)
         if self.n_features_in_ == 2 and valid.size:  # put the unwrapped angles on the model's
-            first = valid[0]                          # branch
-            pred = self.gp_.predict(Xin[first : first + 1])[0, 0]
-            rot = rot + 2.0 * np.pi * np.round((pred - rot[first]) / (2.0 * np.pi))
+            pred = self.gp_.predict(Xin[valid])[:, 0]  # branch (median difference)
+            rot = rot + 2.0 * np.pi * np.round(np.median(pred - rot[valid]) / (2.0 * np.pi))
         Y = np.round(np.column_stack([rot, kappa]), 9)  # as in fit
         Fh = F / np.maximum(np.linalg.norm(F, axis=1, keepdims=True), 1e-300)
         Vh = V / np.maximum(np.linalg.norm(V, axis=1, keepdims=True), 1e-300)

@@ -7,9 +7,11 @@ velocity ``v``:
 - 2-D rotation: the signed angle ``phi = atan2(f x v, f . v)``, unwrapped along each
   demonstration (a jump of more than pi between consecutive points gets 2 pi added or
   subtracted), so the GP sees a continuous target; then each demonstration is shifted by
-  a multiple of 2 pi so that its first target lies within pi of a common reference, the
-  circular mean of all demonstrations' first targets (taken in (-pi, pi]): the
-  demonstrations agree on the branch instead of sitting a full turn apart;
+  a multiple of 2 pi so that its median target lies within pi of a common reference, the
+  circular mean of all demonstrations' medians: the demonstrations agree on the branch
+  instead of sitting a full turn apart (the median, not the first point: at the start of
+  a demonstration the speed is small and the angle noisy, and one bad first point would
+  put the whole demonstration on another branch);
 - 3-D rotation: the rotation vector ``u = phi w / |w|`` with ``w = f_hat x v_hat`` and
   ``phi = atan2(|w|, f_hat . v_hat)``; parallel vectors give ``u = 0``; antiparallel
   ones (``|w|`` tiny and ``f . v < 0``) take the axis of the previous point of the same
@@ -59,11 +61,11 @@ def unwrap_by_group(angle: np.ndarray, groups: np.ndarray | None, valid: np.ndar
         if idx.size:
             out[idx] = np.unwrap(out[idx])
             parts.append(idx)
-    if len(parts) > 1:
-        first = np.array([out[idx[0]] for idx in parts])
-        ref = float(np.arctan2(np.mean(np.sin(first)), np.mean(np.cos(first))))
-        for idx, f in zip(parts, first):
-            out[idx] += 2.0 * np.pi * np.round((ref - f) / (2.0 * np.pi))
+    if parts:
+        med = np.array([np.median(out[idx]) for idx in parts])
+        ref = float(np.arctan2(np.mean(np.sin(med)), np.mean(np.cos(med))))
+        for idx, m in zip(parts, med):
+            out[idx] += 2.0 * np.pi * np.round((ref - m) / (2.0 * np.pi))
     return out
 
 
