@@ -31,8 +31,9 @@ def train_xy(split_demos):
 @pytest.fixture(scope="module")
 def gpmds(train_xy):
     X, Xdot, groups = train_xy
+    # validate=False: the mechanics of the map (the held-out check is tested elsewhere)
     return GPMDS(WRONG_OD, length_scale=0.1, signal_std=1.0, noise_std=0.1, speed_threshold=0.1,
-                 angle_threshold=0.1).fit(
+                 angle_threshold=0.1, validate=False).fit(
         X, Xdot, groups)
 
 
@@ -73,7 +74,7 @@ def test_stays_full_rank_with_extreme_demonstrations():
     # Demonstrations 50x faster, or nearly stopped, or reversed.
     scale = rng.choice([50.0, 0.001, -1.0], 300)
     Xdot = scale[:, None] * od(X)
-    m = GPMDS(od, length_scale=0.3, noise_std=0.01).fit(X, Xdot)
+    m = GPMDS(od, length_scale=0.3, noise_std=0.01, validate=False).fit(X, Xdot)
     P = rng.uniform(-2, 2, (5000, 2))
     for h in (0.0, 0.3, 1.0):
         M = m.modulation().matrix(P, h)

@@ -23,7 +23,10 @@ def test_2d_angles_are_unwrapped_along_each_demonstration():
     V = np.column_stack([np.cos(np.r_[phi, phi]), np.sin(np.r_[phi, phi])])
     groups = np.repeat([0, 1], 30)
     tg = reshaping_targets(F, V, groups)
-    np.testing.assert_allclose(tg.rotation, np.r_[phi, phi], atol=1e-12)
+    # continuous, and both demonstrations on one branch (a common multiple of 2 pi)
+    shift = tg.rotation - np.r_[phi, phi]
+    np.testing.assert_allclose(shift, shift[0], atol=1e-12)
+    assert abs(shift[0] / (2 * np.pi) - round(shift[0] / (2 * np.pi))) < 1e-12
     assert np.max(np.abs(np.diff(tg.rotation[:30]))) < 0.1
 
 
