@@ -11,3 +11,19 @@ def test_quick_benchmark_reports_json_figures(capsys):
                 "gpmds_300_query_us", "gpmds_300_batch_s"):
         assert out[key] > 0
     assert out["gpmds_100_support"] == 100 and out["gpmds_300_support"] == 300
+
+
+def test_handwriting_benchmark_quick_is_unit_invariant_json(monkeypatch):
+    import emds_lab.bench.learning as bench
+
+    monkeypatch.setattr(bench.learning_cost, "run", lambda **_: {})
+    out = bench.run(quick=True)
+    json.dumps(out, allow_nan=False)
+    shape = out["shapes"]["s_curve"]
+    assert shape["mm_vs_m_max_rel_diff"] <= 0.01
+    for model in bench.MODELS:
+        row = shape["m"][model]
+        assert row["converged"] == 1.0 and row["velocity_rmse"] > 0 and row["fit_s"] > 0
+    # GP-MDS never worse than its OD on the held-out demonstrations of this shape
+    assert shape["m"]["seds_gpmds"]["velocity_rmse"] <= shape["m"]["seds"]["velocity_rmse"]
+    assert shape["m"]["linear_gpmds"]["velocity_rmse"] <= shape["m"]["linear"]["velocity_rmse"]
