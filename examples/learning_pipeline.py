@@ -47,7 +47,7 @@ def main(out: Path = Path("out/learning_pipeline")) -> None:
     truth = EMDS(od, Modulation(bump), SmoothStepActivation(1.0, 3.0))
     mod_demos = make_demonstrations(lambda x: truth.velocity_at_h(x, 1.0), starts, 0.04, 100)
     Xm, Xdm, gm = stack_demonstrations(mod_demos)
-    gp = GPMDS(od, length_scale=0.2, speed_threshold=0.1, angle_threshold=0.1).fit(Xm, Xdm, gm)
+    gp = GPMDS(od, speed_threshold=0.1, angle_threshold=0.1).fit(Xm, Xdm, gm)  # GP: "auto"
     print(f"GP-MDS: {gp.n_support_} support points, velocity error "
           f"{relative_velocity_error(od, Xm, Xdm):.3f} (OD) -> "
           f"{relative_velocity_error(gp.predict, Xm, Xdm):.3f}")
