@@ -126,5 +126,18 @@ def save_model(path: str | Path, model: Any) -> Path:
 
 
 def load_model(path: str | Path, kind: str | None = None) -> Any:
-    """Load a model saved by :func:`save_model` (optionally checking its kind)."""
-    return model_from_state(*load_artifact(path, kind))
+    """Load a model saved by :func:`save_model` (optionally checking its kind).
+
+    Every malformed artifact raises :class:`ArtifactError` naming the file (a missing or
+    mistyped parameter too, not a ``KeyError`` or ``TypeError``).
+    """
+    found, params, arrays = load_artifact(path, kind)
+    try:
+        return model_from_state(found, params, arrays)
+    except ArtifactError as exc:
+        if exc.file is None:
+            raise ArtifactError(f"{path}: {exc}", path, exc.field) from exc
+        raise
+    except (KeyError, TypeError, IndexError, ValueError) as exc:
+        raise ArtifactError(f"{path}: malformed {found!r} artifact ({type(exc).__name__}: "
+                            f"{exc})", path) from exc

@@ -134,6 +134,8 @@ ARTIFACT_CASES = {
         p, lambda d: d["params"].update(margin=-1.0)), "'margin'.*> 0"),
     "wrong shape": ("stable_linear_ds", lambda p: _edit_array(p, "attractor", lambda a: a[:1]),
                     "has shape"),
+    "params not numbers": ("seds", lambda p: _edit_json(
+        p, lambda d: d["params"].update(max_iter="many")), "'max_iter'.*finite number"),
 }
 
 
@@ -143,5 +145,6 @@ def test_artifacts_are_validated_on_load(case, fitted, tmp_path):
     path = save_model(tmp_path / "od", fitted[kind])
     load_model(path)  # intact: loads
     damage(path)
-    with pytest.raises(DataError, match=match):
+    with pytest.raises(DataError, match=match) as err:
         load_model(path)
+    assert "od.json" in str(err.value) or "od.npz" in str(err.value)  # names the file
