@@ -167,3 +167,22 @@ def test_learners_validate_inputs_naming_the_argument(bad, match, s_curve):
             est.fit(bad(X), bad(V))
     with pytest.raises(ValueError, match="motionless"):
         StableLinearDS().fit(X, np.zeros_like(V))
+
+
+def test_seds_rollouts_at_the_demonstrations_step_stay_bounded_and_arrive(s_curve):
+    (X, V, g), _ = s_curve["m"]
+    demos = handwriting_demonstrations("s_curve", np.random.default_rng(0), unit=1e-3)
+    dt = float(np.mean(np.diff(demos[0].t)))
+    m = SEDS().fit(X, V, g)
+    assert m.rate_cap_ <= 0.5 / dt * 1.01  # the cap follows the sampling step
+    rng = np.random.default_rng(3)
+    P = rng.uniform(-0.2, 0.1, (50, 2))
+    start = np.linalg.norm(P - m.attractor, axis=1)
+    for _ in range(int(20 * demos[0].t[-1] / dt)):  # RK4 at the demonstrations' step
+        k1 = m.predict(P)
+        k2 = m.predict(P + 0.5 * dt * k1)
+        k3 = m.predict(P + 0.5 * dt * k2)
+        k4 = m.predict(P + dt * k3)
+        P = P + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        assert np.all(np.linalg.norm(P - m.attractor, axis=1) <= start + 1e-9)  # |z| shrinks
+    assert np.all(np.linalg.norm(P - m.attractor, axis=1) < 1e-3 * start.max())
