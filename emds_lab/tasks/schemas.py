@@ -10,18 +10,32 @@ log. :data:`SCHEMAS` is the list of the project's own components: ``emds-lab-rep
 
 from __future__ import annotations
 
+import dataclasses
+import typing
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Optional
+from typing import Any, ClassVar, Optional
 
 from hydra.core.config_store import ConfigStore
 from omegaconf import MISSING, DictConfig, ListConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
-
-class ConfigError(ValueError):
-    """A config value or key is wrong; the message names the key and what was expected."""
-
+from .checks import (
+    COUNT,
+    NONNEG,
+    NUMBER,
+    POSITIVE,
+    Check,
+    check_consistency,
+    check_finite,
+    each,
+    int_ge,
+    one_of,
+    scalar_or_each,
+    schema_checks,
+    within,
+)
+from .errors import ConfigError
 
 #: Small data files shipped with the package (demonstrations, teacher samples).
 DATA_DIR = Path(__file__).resolve().parents[1] / "data"
@@ -32,7 +46,8 @@ def data_path(name: str) -> str:
     path = DATA_DIR / name
     if not path.is_file():
         shipped = sorted(p.name for p in DATA_DIR.glob("*")) if DATA_DIR.is_dir() else []
-        raise ConfigError(f"${{emds_data:{name}}}: no such file in {DATA_DIR}; shipped: {shipped}")
+        raise ConfigError(f"${{emds_data:{name}}}", f"a file shipped in {DATA_DIR} "
+                          f"({', '.join(shipped)})", f"${{emds_data:{name}}}")
     return str(path)
 
 
@@ -47,6 +62,7 @@ class LinearODConf:
     A: Any = MISSING  # scalar (A * I) or a (d, d) list of lists
     attractor: list[float] = MISSING
     max_speed: Optional[float] = None
+    _checks_: ClassVar[dict[str, Check]] = {"max_speed": POSITIVE}
 
 
 # --- modulation --------------------------------------------------------------------------
@@ -56,6 +72,8 @@ class LocalityConf:
     center: Optional[list[float]] = None  # default: the origin of the map's frame
     radius: float = 1.0
     inner_radius: float = 0.0
+    _checks_: ClassVar[dict[str, Check]] = {"kind": one_of("bump", "gaussian", "none"),
+                                             "radius": POSITIVE, "inner_radius": NONNEG}
 
 
 @dataclass
@@ -70,12 +88,16 @@ class ProgrammedModulationConf:
     kappa_max: float = 10.0
     identity_radius: float = 0.0
     relative_to_attractor: bool = False
+    _checks_: ClassVar[dict[str, Check]] = {
+        "dim": COUNT, "speed_factor": POSITIVE, "kappa_min": within(-1.0, 0.0, lo_open=True),
+        "kappa_max": NONNEG, "identity_radius": NONNEG}
 
 
 @dataclass
 class IdentityModulationConf:
     _target_: str = "emds_lab.tasks.components.identity_modulation"
     dim: int = 2
+    _checks_: ClassVar[dict[str, Check]] = {"dim": COUNT}
 
 
 # --- activation h_s ----------------------------------------------------------------------
@@ -84,6 +106,7 @@ class ConstantHsConf:
     _target_: str = "emds_lab.ds.activation.ConstantActivation"
     value: float = 1.0
     input_dim: int = 1
+    _checks_: ClassVar[dict[str, Check]] = {"input_dim": COUNT}
 
 
 @dataclass
@@ -95,6 +118,7 @@ class SmoothStepHsConf:
     h1: float = 0.0
     index: int = 0
     input_dim: int = 1
+    _checks_: ClassVar[dict[str, Check]] = {"index": int_ge(0), "input_dim": COUNT}
 
 
 @dataclass
@@ -109,6 +133,7 @@ class TableHsConf:
     h: list[float] = MISSING
     index: int = 0
     input_dim: int = 1
+    _checks_: ClassVar[dict[str, Check]] = {"index": int_ge(0), "input_dim": COUNT}
 
 
 @dataclass
@@ -123,6 +148,9 @@ class GPHsConf:
     prior_mean: float = 0.0
     optimize: bool = False
     max_samples: Optional[int] = None
+    _checks_: ClassVar[dict[str, Check]] = {
+        "length_scale": scalar_or_each(POSITIVE), "signal_std": POSITIVE, "noise_std": POSITIVE,
+        "max_samples": int_ge(2)}
 
 
 # --- s-sources ---------------------------------------------------------------------------
@@ -168,6 +196,7 @@ class KinematicPlantConf:
     dt: float = 0.005
     x0: Optional[list[float]] = None
     method: str = "rk4"
+    _checks_: ClassVar[dict[str, Check]] = {"dt": POSITIVE, "method": one_of("rk4", "euler")}
 
 
 @dataclass
@@ -187,6 +216,9 @@ class RolloutTaskConf:
     limit_cycle_window: float = 2.0
     plot: bool = True
     plot_extent: Optional[list[float]] = None  # [xmin, xmax, ymin, ymax]
+    _checks_: ClassVar[dict[str, Check]] = {
+        "duration": POSITIVE, "tolerance": POSITIVE, "limit_cycle_window": POSITIVE,
+        "plot_extent": each(NUMBER, length=4)}
 
 
 @dataclass
@@ -196,6 +228,8 @@ class LearnTaskConf:
     kind: str = "od"  # od | gpmds | hs
     learn: Any = None  # keys of emds_lab.learning.{OD,GPMDS,Hs}LearnConfig (checked there)
     duration: float = 1.0
+    _checks_: ClassVar[dict[str, Check]] = {"kind": one_of("od", "gpmds", "hs"),
+                                            "duration": POSITIVE}
 
 
 # --- learned components (artifacts written by the learn_* tasks) ---------------------------
@@ -214,6 +248,8 @@ class FitODConf:
     n_components: Optional[int] = None
     max_components: int = 6
     seed: int = 0
+    _checks_: ClassVar[dict[str, Check]] = {"n_components": COUNT, "max_components": COUNT,
+                                             "seed": int_ge(0)}
 
 
 @dataclass
@@ -221,6 +257,7 @@ class GPMDSModulationConf:
     _target_: str = "emds_lab.learning.load_gpmds_modulation"
     path: str = MISSING
     identity_radius: float = 0.0
+    _checks_: ClassVar[dict[str, Check]] = {"identity_radius": NONNEG}
 
 
 @dataclass
@@ -235,6 +272,9 @@ class LogConf:
     flush_interval_s: float = 1.0
     state_every: int = 1  # log the loop state every N steps
     scene_every: int = 20  # log frames and scene every N steps
+    _checks_: ClassVar[dict[str, Check]] = {
+        "flush_interval_s": Check(lambda v: v > 0, "a number of seconds > 0"),
+        "state_every": COUNT, "scene_every": COUNT}
 
 
 @dataclass
@@ -256,6 +296,7 @@ class Config:
     teacher: Any = None
     log: LogConf = field(default_factory=LogConf)
     sweep: SweepConf = field(default_factory=SweepConf)
+    _checks_: ClassVar[dict[str, Check]] = {"seed": int_ge(0)}
 
 
 # (group, option name, schema): the shipped YAML ``conf/<group>/<option>.yaml`` extends
@@ -300,7 +341,12 @@ def register_all() -> None:
 
 
 def validate(cfg: DictConfig) -> None:
-    """Check every component node of a composed config against its schema.
+    """Check a composed config before anything is built.
+
+    Every component node (found by ``_target_``) against its schema: no unknown key (also
+    none added with ``+``), the declared types and ranges (``_checks_``); no mandatory
+    value left ``???``; every interpolation resolves; every number finite; and the values
+    that must agree with each other (:func:`emds_lab.tasks.checks.check_consistency`).
 
     Raises
     ------
@@ -308,28 +354,102 @@ def validate(cfg: DictConfig) -> None:
         Naming the full key (e.g. ``od.max_sped``) and what was expected.
     """
     def visit(node: Any, path: str) -> None:
+        if not isinstance(node, (DictConfig, ListConfig)) or node._is_none() \
+                or node._is_missing() or node._is_interpolation():
+            return
         if isinstance(node, DictConfig):
             target = node.get("_target_") if "_target_" in node else None
             schema = SCHEMAS.get(target) if isinstance(target, str) else None
             if schema is not None:
+                _check_keys(schema, node, path, target)
                 try:
                     OmegaConf.merge(OmegaConf.structured(schema), node)
                 except OmegaConfBaseException as err:
-                    key = getattr(err, "full_key", None) or getattr(err, "key", None)
-                    where = f"{path}.{key}" if key and path else (key or path)
-                    reason = str(getattr(err, "msg", err)).splitlines()[0]
-                    raise ConfigError(
-                        f"config key '{where}': {reason} "
-                        f"(component {target}; valid keys: "
-                        f"{', '.join(k for k in schema.__dataclass_fields__ if k != '_target_')})"
-                    ) from None
+                    raise _omegaconf_error(err, path) from None
             for key in node.keys():
-                visit(node.get(key), f"{path}.{key}" if path else str(key))
+                visit(node._get_node(key), f"{path}.{key}" if path else str(key))
         elif isinstance(node, ListConfig):
-            for i, item in enumerate(node):
+            for i, item in enumerate(node._iter_ex(resolve=False)):
                 visit(item, f"{path}[{i}]")
 
     visit(cfg, "")
+    try:
+        plain = OmegaConf.to_container(cfg, resolve=True)
+    except OmegaConfBaseException as err:
+        cause = err
+        while cause is not None and not isinstance(cause, ConfigError):
+            cause = cause.__cause__ or cause.__context__
+        if cause is not None:
+            raise cause.at(err.full_key) from None
+        raise _omegaconf_error(err, "") from None
+    _check_missing(plain, "")
+    check_finite(plain)
+    _check_values(plain, "")
+    _apply_checks(Config, plain, "")  # seed, log.*
+    check_consistency(plain)
+
+
+def _check_missing(node: Any, path: str) -> None:
+    """Refuse a mandatory value left ``???``."""
+    if isinstance(node, dict):
+        for key, value in node.items():
+            _check_missing(value, f"{path}.{key}" if path else str(key))
+    elif isinstance(node, list):
+        for i, item in enumerate(node):
+            _check_missing(item, f"{path}[{i}]")
+    elif node == "???":
+        raise ConfigError(path, f"a value (it is mandatory: set {path}=...)", "???")
+
+
+def _omegaconf_error(err: OmegaConfBaseException, path: str) -> ConfigError:
+    key = getattr(err, "full_key", None) or getattr(err, "key", None)
+    where = f"{path}.{key}" if key and path else (key or path)
+    reason = " ".join(str(getattr(err, "msg", err)).split())
+    return ConfigError(f"{where}: {reason}")
+
+
+def _schema_fields(schema: type) -> dict[str, Any]:
+    """Field name -> type of a schema dataclass (types resolved)."""
+    hints = typing.get_type_hints(schema)
+    return {f.name: hints.get(f.name, Any) for f in dataclasses.fields(schema)}
+
+
+def _check_keys(schema: type, node: DictConfig, path: str, target: str) -> None:
+    """Refuse a key the schema does not have, also in its nested typed sub-configs."""
+    fields = _schema_fields(schema)
+    for key in node.keys():
+        where = f"{path}.{key}" if path else str(key)
+        if key not in fields:
+            valid = ", ".join(k for k in fields if k != "_target_")
+            raise ConfigError(f"{where}: expected one of the keys of {target}: {valid}; "
+                              f"got an unknown key {key!r}")
+        sub = node._get_node(key)
+        if dataclasses.is_dataclass(fields[key]) and isinstance(sub, DictConfig) \
+                and "_target_" not in sub:
+            _check_keys(fields[key], sub, where, f"{target} ({key})")
+
+
+def _check_values(node: Any, path: str) -> None:
+    """Apply the ``_checks_`` of the schema of every component in a plain config."""
+    if isinstance(node, dict):
+        schema = SCHEMAS.get(node.get("_target_")) if "_target_" in node else None
+        if schema is not None:
+            _apply_checks(schema, node, path)
+        for key, value in node.items():
+            _check_values(value, f"{path}.{key}" if path else str(key))
+    elif isinstance(node, list):
+        for i, item in enumerate(node):
+            _check_values(item, f"{path}[{i}]")
+
+
+def _apply_checks(schema: type, node: dict, path: str) -> None:
+    for key, check in schema_checks(schema).items():
+        if key in node:
+            check(f"{path}.{key}" if path else key, node[key])
+    for key, kind in _schema_fields(schema).items():
+        if dataclasses.is_dataclass(kind) and isinstance(node.get(key), dict) \
+                and "_target_" not in node[key]:
+            _apply_checks(kind, node[key], f"{path}.{key}" if path else key)
 
 
 def targets(cfg: DictConfig) -> list[tuple[str, str]]:
