@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import logging
+import os
 import sys
 from pathlib import Path
 
@@ -17,6 +18,7 @@ import emds_lab.experiments  # noqa: F401  (registers the experiments' config sc
 from emds_lab.paths import CONF_DIR
 from emds_lab.sweep import run_trial
 from emds_lab.sweep.progress import TrialProgress
+from emds_lab.tasks.errors import strict_json
 from emds_lab.tasks.runner import run_task
 from emds_lab.tasks.schemas import ConfigError
 
@@ -39,21 +41,23 @@ def _run(cfg: DictConfig) -> dict:
         # in its run dir and raised as TrialFailed, so the launcher goes on with the others.
         outcome = run_trial(cfg, run_dir, lambda c, d: run_task(c, d).metrics,
                             list(hydra_cfg.overrides.task), label=str(hydra_cfg.job.num))
-        print(json.dumps({"run_dir": str(run_dir), "trial": outcome.status, **outcome.metrics}))
+        print(json.dumps({"run_dir": str(run_dir), "trial": outcome.status,
+                          **strict_json(outcome.metrics)}, allow_nan=False))
         return outcome.metrics
     duration = cfg.task.get("duration")
     progress = TrialProgress(float(duration), desc=str(cfg.task.get("name"))) \
         if isinstance(duration, (int, float)) else None  # drawn in a terminal only
     try:
         result = run_task(cfg, run_dir, observers=[progress] if progress else [])
-    except ConfigError as err:
-        log.error("%s", err)
+    except ConfigError as err:  # bad input: one line, exit 2 (the runner did not print it)
         print(f"emds-lab: config error: {err}", file=sys.stderr)
         raise SystemExit(2) from None
+    except Exception:  # the run failed: the runner logged the traceback (and error.txt)
+        raise SystemExit(1) from None
     finally:
         if progress is not None:
             progress.close()
-    print(json.dumps({"run_dir": str(run_dir), **result.metrics}))
+    print(json.dumps({"run_dir": str(run_dir), **result.metrics}, allow_nan=False))
     return result.metrics
 
 
@@ -61,7 +65,57 @@ def main() -> None:
     if not (CONF_DIR / "config.yaml").is_file():
         sys.exit(f"emds-lab: config directory {CONF_DIR} not found; install emds_lab from a "
                  "source checkout with 'pip install -e .'")
-    _app()
+    run_app()
+
+
+def run_app() -> None:
+    """Run the Hydra app with the exit-code contract: 0 done, 1 the run failed, 2 bad input.
+
+    Hydra is asked to raise instead of printing (``HYDRA_FULL_ERROR=1``) so that an error
+    in composing the config (a misspelt key, a wrong type, an unknown option) is reported
+    as one ``emds-lab: config error:`` line with exit 2, like a bad value. A user who set
+    ``HYDRA_FULL_ERROR=1`` gets Hydra's full traceback instead.
+    """
+    from hydra.errors import HydraException
+    from omegaconf.errors import OmegaConfBaseException
+
+    user_wants_traces = os.environ.get("HYDRA_FULL_ERROR") == "1"
+    os.environ["HYDRA_FULL_ERROR"] = "1"
+    try:
+        _app()
+    except (HydraException, OmegaConfBaseException, ConfigError) as err:
+        if user_wants_traces:
+            raise
+        print(f"emds-lab: config error: {compose_error(err)}", file=sys.stderr)
+        raise SystemExit(2) from None
+    except Exception as err:  # e.g. a sweep whose trials failed (each has its error.txt)
+        if user_wants_traces:
+            raise
+        print(f"emds-lab: run failed: {type(err).__name__}: {err}", file=sys.stderr)
+        raise SystemExit(1) from None
+
+
+def compose_error(err: BaseException) -> str:
+    """One line for an error Hydra or OmegaConf raised while composing the config."""
+    import dataclasses
+    import re
+
+    from omegaconf.errors import OmegaConfBaseException
+
+    cause = err if isinstance(err, OmegaConfBaseException) else err.__cause__
+    if isinstance(cause, OmegaConfBaseException) and getattr(cause, "full_key", None):
+        key, kind = cause.full_key, getattr(cause, "object_type", None)
+        msg = " ".join(str(getattr(cause, "msg", cause)).split())
+        if dataclasses.is_dataclass(kind) and msg.startswith("Key '"):
+            valid = ", ".join(f.name for f in dataclasses.fields(kind) if f.name != "_target_")
+            return (f"{key}: expected one of the keys of {kind.__name__}: {valid}; "
+                    f"got an unknown key {str(key).rsplit('.', 1)[-1]!r}")
+        typed = re.match(r"Value '(.*)' of type '.*' could not be converted to (\w+)", msg)
+        if typed:
+            return f"{key}: expected a {typed.group(2)}, got {typed.group(1)!r}"
+        return f"{key}: {msg}"
+    text = str(err).split("Config search path:")[0]  # Hydra's list of search paths: noise
+    return " ".join(text.split()) or type(err).__name__
 
 
 if __name__ == "__main__":

@@ -11,25 +11,43 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from hydra.errors import InstantiationException
 from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 
 from emds_lab.ds import EMDS
 
+from .errors import ConfigError, as_config_error, is_input_error
 from .loop import LoopParts, Step, Trajectory, run_loop
-from .schemas import ConfigError
 
 
 def build_component(cfg: DictConfig, key: str, **kwargs: Any) -> Any:
-    """Instantiate ``cfg[key]`` by its ``_target_``, re-raising errors with the key named."""
+    """Instantiate ``cfg[key]`` by its ``_target_``.
+
+    Raises
+    ------
+    ConfigError
+        When the builder rejects its input (:func:`~emds_lab.tasks.errors.is_input_error`)
+        or the ``_target_`` does not exist, with the key named.
+    Exception
+        Any other error of the builder, unchanged (a failure of the run, not of the config).
+    """
     node = cfg.get(key)
     if node is None:
         return None
     try:
         return instantiate(node, _convert_="all", **kwargs)
-    except Exception as err:  # Hydra wraps the real error; surface it with the key
-        cause = err.__cause__ or err
-        raise ConfigError(f"cannot build '{key}' ({node.get('_target_')}): {cause}") from cause
+    except InstantiationException as err:  # Hydra wraps the builder's error
+        cause = err.__cause__
+        if cause is None or str(err).startswith("Error locating target"):
+            raise ConfigError(f"{key}._target_: {' '.join(str(err).split())}") from None
+        if is_input_error(cause):
+            raise as_config_error(cause, key) from cause
+        raise cause from None
+    except Exception as err:
+        if is_input_error(err):
+            raise as_config_error(err, key) from err
+        raise
 
 
 def build_ds(cfg: DictConfig) -> EMDS:
@@ -49,8 +67,8 @@ class Task:
     """
 
     def __init__(self, name: str, duration: float, **options: Any) -> None:
-        if not duration > 0:
-            raise ConfigError(f"task.duration must be positive, got {duration}")
+        if not (isinstance(duration, (int, float)) and 0 < duration < float("inf")):
+            raise ConfigError("task.duration", "a finite number of seconds > 0", duration)
         self.name = name
         self.duration = float(duration)
         self.options = options

@@ -37,3 +37,39 @@ class ConfigError(ValueError):
         if self.expected is None:
             return ConfigError(f"{key}: {self}")
         return ConfigError(key, self.expected, self.got)
+
+
+def is_input_error(err: BaseException) -> bool:
+    """Whether an exception from a builder, a loader or a learner means bad input.
+
+    Bad input is a :class:`ConfigError`, any other ``ValueError`` (the learning layer's
+    ``DataError`` among them: a damaged or malformed file) and a missing file. Anything
+    else (``TypeError``, ``KeyError``, ``RuntimeError``, numpy's ``LinAlgError``, ...) is a
+    failure of the run itself, reported with its traceback.
+    """
+    import numpy as np
+
+    if isinstance(err, np.linalg.LinAlgError):
+        return False
+    return isinstance(err, (ValueError, FileNotFoundError, IsADirectoryError))
+
+
+def as_config_error(err: BaseException, key: str) -> ConfigError:
+    """An input error of the component at ``key`` as a :class:`ConfigError`."""
+    if isinstance(err, ConfigError):
+        return err
+    return ConfigError(f"{key}: {err}")
+
+
+def strict_json(value: Any) -> Any:
+    """``value`` with every non-finite float (NaN, inf) replaced by None, recursively, so
+    ``json.dumps(..., allow_nan=False)`` writes strict JSON (``null``)."""
+    import math
+
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: strict_json(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [strict_json(v) for v in value]
+    return value

@@ -16,7 +16,7 @@ from .loop import LoopParts, Step, Trajectory
 
 def time_to_converge(t: np.ndarray, dist: np.ndarray, tol: float) -> float | None:
     """First time after which the distance stays below ``tol`` (None if it never does)."""
-    above = np.nonzero(dist >= tol)[0]
+    above = np.nonzero(~(dist < tol))[0]  # NaN counts as not converged
     if above.size == 0:
         return float(t[0])
     if above[-1] == dist.size - 1:
@@ -114,9 +114,9 @@ class RolloutTask(Task):
     def metrics(self, traj: Trajectory, parts: LoopParts | None = None) -> dict[str, Any]:
         dist = np.linalg.norm(traj.x - traj.attractor, axis=1)
         t_conv = time_to_converge(traj.t, dist, self.tolerance)
-        return {
+        return {  # time_to_converge is None exactly when converged is False
             "final_distance": float(dist[-1]),
-            "converged": bool(dist[-1] < self.tolerance),
+            "converged": t_conv is not None,
             "time_to_converge": t_conv,
             "path_length": float(np.sum(np.linalg.norm(np.diff(traj.x, axis=0), axis=1))),
             "limit_cycle": detect_limit_cycle(

@@ -11,15 +11,15 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from hydra.utils import instantiate
 from omegaconf import DictConfig
 
 import emds_lab
 from emds_lab.log.writer import MCAPLogHandler, RunLogger
 
-from .base import Task, resolved_yaml
+from .base import Task, build_component, resolved_yaml
+from .errors import ConfigError, strict_json
 from .loop import LoopParts, Step, Trajectory, jsonable
-from .schemas import ConfigError, validate
+from .schemas import validate
 
 log = logging.getLogger(__name__)
 
@@ -88,6 +88,11 @@ def run_task(
 ) -> RunResult:
     """Run the task a config describes.
 
+    The config is checked (:func:`~emds_lab.tasks.schemas.validate`) before anything is
+    built. ``run.mcap`` is opened first, so a run that fails early still has its error in
+    the log (and in ``error.txt``: the message of a config error, the traceback of any
+    other failure).
+
     Parameters
     ----------
     cfg : DictConfig
@@ -98,54 +103,68 @@ def run_task(
         Overrides ``cfg.log.enabled``.
     observers : list
         Extra loop observers (``on_step(step)``), e.g. a progress bar.
+
+    Raises
+    ------
+    ConfigError
+        Bad input (a config value, a builder's or a loader's rejection). Not logged to
+        the console here: the command line prints it, once.
+    Exception
+        Anything else: the run failed (logged with its traceback).
     """
-    validate(cfg)
     run_dir = Path(run_dir) if run_dir is not None else None
     if run_dir is not None:
         run_dir.mkdir(parents=True, exist_ok=True)
-    rng = np.random.default_rng(int(cfg.seed))
-    task: Task = instantiate(cfg.task, _convert_="all")
-    write_log = bool(cfg.log.enabled) if write_log is None else write_log
-    logger = (
-        RunLogger(run_dir / "run.mcap", flush_interval_s=cfg.log.flush_interval_s)
-        if (write_log and run_dir is not None)
-        else None
-    )
+    log_cfg = cfg.get("log") or {}
+    if write_log is None:
+        write_log = log_cfg.get("enabled", True) is not False
+    logger = (RunLogger(run_dir / "run.mcap", flush_interval_s=_flush_interval(log_cfg))
+              if (write_log and run_dir is not None) else None)
     handler = None
     if logger is not None:
-        logger.add_metadata("config", {"yaml": resolved_yaml(cfg)})
-        logger.add_metadata(
-            "run",
-            {
+        handler = MCAPLogHandler(logger)
+        logging.getLogger("emds_lab").addHandler(handler)
+    try:
+        validate(cfg)
+        if logger is not None:
+            logger.add_metadata("config", {"yaml": resolved_yaml(cfg)})
+        rng = np.random.default_rng(int(cfg.seed))
+        task: Task = build_component(cfg, "task")
+        if logger is not None:
+            logger.add_metadata("run", {
                 "seed": str(cfg.seed),
                 "task": task.name,
                 "emds_lab_version": emds_lab.__version__,
                 "git_commit": git_commit(),
-            },
-        )
-        handler = MCAPLogHandler(logger)
-        logging.getLogger("emds_lab").addHandler(handler)
-    task.run_dir = run_dir
-    task.logger = logger
-    try:
+            })
+        task.run_dir = run_dir
+        task.logger = logger
         loggers = (
             [LoopLogger(logger, cfg.log.state_every, cfg.log.scene_every)]
             if logger is not None
             else []
         )
         metrics, traj = task.execute(cfg, rng, loggers + list(observers))
-        metrics = {k: jsonable(v) for k, v in metrics.items()}
+        metrics = strict_metrics(metrics)
         if logger is not None:
             t_end = float(traj.t[-1]) if traj is not None else 0.0
             logger.write(METRICS_TOPIC, "emds_lab.Metrics", metrics, t_end)
         if run_dir is not None:
-            (run_dir / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
+            (run_dir / "metrics.json").write_text(
+                json.dumps(metrics, indent=2, allow_nan=False) + "\n")
             if traj is not None:
                 for path in task.plots(traj, run_dir, cfg):
                     log.info("wrote %s", path)
         return RunResult(metrics, traj, run_dir)
+    except ConfigError as err:
+        if handler is not None:  # into run.mcap, not to the console (the CLI prints it)
+            handler.handle(log.makeRecord(log.name, logging.ERROR, __file__, 0,
+                                          "config error: %s", (err,), None))
+        if run_dir is not None:
+            (run_dir / "error.txt").write_text(f"config error: {err}\n")
+        raise
     except Exception as err:
-        log.error("run failed: %s", err)
+        log.error("run failed: %s: %s", type(err).__name__, err, exc_info=True)
         if run_dir is not None:
             (run_dir / "error.txt").write_text(traceback.format_exc())
         raise
@@ -156,4 +175,19 @@ def run_task(
             logger.close()
 
 
-__all__ = ["ConfigError", "RunResult", "run_task", "STATE_TOPIC", "METRICS_TOPIC"]
+def _flush_interval(log_cfg: Any) -> float:
+    """``log.flush_interval_s`` if usable, else the default (validate reports it)."""
+    value = log_cfg.get("flush_interval_s", 1.0) if hasattr(log_cfg, "get") else 1.0
+    try:
+        value = float(value)
+    except (TypeError, ValueError):
+        return 1.0
+    return value if 0.0 < value < float("inf") else 1.0
+
+
+def strict_metrics(metrics: dict[str, Any]) -> dict[str, Any]:
+    """Metrics as strict JSON values: numpy to Python, non-finite numbers to None."""
+    return {k: strict_json(jsonable(v)) for k, v in metrics.items()}
+
+
+__all__ = ["ConfigError", "RunResult", "run_task", "strict_metrics", "STATE_TOPIC", "METRICS_TOPIC"]
