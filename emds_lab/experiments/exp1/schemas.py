@@ -7,8 +7,9 @@ on import (``emds_lab.experiments.exp1`` imports this module).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Optional
+from typing import Any, ClassVar, Optional
 
+from emds_lab.tasks.checks import COUNT, NONNEG, NUMBER, POSITIVE, Check, each, one_of
 from emds_lab.tasks.schemas import register
 
 
@@ -23,6 +24,10 @@ class ApproachModulationConf:
     inner_radius: float = 0.3
     identity_radius: float = 0.005
     relative_to_attractor: bool = True
+    _checks_: ClassVar[dict[str, Check]] = {
+        "clearance": NONNEG, "climb_band": POSITIVE, "descent_radius": NONNEG,
+        "descent_band": POSITIVE, "radius": POSITIVE, "inner_radius": NONNEG,
+        "identity_radius": NONNEG}
 
 
 @dataclass
@@ -30,6 +35,8 @@ class PFCovarianceSignalConf:
     _target_: str = "emds_lab.signals.pf_covariance.PFCovarianceSignal"
     norm: str = "max_eig"
     scale: float = 0.05773502691896258  # 0.1 / sqrt(3): the prior's 1-sigma
+    _checks_: ClassVar[dict[str, Check]] = {
+        "norm": one_of("max_eig", "trace_sqrt", "fro"), "scale": POSITIVE}
 
 
 @dataclass
@@ -78,6 +85,11 @@ class SearchGraspTaskConf:
     plot: bool = True
     estimate: str = "mode"
     mode_bandwidth: float = 0.03
+    _checks_: ClassVar[dict[str, Check]] = {
+        "duration": POSITIVE, "x0": each(NUMBER, length=3), "path_every": COUNT,
+        "grasp_depth": NONNEG, "tolerance": POSITIVE, "finger_gate": NONNEG,
+        "stop_after_grasp": NONNEG, "particles_every": COUNT, "estimate": one_of("mode", "mean"),
+        "mode_bandwidth": POSITIVE}
 
 
 @dataclass

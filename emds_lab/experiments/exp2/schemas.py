@@ -4,10 +4,11 @@ in the ConfigStore and in :data:`emds_lab.tasks.schemas.SCHEMAS` by ``_target_``
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Optional
+from typing import Any, ClassVar, Optional
 
 from omegaconf import MISSING
 
+from emds_lab.tasks.checks import COUNT, NONNEG, NUMBER, POSITIVE, UNIT, Check, each, within
 from emds_lab.tasks.schemas import register
 
 
@@ -21,6 +22,9 @@ class ContactTimerSignalConf:
     debounce: int = 2  # samples
     smoothing: float = 0.0
     horizontal_only: bool = False
+    _checks_: ClassVar[dict[str, Check]] = {
+        "before_first": NONNEG, "on_threshold": POSITIVE, "off_threshold": NONNEG,
+        "debounce": COUNT, "smoothing": within(0.0, 1.0, hi_open=True)}
 
 
 @dataclass
@@ -47,6 +51,10 @@ class OverObstacleModulationConf:
     lateral: float = 0.2
     fade: float = 0.05
     identity_radius: float = 0.03
+    _checks_: ClassVar[dict[str, Check]] = {
+        "band": POSITIVE, "A": POSITIVE, "max_speed": POSITIVE, "target_clearance": NONNEG,
+        "behind": NONNEG, "lateral": NONNEG, "fade": NONNEG, "identity_radius": NONNEG,
+        "start": each(NUMBER, length=3), "target": each(NUMBER, length=3)}
 
 
 def _region() -> dict:
@@ -61,6 +69,8 @@ class DeflectedODConf:
     alpha_deg: float = 35.0
     region: Any = field(default_factory=_region)  # center (3,), radius, inner_radius (m)
     max_speed: Optional[float] = 0.07
+    _checks_: ClassVar[dict[str, Check]] = {"A": POSITIVE, "max_speed": POSITIVE,
+                                             "attractor": each(NUMBER, length=3)}
 
 
 @dataclass
@@ -78,6 +88,7 @@ class DetectorConf:
     debounce: int = 2
     smoothing: float = 0.0
     horizontal_only: bool = False
+    _checks_: ClassVar[dict[str, Check]] = ContactTimerSignalConf._checks_
 
 
 @dataclass
@@ -96,6 +107,10 @@ class ObstacleTaskConf:
     force_arrow_scale: float = 0.02
     plot: bool = True
     path_every: int = 1
+    _checks_: ClassVar[dict[str, Check]] = {
+        "duration": POSITIVE, "x0": each(NUMBER, length=3), "target": each(NUMBER, length=3),
+        "reach_tolerance": POSITIVE, "stop_after_reach": NONNEG, "fixed_h": UNIT,
+        "signal_dim": COUNT, "force_arrow_scale": NONNEG, "path_every": COUNT}
 
 
 @dataclass
@@ -123,6 +138,8 @@ class TeachAvoidOverTaskConf(ObstacleTaskConf):
     demo_offset: Optional[float] = None
     demo_progress: float = 0.45
     gp: dict = field(default_factory=dict)
+    _checks_: ClassVar[dict[str, Check]] = {
+        "sample_every": COUNT, "demo_progress": UNIT}
 
 
 @dataclass
