@@ -108,8 +108,12 @@ def compose_error(err: BaseException) -> str:
         msg = " ".join(str(getattr(cause, "msg", cause)).split())
         if dataclasses.is_dataclass(kind) and msg.startswith("Key '"):
             valid = ", ".join(f.name for f in dataclasses.fields(kind) if f.name != "_target_")
+            unknown = str(key).rsplit(".", 1)[-1]
+            given = re.search(r"Could not override '([^']+)'", str(err))
+            if given and given.group(1).startswith(f"{key}."):
+                key = given.group(1)  # the key as the user typed it
             return (f"{key}: expected one of the keys of {kind.__name__}: {valid}; "
-                    f"got an unknown key {str(key).rsplit('.', 1)[-1]!r}")
+                    f"got an unknown key {unknown!r}")
         typed = re.match(r"Value '(.*)' of type '.*' could not be converted to (\w+)", msg)
         if typed:
             return f"{key}: expected a {typed.group(2)}, got {typed.group(1)!r}"

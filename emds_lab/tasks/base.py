@@ -50,6 +50,27 @@ def build_component(cfg: DictConfig, key: str, **kwargs: Any) -> Any:
         raise
 
 
+def check_parts(parts: LoopParts, x0: np.ndarray | None) -> None:
+    """Dimensions that only the built parts know (e.g. of a learned model), before the loop.
+
+    Raises
+    ------
+    ConfigError
+        ``task.x0`` against the dynamics' dimension, ``hs_model.input_dim`` against the
+        signal's.
+    """
+    dim = getattr(parts.ds, "dim", None)
+    if x0 is not None and dim is not None and np.shape(x0) != (dim,):
+        raise ConfigError("task.x0", f"{dim} values (the dimension of the dynamics)",
+                          np.asarray(x0).tolist())
+    activation = getattr(parts.ds, "activation", None)
+    input_dim = getattr(activation, "input_dim", None)
+    signal_dim = getattr(parts.signal, "dim", None)
+    if input_dim is not None and signal_dim is not None and input_dim != signal_dim:
+        raise ConfigError("hs_model.input_dim",
+                          f"{signal_dim} (the dimension of the signal s)", input_dim)
+
+
 def build_ds(cfg: DictConfig) -> EMDS:
     """The EMDS from the ``od``, ``modulation`` and ``hs_model`` groups."""
     return EMDS(build_component(cfg, "od"), build_component(cfg, "modulation"),
@@ -98,6 +119,7 @@ class Task:
         """
         parts = self.build(cfg, rng)
         try:
+            check_parts(parts, self.initial_state())
             for observer in observers:
                 if hasattr(observer, "bind"):
                     observer.bind(self, parts)

@@ -178,6 +178,10 @@ def check_consistency(cfg: Mapping) -> None:
     if d is not None:
         for key in ("task.x0", "plant.x0"):
             _length(key, _get(cfg, key), d, f"the dimension of od.attractor, {d}")
+    index, input_dim = _get(cfg, "hs_model.index"), _get(cfg, "hs_model.input_dim")
+    if _is_number(index) and _is_number(input_dim) and not index < input_dim:
+        raise ConfigError("hs_model.index", f"an index < hs_model.input_dim ({input_dim})",
+                          index)
     _ordered(cfg, "signal", "t0", "t1")
     _ordered(cfg, "hs_model", "s0", "s1")
     _table(cfg, "signal", "t", "s")
