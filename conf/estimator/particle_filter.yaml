@@ -1,14 +1,12 @@
 # Particle filter over the object's (x, y, yaw) from touch, with virtual measurements from
 # a cloned PyBullet world (emds_lab.estimation, emds_lab.sim.clone). The prior is the box
-# the object's pose is drawn from.
+# the object's pose is drawn from. Every key and its default: ParticleFilterConfig
+# (emds_lab/estimation/config.py) plus table_margin and clone (experiments/exp1/schemas.py).
 defaults:
   - particle_filter_schema
   - _self_
-n_particles: 300
 nominal_xy: ${object.nominal_xy}
 prior_half_extent: ${object.pose_box}
-update_period_s: 0.2
-table_margin: 0.005
 # Skip an update when no joint moved more than 2 mrad since the last fused one and the same
 # links sense contact: holding the grasp then costs nothing (at 1e-4 rad the settled grasp's
 # micro-motions kept all 300 particles evaluated 5 times a second: 6 s of a 30-s trial).

@@ -19,13 +19,7 @@ task:
   name: teach_hs_exp1
   duration: 20.0
   x0: [0.45, -0.25, 0.77]
-  teacher:
-    sigma_high: 0.03
-    sigma_low: 0.008
-    lag_s: 0.6
-    noise_std: 0.05
-    sample_period_s: 0.1
-    settle_tol: 0.1
+  # task.teacher.*: emds_lab.experiments.exp1.schemas.TeacherConfig (defaults there)
 plant:
   world:
     dt: 0.002

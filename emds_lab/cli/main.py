@@ -117,7 +117,8 @@ def compose_error(err: BaseException) -> str:
         typed = re.match(r"Value '(.*)' of type '.*' could not be converted to (\w+)", msg)
         if typed:
             return f"{key}: expected a {typed.group(2)}, got {typed.group(1)!r}"
-        return f"{key}: {msg}"
+        hint = re.search(r"To append to your config use (\S+)", str(err))
+        return f"{key}: {msg}" + (f" (to add the key, write {hint.group(1)})" if hint else "")
     text = str(err).split("Config search path:")[0]  # Hydra's list of search paths: noise
     return " ".join(text.split()) or type(err).__name__
 

@@ -7,7 +7,6 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from emds_lab.estimation.likelihood import LikelihoodParams
-from emds_lab.estimation.resampling import RESAMPLERS
 
 
 @dataclass
@@ -111,6 +110,8 @@ class ParticleFilterConfig:
             raise ValueError(
                 f"estimator.update_period_s must be >= 0, got {self.update_period_s!r}"
             )
+        from emds_lab.estimation.resampling import RESAMPLERS  # (imports filterpy)
+
         if self.resampler not in RESAMPLERS:
             raise ValueError(
                 f"estimator.resampler={self.resampler!r}; expected one of {sorted(RESAMPLERS)}"

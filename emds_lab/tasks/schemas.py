@@ -11,6 +11,7 @@ log. :data:`SCHEMAS` is the list of the project's own components: ``emds-lab-rep
 from __future__ import annotations
 
 import dataclasses
+import importlib
 import typing
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -362,6 +363,7 @@ def validate(cfg: DictConfig) -> None:
             schema = SCHEMAS.get(target) if isinstance(target, str) else None
             if schema is not None:
                 _check_keys(schema, node, path, target)
+                _check_as_dataclasses(schema, node, path)
                 try:
                     OmegaConf.merge(OmegaConf.structured(schema), node)
                 except OmegaConfBaseException as err:
@@ -427,6 +429,32 @@ def _check_keys(schema: type, node: DictConfig, path: str, target: str) -> None:
         if dataclasses.is_dataclass(fields[key]) and isinstance(sub, DictConfig) \
                 and "_target_" not in sub:
             _check_keys(fields[key], sub, where, f"{target} ({key})")
+
+
+def _check_as_dataclasses(schema: type, node: DictConfig, path: str) -> None:
+    """Check the plain-dict fields a schema names in ``_checked_as_`` (field -> the dotted
+    path of the dataclass that holds their keys and defaults) by name and type."""
+    checked: dict[str, str] = {}
+    for cls in reversed(schema.__mro__):
+        checked.update(cls.__dict__.get("_checked_as_", {}))
+    for key, dotted in checked.items():
+        sub = node._get_node(key) if key in node else None
+        if not isinstance(sub, DictConfig) or sub._is_none() or sub._is_interpolation():
+            continue
+        module, _, name = dotted.rpartition(".")
+        kind = getattr(importlib.import_module(module), name)
+        where = f"{path}.{key}" if path else key
+        typed = OmegaConf.structured(kind)
+        OmegaConf.set_readonly(typed, False)
+        for sub_key in sub.keys():
+            if sub_key not in typed:
+                valid = ", ".join(f.name for f in dataclasses.fields(kind))
+                raise ConfigError(f"{where}.{sub_key}: expected one of the keys of {dotted}: "
+                                  f"{valid}; got an unknown key {sub_key!r}")
+        try:
+            OmegaConf.merge(typed, sub)
+        except OmegaConfBaseException as err:
+            raise _omegaconf_error(err, where) from None
 
 
 def _check_values(node: Any, path: str) -> None:

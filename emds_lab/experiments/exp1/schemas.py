@@ -9,6 +9,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any, ClassVar, Optional
 
+from hydra_zen import builds
+
+from emds_lab.estimation.config import ParticleFilterConfig
 from emds_lab.tasks.checks import COUNT, NONNEG, NUMBER, POSITIVE, Check, each, one_of
 from emds_lab.tasks.schemas import register
 
@@ -39,34 +42,26 @@ class PFCovarianceSignalConf:
         "norm": one_of("max_eig", "trace_sqrt", "fro"), "scale": POSITIVE}
 
 
-@dataclass
-class CloneConf:
-    query_distance: float = 0.02
-    cull: bool = True
-    query: str = "hand_body"
+#: contacts lower than this above the table top (m) are the table's (``table_margin``)
+TABLE_MARGIN = 0.005
 
 
+# The filter's parameters live in ParticleFilterConfig (emds_lab.estimation.config); the
+# schema is derived from it (hydra-zen reads the fields, their types and defaults), plus
+# what only the builder takes. ``ignore_contacts_below_z`` is set from ``table_margin``.
 @dataclass
-class ParticleFilterConf:
+class ParticleFilterConf(builds(ParticleFilterConfig, populate_full_signature=True,
+                                zen_exclude=("ignore_contacts_below_z", "likelihood"))):
     _target_: str = "emds_lab.experiments.exp1.search_grasp.particle_filter"
-    n_particles: int = 300
-    nominal_xy: list[float] = field(default_factory=lambda: [0.6, 0.0])
-    nominal_yaw: float = 0.0
-    prior_half_extent: list[float] = field(default_factory=lambda: [0.1, 0.1, 1.5707963267948966])
-    update_period_s: float = 0.2
-    ess_threshold: float = 0.5
-    resampler: str = "systematic"
-    roughening_std: list[float] = field(default_factory=lambda: [0.002, 0.002, 0.02])
-    min_force: float = 0.0
-    table_margin: Optional[float] = 0.005
-    static_joint_tol: float = 1e-4
-    move_steps: int = 1
-    move_std: list[float] = field(default_factory=lambda: [0.005, 0.005, 0.05])
-    recovery_log_likelihood: float = -10.0
-    recovery_fraction: float = 0.5
-    recovery_candidates: int = 3000
+    table_margin: Optional[float] = TABLE_MARGIN
+    # keys of LikelihoodParams and of emds_lab.sim.clone.CloneConfig, which hold their
+    # defaults (frozen dataclasses, so checked by name and type in validate, see _checked_as_)
     likelihood: dict[str, Any] = field(default_factory=dict)
-    clone: CloneConf = field(default_factory=CloneConf)
+    clone: dict[str, Any] = field(default_factory=dict)
+    _checked_as_: ClassVar[dict[str, str]] = {
+        "likelihood": "emds_lab.estimation.likelihood.LikelihoodParams",
+        "clone": "emds_lab.sim.clone.CloneConfig",
+    }
 
 
 @dataclass
@@ -93,20 +88,53 @@ class SearchGraspTaskConf:
 
 
 @dataclass
-class TeacherConf:
+class TeacherConfig:
+    """How the scripted teacher of Experiment 1 reads the particles and moves its slider
+    (the one place of these parameters: the task's config schema and the teacher use it).
+
+    Attributes
+    ----------
+    sigma_high : float
+        Particle spread (m, 1-sigma along the widest direction) at or above which the
+        teacher wants h = 0 (keep searching).
+    sigma_low : float
+        Spread (m) at or below which the teacher wants h = 1 (grasp).
+    lag_s : float
+        Time constant (s) of the teacher's hand on the slider.
+    noise_std : float
+        Std of the slider jitter added to each recorded h.
+    sample_period_s : float
+        Time between recorded samples (s).
+    settle_tol : float
+        Samples are kept only where the slider moved less than this over the last
+        ``lag_s`` (:func:`~emds_lab.experiments.exp1.teach_hs.settled_samples`).
+    """
+
     sigma_high: float = 0.03
     sigma_low: float = 0.008
     lag_s: float = 0.6
     noise_std: float = 0.05
     sample_period_s: float = 0.1
     settle_tol: float = 0.1
+    _checks_: ClassVar[dict[str, Check]] = {
+        "sigma_high": POSITIVE, "sigma_low": POSITIVE, "lag_s": NONNEG, "noise_std": NONNEG,
+        "sample_period_s": POSITIVE, "settle_tol": NONNEG}
+
+    def __post_init__(self) -> None:
+        if not 0.0 < self.sigma_low < self.sigma_high:
+            raise ValueError(
+                f"teacher: need 0 < sigma_low < sigma_high (m), got "
+                f"{self.sigma_low}, {self.sigma_high}"
+            )
+        if self.lag_s < 0.0 or self.noise_std < 0.0 or self.sample_period_s <= 0.0:
+            raise ValueError("teacher: lag_s and noise_std must be >= 0, sample_period_s > 0")
 
 
 @dataclass
 class TeachHsTaskConf(SearchGraspTaskConf):
     _target_: str = "emds_lab.experiments.exp1.teach_hs.TeachHsTask"
     name: str = "teach_hs_exp1"
-    teacher: TeacherConf = field(default_factory=TeacherConf)
+    teacher: TeacherConfig = field(default_factory=TeacherConfig)
     samples_file: str = "teacher_samples.npz"
     gp: dict[str, Any] = field(default_factory=lambda: {
         "length_scale": 0.15, "signal_std": 1.0, "noise_std": 0.1, "prior_mean": 0.0})

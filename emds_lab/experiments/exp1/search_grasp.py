@@ -30,6 +30,8 @@ from emds_lab.tasks.base import build_component
 from emds_lab.tasks.loop import LoopParts, Step, Trajectory, first_time
 from emds_lab.tasks.robot import RobotTask
 
+from .schemas import TABLE_MARGIN
+
 log = logging.getLogger(__name__)
 
 FINGERS = ("thumb", "index", "middle")
@@ -40,7 +42,7 @@ METRIC_KEYS = ("time_to_estimate", "time_to_reach", "grasped", "n_contacts",
 
 
 def particle_filter(plant: Any, rng: np.random.Generator, clone: dict | None = None,
-                    table_margin: float | None = 0.005, **config: Any) -> ParticleFilter:
+                    table_margin: float | None = TABLE_MARGIN, **config: Any) -> ParticleFilter:
     """The particle filter over the first object's (x, y, yaw), with a cloned world.
 
     Parameters

@@ -13,7 +13,6 @@ activation is fitted from them and drawn like the paper's Fig. 4.
 from __future__ import annotations
 
 import logging
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -27,48 +26,10 @@ from emds_lab.learning.activation_learning import (
 from emds_lab.tasks.loop import LoopParts, Step, Trajectory
 from emds_lab.types import Belief
 
+from .schemas import TeacherConfig
 from .search_grasp import SearchGraspTask
 
 log = logging.getLogger(__name__)
-
-
-@dataclass
-class TeacherConfig:
-    """How the scripted teacher reads the particles and moves its slider.
-
-    Attributes
-    ----------
-    sigma_high : float
-        Particle spread (m, 1-sigma along the widest direction) at or above which the
-        teacher wants h = 0 (keep searching).
-    sigma_low : float
-        Spread (m) at or below which the teacher wants h = 1 (grasp).
-    lag_s : float
-        Time constant (s) of the teacher's hand on the slider.
-    noise_std : float
-        Std of the slider jitter added to each recorded h.
-    sample_period_s : float
-        Time between recorded samples (s).
-    settle_tol : float
-        Samples are kept only where the slider moved less than this over the last
-        ``lag_s`` (:func:`settled_samples`).
-    """
-
-    sigma_high: float = 0.03
-    sigma_low: float = 0.008
-    lag_s: float = 0.6
-    noise_std: float = 0.05
-    sample_period_s: float = 0.1
-    settle_tol: float = 0.1
-
-    def __post_init__(self) -> None:
-        if not 0.0 < self.sigma_low < self.sigma_high:
-            raise ValueError(
-                f"teacher: need 0 < sigma_low < sigma_high (m), got "
-                f"{self.sigma_low}, {self.sigma_high}"
-            )
-        if self.lag_s < 0.0 or self.noise_std < 0.0 or self.sample_period_s <= 0.0:
-            raise ValueError("teacher: lag_s and noise_std must be >= 0, sample_period_s > 0")
 
 
 def particle_spread(belief: Belief) -> float:
