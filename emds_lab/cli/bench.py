@@ -13,6 +13,8 @@ import sys
 
 import numpy as np
 
+from emds_lab.tasks.errors import strict_json
+
 BENCHMARKS = ["ds", "log", "learning", "sim", "pf", "trial", "sweep"]
 
 
@@ -35,7 +37,9 @@ def main(argv: list[str] | None = None) -> int:
             out[name] = {"error": f"not available: {err}"}
             continue
         out[name] = module.run(quick=args.quick)
-    json.dump(out, sys.stdout, indent=2, default=float)
+    # strict JSON: a figure that is not finite (NaN, inf) is written as null
+    plain = json.loads(json.dumps(out, default=float))
+    json.dump(strict_json(plain), sys.stdout, indent=2, allow_nan=False)
     print()
     return 0
 

@@ -105,7 +105,7 @@ def compose_error(err: BaseException) -> str:
     cause = err if isinstance(err, OmegaConfBaseException) else err.__cause__
     if isinstance(cause, OmegaConfBaseException) and getattr(cause, "full_key", None):
         key, kind = cause.full_key, getattr(cause, "object_type", None)
-        msg = " ".join(str(getattr(cause, "msg", cause)).split())
+        msg = " ".join(str(getattr(cause, "msg", cause)).split()).split(" full_key:")[0]
         if dataclasses.is_dataclass(kind) and msg.startswith("Key '"):
             valid = ", ".join(f.name for f in dataclasses.fields(kind) if f.name != "_target_")
             unknown = str(key).rsplit(".", 1)[-1]

@@ -406,7 +406,7 @@ def _check_missing(node: Any, path: str) -> None:
 def _omegaconf_error(err: OmegaConfBaseException, path: str) -> ConfigError:
     key = getattr(err, "full_key", None) or getattr(err, "key", None)
     where = f"{path}.{key}" if key and path else (key or path)
-    reason = " ".join(str(getattr(err, "msg", err)).split())
+    reason = " ".join(str(getattr(err, "msg", err)).split()).split(" full_key:")[0]
     return ConfigError(f"{where}: {reason}")
 
 

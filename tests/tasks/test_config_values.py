@@ -136,3 +136,33 @@ def test_cli_metrics_are_strict_and_consistent_json(cli, tmp_path):
     assert printed["converged"] is False and printed["time_to_converge"] is None
     assert saved["converged"] is False and saved["time_to_converge"] is None
     assert all(not isinstance(v, float) or math.isfinite(v) for v in saved.values())
+
+
+# --- one exit-code contract: 0 done, 1 the run failed, 2 bad input ----------------------
+def test_every_command_exits_2_on_bad_input(cli, tmp_path):
+    from emds_lab.cli.bench import main as bench_main
+    from emds_lab.cli.replay import main as replay_main
+    from emds_lab.cli.report import main as report_main
+
+    assert replay_main([str(tmp_path / "no_such_run")]) == 2
+    (tmp_path / "empty").mkdir()
+    assert report_main([str(tmp_path / "empty")]) == 2
+    with pytest.raises(SystemExit) as info:
+        bench_main(["no_such_benchmark"])
+    assert info.value.code == 2
+    assert cli("emds_lab.cli.main", "task=no_such_task",
+               f"hydra.run.dir={tmp_path}").returncode == 2
+
+
+def test_strict_json_replaces_non_finite_numbers():
+    from emds_lab.tasks.errors import strict_json
+
+    data = {"a": float("nan"), "b": [1.0, float("inf")], "c": {"d": np.float64("-inf")}}
+    assert json.dumps(strict_json(data), allow_nan=False) == \
+        '{"a": null, "b": [1.0, null], "c": {"d": null}}'
+
+
+def test_missing_artifact_is_a_config_error(tmp_path):
+    cfg = composed("task=rollout", "od=learned", f"od.path={tmp_path / 'no_such_od.json'}")
+    with pytest.raises(ConfigError, match="^od: .*no_such_od.json"):
+        run_task(cfg, run_dir=None)
