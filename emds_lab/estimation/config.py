@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
-import numpy as np
-
-from emds_lab.estimation.likelihood import LikelihoodParams
+if TYPE_CHECKING:  # imported when used: the config schemas read this module at start-up
+    from emds_lab.estimation.likelihood import LikelihoodParams
 
 
 @dataclass
@@ -59,12 +60,13 @@ class ParticleFilterConfig:
         be the same, and fusing it again would only make the filter
         over-confident (and cost a full update). Negative: never skip.
     likelihood : LikelihoodParams
+        (a dict of its keys is converted; the default: its defaults)
     """
 
     n_particles: int = 300
     nominal_xy: tuple[float, float] = (0.0, 0.0)
     nominal_yaw: float = 0.0
-    prior_half_extent: tuple[float, float, float] = (0.1, 0.1, np.pi / 2)
+    prior_half_extent: tuple[float, float, float] = (0.1, 0.1, math.pi / 2)
     update_period_s: float = 0.2
     ess_threshold: float = 0.5
     resampler: str = "systematic"
@@ -77,10 +79,12 @@ class ParticleFilterConfig:
     recovery_log_likelihood: float = -10.0
     recovery_fraction: float = 0.5
     recovery_candidates: int = 3000
-    likelihood: LikelihoodParams = field(default_factory=LikelihoodParams)
+    likelihood: LikelihoodParams = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         if isinstance(self.likelihood, dict):
+            from emds_lab.estimation.likelihood import LikelihoodParams
+
             self.likelihood = LikelihoodParams(**self.likelihood)
         if int(self.n_particles) < 1:
             raise ValueError(f"estimator.n_particles must be >= 1, got {self.n_particles!r}")

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 import importlib
+import inspect
 import typing
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -432,29 +433,39 @@ def _check_keys(schema: type, node: DictConfig, path: str, target: str) -> None:
 
 
 def _check_as_dataclasses(schema: type, node: DictConfig, path: str) -> None:
-    """Check the plain-dict fields a schema names in ``_checked_as_`` (field -> the dotted
-    path of the dataclass that holds their keys and defaults) by name and type."""
-    checked: dict[str, str] = {}
+    """Check the plain-dict fields a schema names in ``_checked_as_``.
+
+    ``_checked_as_`` maps a field to the dotted path of what holds its keys and defaults: a
+    dataclass (keys and types checked) or a function (keys checked against its keyword
+    parameters); a tuple ``(path, key, ...)`` excludes the keys the caller passes itself.
+    """
+    checked: dict[str, Any] = {}
     for cls in reversed(schema.__mro__):
         checked.update(cls.__dict__.get("_checked_as_", {}))
-    for key, dotted in checked.items():
+    for key, spec in checked.items():
         sub = node._get_node(key) if key in node else None
         if not isinstance(sub, DictConfig) or sub._is_none() or sub._is_interpolation():
             continue
+        dotted, *excluded = (spec,) if isinstance(spec, str) else spec
         module, _, name = dotted.rpartition(".")
         kind = getattr(importlib.import_module(module), name)
         where = f"{path}.{key}" if path else key
-        typed = OmegaConf.structured(kind)
-        OmegaConf.set_readonly(typed, False)
+        if dataclasses.is_dataclass(kind):
+            valid = [f.name for f in dataclasses.fields(kind)]
+        else:
+            valid = [p.name for p in inspect.signature(kind).parameters.values()
+                     if p.default is not inspect.Parameter.empty and p.name not in excluded]
         for sub_key in sub.keys():
-            if sub_key not in typed:
-                valid = ", ".join(f.name for f in dataclasses.fields(kind))
+            if sub_key not in valid:
                 raise ConfigError(f"{where}.{sub_key}: expected one of the keys of {dotted}: "
-                                  f"{valid}; got an unknown key {sub_key!r}")
-        try:
-            OmegaConf.merge(typed, sub)
-        except OmegaConfBaseException as err:
-            raise _omegaconf_error(err, where) from None
+                                  f"{', '.join(valid)}; got an unknown key {sub_key!r}")
+        if dataclasses.is_dataclass(kind):
+            typed = OmegaConf.structured(kind)
+            OmegaConf.set_readonly(typed, False)
+            try:
+                OmegaConf.merge(typed, sub)
+            except OmegaConfBaseException as err:
+                raise _omegaconf_error(err, where) from None
 
 
 def _check_values(node: Any, path: str) -> None:

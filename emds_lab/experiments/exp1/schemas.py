@@ -138,6 +138,8 @@ class TeachHsTaskConf(SearchGraspTaskConf):
     samples_file: str = "teacher_samples.npz"
     gp: dict[str, Any] = field(default_factory=lambda: {
         "length_scale": 0.15, "signal_std": 1.0, "noise_std": 0.1, "prior_mean": 0.0})
+    _checked_as_: ClassVar[dict[str, str]] = {
+        "gp": "emds_lab.learning.activation_learning.fit_activation_from_samples"}
 
 
 for _group, _option, _schema in (

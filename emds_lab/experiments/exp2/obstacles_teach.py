@@ -17,6 +17,7 @@ plot of the GP fitted on them; :func:`collect_samples` merges the files of sever
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 from dataclasses import dataclass
 from pathlib import Path
@@ -136,6 +137,10 @@ class AngleTeacher:
 
 
 TEACHERS = {"avoid_over": AvoidOverTeacher, "navigate_angle": AngleTeacher}
+
+
+def _param_names(teacher: type) -> list[str]:
+    return [f.name for f in dataclasses.fields(teacher)]
 MODES = ("teacher", "demonstrator")
 
 
@@ -186,7 +191,11 @@ class TeachAvoidOverTask(AvoidOverTask):
         if kind not in TEACHERS or self.mode not in MODES:
             raise ValueError(f"task.teacher: kind must be one of {sorted(TEACHERS)} and mode one "
                              f"of {list(MODES)}, got {kind!r}, {self.mode!r}")
-        self.teacher = TEACHERS[kind](**dict(teacher.get("params") or {}))
+        params, known = dict(teacher.get("params") or {}), _param_names(TEACHERS[kind])
+        if set(params) - set(known):
+            raise ValueError(f"task.teacher.params: expected keys of the {kind} teacher "
+                             f"({', '.join(known)}), got {sorted(set(params) - set(known))}")
+        self.teacher = TEACHERS[kind](**params)
         self.sample_every = int(sample_every)
         self.object_poses = object_poses
         self.demo_offset, self.demo_progress = demo_offset, float(demo_progress)

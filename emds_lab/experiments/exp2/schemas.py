@@ -138,6 +138,8 @@ class TeachAvoidOverTaskConf(ObstacleTaskConf):
     demo_offset: Optional[float] = None
     demo_progress: float = 0.45
     gp: dict = field(default_factory=dict)
+    _checked_as_: ClassVar[dict[str, Any]] = {"gp": (
+        "emds_lab.learning.activation_learning.fit_activation_from_samples", "prior_mean")}
     _checks_: ClassVar[dict[str, Check]] = {
         "sample_every": COUNT, "demo_progress": UNIT}
 
