@@ -91,6 +91,8 @@ class ControllerConfig:
         for key in ("rot_stiffness", "rot_damping", "null_stiffness", "null_damping"):
             if getattr(self, key) < 0.0:
                 raise ValueError(f"controller.{key} must be >= 0, got {getattr(self, key)}")
+        if self.max_speed is not None and not self.max_speed > 0.0:
+            raise ValueError(f"controller.max_speed must be > 0 m/s or null, got {self.max_speed}")
         if len(self.orientation) != 4:
             raise ValueError(
                 f"controller.orientation must be a quaternion (x, y, z, w), got {self.orientation}"

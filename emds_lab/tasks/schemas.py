@@ -27,6 +27,7 @@ from .checks import (
     NONNEG,
     NUMBER,
     POSITIVE,
+    UNIT,
     Check,
     check_consistency,
     check_finite,
@@ -91,7 +92,8 @@ class ProgrammedModulationConf:
     identity_radius: float = 0.0
     relative_to_attractor: bool = False
     _checks_: ClassVar[dict[str, Check]] = {
-        "dim": COUNT, "speed_factor": POSITIVE, "kappa_min": within(-1.0, 0.0, lo_open=True),
+        "dim": COUNT, "phi_c_deg": within(-180.0, 180.0), "speed_factor": POSITIVE,
+        "kappa_min": within(-1.0, 0.0, lo_open=True),
         "kappa_max": NONNEG, "identity_radius": NONNEG}
 
 
@@ -108,7 +110,7 @@ class ConstantHsConf:
     _target_: str = "emds_lab.ds.activation.ConstantActivation"
     value: float = 1.0
     input_dim: int = 1
-    _checks_: ClassVar[dict[str, Check]] = {"input_dim": COUNT}
+    _checks_: ClassVar[dict[str, Check]] = {"value": UNIT, "input_dim": COUNT}
 
 
 @dataclass
@@ -120,7 +122,8 @@ class SmoothStepHsConf:
     h1: float = 0.0
     index: int = 0
     input_dim: int = 1
-    _checks_: ClassVar[dict[str, Check]] = {"index": int_ge(0), "input_dim": COUNT}
+    _checks_: ClassVar[dict[str, Check]] = {"h0": UNIT, "h1": UNIT, "index": int_ge(0),
+                                            "input_dim": COUNT}
 
 
 @dataclass
@@ -135,7 +138,8 @@ class TableHsConf:
     h: list[float] = MISSING
     index: int = 0
     input_dim: int = 1
-    _checks_: ClassVar[dict[str, Check]] = {"index": int_ge(0), "input_dim": COUNT}
+    _checks_: ClassVar[dict[str, Check]] = {"h": each(UNIT), "index": int_ge(0),
+                                            "input_dim": COUNT}
 
 
 @dataclass
@@ -152,6 +156,7 @@ class GPHsConf:
     max_samples: Optional[int] = None
     _checks_: ClassVar[dict[str, Check]] = {
         "length_scale": scalar_or_each(POSITIVE), "signal_std": POSITIVE, "noise_std": POSITIVE,
+        "prior_mean": UNIT,
         "max_samples": int_ge(2)}
 
 
@@ -204,8 +209,13 @@ class KinematicPlantConf:
 @dataclass
 class PyBulletPlantConf:
     _target_: str = "emds_lab.sim.plant.PyBulletPlant.from_config"
-    world: Any = None  # emds_lab.sim.world.WorldConfig keys (checked there, by name)
-    plant: Any = None  # emds_lab.sim.plant.PlantConfig keys (checked there, by name)
+    world: Any = None  # emds_lab.sim.world.WorldConfig keys
+    plant: Any = None  # emds_lab.sim.plant.PlantConfig keys
+    # parsed (names, values) by the classes that hold them, in validate, before any build
+    _parsed_as_: ClassVar[dict[str, str]] = {
+        "world": "emds_lab.sim.world.WorldConfig.from_dict",
+        "plant": "emds_lab.sim.plant.PlantConfig.from_dict",
+    }
 
 
 @dataclass
@@ -468,6 +478,20 @@ def _check_as_dataclasses(schema: type, node: DictConfig, path: str) -> None:
                 raise _omegaconf_error(err, where) from None
 
 
+def _locate(dotted: str) -> Any:
+    """The object a dotted path names: a module, then attributes (``pkg.mod.Class.method``)."""
+    parts = dotted.split(".")
+    for i in range(len(parts) - 1, 0, -1):
+        try:
+            found = importlib.import_module(".".join(parts[:i]))
+        except ImportError:
+            continue
+        for attr in parts[i:]:
+            found = getattr(found, attr)
+        return found
+    raise ImportError(dotted)
+
+
 def _check_values(node: Any, path: str) -> None:
     """Apply the ``_checks_`` of the schema of every component in a plain config."""
     if isinstance(node, dict):
@@ -485,6 +509,14 @@ def _apply_checks(schema: type, node: dict, path: str) -> None:
     for key, check in schema_checks(schema).items():
         if key in node:
             check(f"{path}.{key}" if path else key, node[key])
+    for key, dotted in schema.__dict__.get("_parsed_as_", {}).items():
+        if isinstance(node.get(key), dict):
+            try:
+                _locate(dotted)(node[key])
+            except (TypeError, ValueError) as err:
+                where = f"{path}.{key}" if path else key
+                owner = dotted.rsplit(".", 2)[-2]
+                raise ConfigError(f"{where}: expected {owner} values ({err})") from None
     for key, kind in _schema_fields(schema).items():
         if dataclasses.is_dataclass(kind) and isinstance(node.get(key), dict) \
                 and "_target_" not in node[key]:

@@ -53,6 +53,13 @@ ROWS = [
     (["task=search_grasp", "plant.world.dt=50"], "plant.world.dt", "<= task.duration"),
     (["task=search_grasp", "plant.plant.controller.max_speed=nan"],
      "plant.plant.controller.max_speed", "finite"),
+    (["task=search_grasp", "plant.plant.controller.max_speed=-0.07"], "plant.plant",
+     "controller.max_speed must be > 0"),
+    (["task=search_grasp", "+plant.plant.controller.max_sped=1"], "plant.plant", "max_sped"),
+    (["task=search_grasp", "+estimator.clone.query_distanc=0.1"],
+     "estimator.clone.query_distanc", "query_distance"),
+    (["task=teach_hs_exp1", "task.teacher.sigma_low=-1"], "task.teacher.sigma_low", "> 0"),
+    (["task=teach_hs_exp1", "+task.gp.length_scal=1"], "task.gp.length_scal", "length_scale"),
     (["task=avoid_over", "task.reach_tolerance=-0.01"], "task.reach_tolerance", "> 0"),
     (["task=avoid_over", "modulation.max_speed=-0.07"], "modulation.max_speed", "> 0"),
 ]
