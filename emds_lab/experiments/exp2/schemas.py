@@ -82,16 +82,6 @@ class LateralModulationConf:
 
 # --- tasks -------------------------------------------------------------------------------
 @dataclass
-class DetectorConf:
-    on_threshold: float = 1.0
-    off_threshold: float = 0.4
-    debounce: int = 2
-    smoothing: float = 0.0
-    horizontal_only: bool = False
-    _checks_: ClassVar[dict[str, Check]] = ContactTimerSignalConf._checks_
-
-
-@dataclass
 class ObstacleTaskConf:
     _target_: str = "emds_lab.experiments.exp2.obstacles.AvoidOverTask"
     name: str = "avoid_over"
@@ -103,7 +93,8 @@ class ObstacleTaskConf:
     stop_after_reach: Optional[float] = 1.0
     fixed_h: float = 0.0
     signal_dim: int = 1
-    detector: DetectorConf = field(default_factory=DetectorConf)
+    # keys of emds_lab.signals.contact.CollisionDetector (its defaults), see _checked_as_
+    detector: dict[str, Any] = field(default_factory=dict)
     force_arrow_scale: float = 0.02
     plot: bool = True
     path_every: int = 1
@@ -111,6 +102,8 @@ class ObstacleTaskConf:
         "duration": POSITIVE, "x0": each(NUMBER, length=3), "target": each(NUMBER, length=3),
         "reach_tolerance": POSITIVE, "stop_after_reach": NONNEG, "fixed_h": UNIT,
         "signal_dim": COUNT, "force_arrow_scale": NONNEG, "path_every": COUNT}
+    _checked_as_: ClassVar[dict[str, Any]] = {
+        "detector": "emds_lab.signals.contact.CollisionDetector"}
 
 
 @dataclass
