@@ -11,6 +11,7 @@ log. :data:`SCHEMAS` is the list of the project's own components: ``emds-lab-rep
 from __future__ import annotations
 
 import dataclasses
+import functools
 import importlib
 import inspect
 import typing
@@ -376,7 +377,7 @@ def validate(cfg: DictConfig) -> None:
                 _check_keys(schema, node, path, target)
                 _check_as_dataclasses(schema, node, path)
                 try:
-                    OmegaConf.merge(OmegaConf.structured(schema), node)
+                    OmegaConf.merge(_structured(schema), node)
                 except OmegaConfBaseException as err:
                     raise _omegaconf_error(err, path) from None
             for key in node.keys():
@@ -400,6 +401,12 @@ def validate(cfg: DictConfig) -> None:
     _check_values(plain, "")
     _apply_checks(Config, plain, "")  # seed, log.*
     check_consistency(plain)
+
+
+@functools.lru_cache(maxsize=None)
+def _structured(schema: type) -> DictConfig:
+    """The typed config of a schema (made once: ``OmegaConf.merge`` copies it)."""
+    return OmegaConf.structured(schema)
 
 
 def _check_missing(node: Any, path: str) -> None:
@@ -470,7 +477,7 @@ def _check_as_dataclasses(schema: type, node: DictConfig, path: str) -> None:
                 raise ConfigError(f"{where}.{sub_key}: expected one of the keys of {dotted}: "
                                   f"{', '.join(valid)}; got an unknown key {sub_key!r}")
         if dataclasses.is_dataclass(kind):
-            typed = OmegaConf.structured(kind)
+            typed = _structured(kind)
             OmegaConf.set_readonly(typed, False)
             try:
                 OmegaConf.merge(typed, sub)
