@@ -90,8 +90,8 @@ def run_task(
 
     The config is checked (:func:`~emds_lab.tasks.schemas.validate`) before anything is
     built. ``run.mcap`` is opened first, so a run that fails early still has its error in
-    the log (and in ``error.txt``: the message of a config error, the traceback of any
-    other failure).
+    the log and in ``error.txt`` (with the traceback, which the console never shows for a
+    config error).
 
     Parameters
     ----------
@@ -161,7 +161,7 @@ def run_task(
             handler.handle(log.makeRecord(log.name, logging.ERROR, __file__, 0,
                                           "config error: %s", (err,), None))
         if run_dir is not None:
-            (run_dir / "error.txt").write_text(f"config error: {err}\n")
+            (run_dir / "error.txt").write_text(f"config error: {err}\n\n{traceback.format_exc()}")
         raise
     except Exception as err:
         log.error("run failed: %s: %s", type(err).__name__, err, exc_info=True)
