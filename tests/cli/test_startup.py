@@ -53,7 +53,7 @@ def test_help_with_a_bad_override_is_a_config_error():
 
 
 def test_help_and_config_errors_import_no_heavy_library():
-    for argv, code in ((["--help"], 0), (["task=nope"], 1), (["seed=abc"], 1)):
+    for argv, code in ((["--help"], 0), (["task=nope"], 2), (["seed=abc"], 2)):
         result = probe(*argv)
         assert result["code"] == code, (argv, result)
         assert result["heavy"] == [], (argv, result)
