@@ -1,9 +1,10 @@
 """JSON encoding of log messages: numpy arrays and scalars in, strict JSON out.
 
-The common case (finite floats, numpy arrays, numpy scalars) is one call to
-the C encoder of :mod:`json`; only a message that holds a NaN or an infinity
-takes the slow path, which walks it and writes ``null`` in their place (JSON
-has no NaN).
+:func:`encode_message` is one call to orjson (numpy arrays and scalars
+natively; NaN and +-inf written as ``null``, as JSON has no NaN).
+:func:`encode_message_stdlib` is the encoder of logs written before orjson
+(:mod:`json`'s C encoder, with a slow path for non-finite values), kept for
+the legacy writer of the side-by-side benchmark; both give the same values.
 """
 
 from __future__ import annotations
@@ -13,8 +14,10 @@ import math
 from typing import Any
 
 import numpy as np
+import orjson
 
 _SEPARATORS = (",", ":")
+_ORJSON_OPTIONS = orjson.OPT_SERIALIZE_NUMPY
 
 
 def _default(obj: Any) -> Any:
@@ -59,8 +62,41 @@ def to_jsonable(obj: Any) -> Any:
     return to_jsonable(_default(obj))
 
 
+def _orjson_default(obj: Any) -> Any:
+    if isinstance(obj, np.ndarray):  # a dtype or layout orjson does not take natively
+        return obj.tolist()
+    return _default(obj)
+
+
 def encode_message(message: dict) -> bytes:
-    """Encode one message as compact UTF-8 JSON.
+    """Encode one message as compact UTF-8 JSON (orjson).
+
+    Parameters
+    ----------
+    message : dict
+        The message; see :func:`to_jsonable` for what it may hold.
+
+    Returns
+    -------
+    data : bytes
+        Strict JSON (no NaN / Infinity tokens: they become ``null``).
+
+    Raises
+    ------
+    TypeError
+        If the message is not a dict or holds a value JSON cannot represent.
+    """
+    if not isinstance(message, dict):
+        raise TypeError(f"a message must be a dict, got {type(message).__name__}")
+    try:
+        return orjson.dumps(message, default=_orjson_default, option=_ORJSON_OPTIONS)
+    except orjson.JSONEncodeError as exc:
+        cause = exc.__cause__
+        raise TypeError(str(cause) if cause is not None else str(exc)) from None
+
+
+def encode_message_stdlib(message: dict) -> bytes:
+    """Encode one message as compact UTF-8 JSON with :mod:`json` (the encoder before orjson).
 
     Parameters
     ----------

@@ -6,13 +6,18 @@ before :meth:`RunLogger.close` - is read front to back with ``StreamReader``:
 every complete chunk whose CRC checks is kept, reading stops at the first
 broken record, and the result says ``salvaged=True``.
 
-Messages are decoded with ``json.loads`` only: nothing in a log executes code.
+Messages are decoded by their channel's encoding: ``json`` (the project's
+topics, and every topic of logs written before the Foxglove SDK) with a JSON
+parser, ``protobuf`` (the SDK's ``foxglove.*`` types) with message classes
+built from the schema record's descriptor set (:mod:`emds_lab.log.protobuf`).
+Both give the same plain dicts; nothing in a log executes code.
 """
 
 from __future__ import annotations
 
 import logging
 import os
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -21,6 +26,7 @@ from mcap.records import Channel, Chunk, Footer, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader, breakup_chunk
 
 from emds_lab.log.encoding import decode_message
+from emds_lab.log.protobuf import ProtobufDecoder
 
 _log = logging.getLogger(__name__)
 
@@ -66,6 +72,7 @@ class RunLog:
     salvaged: bool = False
     salvage_note: str | None = None
     _schemas: dict[str, str] = field(default_factory=dict, repr=False)
+    _codecs: dict[str, tuple[str, bytes]] = field(default_factory=dict, repr=False)
     _raw: dict[str, list[tuple[int, bytes]]] = field(default_factory=dict, repr=False)
     _decoded: dict[str, list[tuple[float, dict]]] = field(default_factory=dict, repr=False)
 
@@ -112,6 +119,11 @@ class RunLog:
         self._check_topic(topic)
         return self._schemas[topic]
 
+    def encoding(self, topic: str) -> str:
+        """Message encoding of a topic: ``"json"`` or ``"protobuf"``."""
+        self._check_topic(topic)
+        return self._codecs.get(topic, ("json", b""))[0]
+
     def messages(self, topic: str) -> list[tuple[float, dict]]:
         """All messages of a topic in time order (file order for equal times).
 
@@ -126,19 +138,31 @@ class RunLog:
         KeyError
             If the log has no such topic (the message lists the topics it has).
         LogReadError
-            If a message is not a JSON object.
+            If a message cannot be decoded (not a JSON object, not a valid
+            protobuf message of the topic's schema, or an unknown encoding).
         """
         self._check_topic(topic)
         if topic not in self._decoded:
+            decode = self._decoder(topic)
             decoded = []
             for i, (ns, data) in enumerate(self._raw.get(topic, [])):
                 try:
-                    decoded.append((ns / 1e9, decode_message(data)))
+                    decoded.append((ns / 1e9, decode(data)))
                 except ValueError as exc:
-                    raise LogReadError(self.path, f"message {i} on topic {topic!r} is not a "
-                                                  f"JSON object ({exc})") from None
+                    raise LogReadError(self.path, f"message {i} on topic {topic!r} cannot be "
+                                                  f"decoded ({exc})") from None
             self._decoded[topic] = decoded
         return self._decoded[topic]
+
+    def _decoder(self, topic: str) -> Callable[[bytes], dict]:
+        encoding, schema_data = self._codecs.get(topic, ("json", b""))
+        if encoding == "json":
+            return decode_message
+        if encoding == "protobuf":
+            name, protobuf = self._schemas[topic], ProtobufDecoder()
+            return lambda data: protobuf.decode(name, schema_data, data)
+        raise LogReadError(self.path, f"topic {topic!r} has message encoding {encoding!r}; "
+                                      "expected 'json' or 'protobuf'")
 
     def last_message(self, topic: str) -> tuple[float, dict] | None:
         """The latest message of a topic, or None if the topic is absent or empty."""
@@ -156,18 +180,20 @@ class _Collector:
     """Accumulates schemas, channels, messages and metadata while reading."""
 
     def __init__(self) -> None:
-        self.schemas: dict[int, str] = {}
+        self.schemas: dict[int, Schema] = {}
         self.channels: dict[int, tuple[str, str]] = {}
+        self.codecs: dict[str, tuple[str, bytes]] = {}
         self.raw: dict[str, list[tuple[int, bytes]]] = {}
         self.metadata: dict[str, dict[str, str]] = {}
         self.n_skipped = 0
 
     def add(self, record: object) -> None:
         if isinstance(record, Schema):
-            self.schemas[record.id] = record.name
+            self.schemas[record.id] = record
         elif isinstance(record, Channel):
-            name = self.schemas.get(record.schema_id, "")
-            self.channels[record.id] = (record.topic, name)
+            schema = self.schemas.get(record.schema_id)
+            self.channels[record.id] = (record.topic, schema.name if schema else "")
+            self.codecs[record.topic] = (record.message_encoding, schema.data if schema else b"")
             self.raw.setdefault(record.topic, [])
         elif isinstance(record, Message):
             self.add_message(record)
@@ -185,7 +211,7 @@ class _Collector:
         raw = {topic: sorted(msgs, key=lambda m: m[0]) for topic, msgs in self.raw.items()}
         schemas = {topic: name for topic, name in self.channels.values()}
         return RunLog(path=path, metadata=self.metadata, salvaged=salvaged, salvage_note=note,
-                      _schemas=schemas, _raw=raw)
+                      _schemas=schemas, _codecs=dict(self.codecs), _raw=raw)
 
 
 def _resolve(path: str | Path) -> Path:
@@ -226,7 +252,7 @@ def _read_complete(path: Path) -> RunLog | None:
             if summary is None or summary.statistics is None:
                 return None
             for sid, schema in summary.schemas.items():
-                col.schemas[sid] = schema.name
+                col.schemas[sid] = schema
             for channel in summary.channels.values():
                 col.add(channel)
             for _, _, message in reader.iter_messages(log_time_order=False):

@@ -1,16 +1,22 @@
-"""Write a run's messages to one MCAP file, safe against being killed mid-way.
+"""Write a run's messages to one MCAP file with the Foxglove SDK, optionally live too.
 
-Messages are JSON (``message_encoding="json"``) with the shipped JSON
-schemas (``schema_encoding="jsonschema"``), so a run opens in Foxglove. Log
-and publish times are the run's own clock (``t`` in seconds -> ns), so the
-same run gives the same messages.
+One SDK :class:`foxglove.Context` per run binds the run's channels to its
+sinks: the MCAP file (``foxglove.open_mcap``) and, with ``live_port``, the
+SDK's WebSocket server (``foxglove.start_server``), which Foxglove connects
+to while the run goes on. Foxglove's own types (``foxglove.SceneUpdate``, ...)
+go on the SDK's typed channels as protobuf; the project's topics
+(``emds_lab.LoopState``, ``emds_lab.Metrics``, ``emds_lab.FilterTiming``)
+go on JSON channels with the project's JSON schemas, encoded with orjson.
+Log and publish times are the run's own clock (``t`` in seconds -> ns), so the
+same run gives the same messages. Metadata records (config, seed, version,
+commit) are written with the SDK writer's ``write_metadata``.
 
-Crash safety: mcap's Writer keeps the open chunk in memory until it is
-closed. :class:`RunLogger` closes it (``Writer.flush``: chunk record +
-message indexes + ``file.flush``) once ``flush_interval_s`` of wall time has
-passed since the last close: on the next :meth:`RunLogger.write`, and from a
-small background thread when the run writes nothing for a while. A process
-killed without :meth:`RunLogger.close` therefore loses about the last
+Crash safety: the SDK's writer keeps the open chunk in memory until it is
+full or flushed. :class:`RunLogger` flushes it (``MCAPWriter.flush``: chunk
+record + message indexes + file flush) once ``flush_interval_s`` of wall time
+has passed since the last flush: on the next :meth:`RunLogger.write`, and
+from a small background thread when the run writes nothing for a while. A
+process killed without :meth:`RunLogger.close` therefore loses about the last
 ``flush_interval_s`` seconds of messages; :func:`emds_lab.log.read_run`
 salvages the rest.
 """
@@ -24,18 +30,21 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 from types import TracebackType
+from typing import Any
 
-from mcap.writer import CompressionType, Writer
+import foxglove
+from foxglove import channels as fox_channels
+from foxglove.mcap import MCAPCompression, MCAPWriteOptions
 
-from emds_lab import __version__
 from emds_lab.log.encoding import encode_message
 from emds_lab.log.foxglove import log_message
 from emds_lab.log.schemas import MESSAGE_ENCODING, SCHEMA_ENCODING, schema_bytes
 
 _log = logging.getLogger(__name__)
 
-LIBRARY = f"emds_lab/{__version__}"
 LOG_TOPIC = "/log"
+LIVE_HOST = "127.0.0.1"
+_COMPRESSION = {"zstd": MCAPCompression.Zstd, "lz4": MCAPCompression.Lz4, "none": None}
 
 
 def seconds_to_ns(t: float) -> int:
@@ -52,8 +61,19 @@ def seconds_to_ns(t: float) -> int:
     return int(round(t * 1e9))
 
 
+def _typed_channel_class(schema_name: str) -> type:
+    """The SDK's channel class of a ``foxglove.*`` schema, e.g. SceneUpdateChannel."""
+    cls = getattr(fox_channels, schema_name.removeprefix("foxglove.") + "Channel", None)
+    if cls is None:
+        known = sorted(n.removesuffix("Channel") for n in dir(fox_channels)
+                       if n.endswith("Channel") and n[0].isupper())
+        raise ValueError(f"unknown Foxglove schema {schema_name!r}; the Foxglove SDK has "
+                         f"channels for: {', '.join('foxglove.' + k for k in known)}")
+    return cls
+
+
 class RunLogger:
-    """Context manager that writes one run's ``run.mcap``.
+    """Context manager that writes one run's ``run.mcap`` (and serves it live if asked).
 
     Parameters
     ----------
@@ -68,6 +88,11 @@ class RunLogger:
         Chunk compression.
     background_flush : bool
         Also close chunks from a daemon thread while the run writes nothing.
+    live_port : int, optional
+        Also serve every message on the SDK's WebSocket server at
+        ``live_host:live_port`` (0: a free port, see :attr:`live_port`).
+    live_host : str
+        Interface the live server binds to (loopback by default).
 
     Examples
     --------
@@ -77,34 +102,44 @@ class RunLogger:
     """
 
     def __init__(self, path: str | Path, *, flush_interval_s: float = 1.0,
-                 chunk_size: int = 256 * 1024, compression: str = "zstd",
-                 background_flush: bool = True) -> None:
+                 chunk_size: int = 1024 * 1024, compression: str = "zstd",
+                 background_flush: bool = True, live_port: int | None = None,
+                 live_host: str = LIVE_HOST) -> None:
         if not flush_interval_s >= 0.0:
             raise ValueError(f"flush_interval_s must be >= 0 seconds, got {flush_interval_s!r}")
         if int(chunk_size) <= 0:
             raise ValueError(f"chunk_size must be a positive number of bytes, got {chunk_size!r}")
-        kinds = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4,
-                 "none": CompressionType.NONE}
-        if compression not in kinds:
-            raise ValueError(f"compression must be one of {sorted(kinds)}, got {compression!r}")
+        if compression not in _COMPRESSION:
+            raise ValueError(f"compression must be one of {sorted(_COMPRESSION)}, "
+                             f"got {compression!r}")
+        if live_port is not None and not 0 <= int(live_port) <= 65535:
+            raise ValueError(f"live_port must be a TCP port in 0..65535, got {live_port!r}")
         self.path = Path(path)
         self.flush_interval_s = float(flush_interval_s)
         self.chunk_size = int(chunk_size)
         self.compression = compression
         self.n_messages = 0
         self.last_t = 0.0
-        self._schemas: dict[str, int] = {}
-        self._channels: dict[str, tuple[int, str]] = {}
-        self._sequence: dict[int, int] = {}
+        self._channels: dict[str, tuple[Any, str, bool]] = {}  # topic -> channel, schema, json
         self._lock = threading.RLock()
         self._pending = 0  # messages in the open chunk
         self._closed = False
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._file = self.path.open("wb")
-        self._writer = Writer(self._file, chunk_size=self.chunk_size,
-                              compression=kinds[compression])
-        self._writer.start(profile="", library=LIBRARY)
-        self._file.flush()
+        self._context = foxglove.Context()
+        options = MCAPWriteOptions(compression=_COMPRESSION[compression], profile="",
+                                   chunk_size=self.chunk_size, compression_threads=0)
+        self._writer = foxglove.open_mcap(self.path, allow_overwrite=True,
+                                          context=self._context, writer_options=options)
+        self._writer.flush()
+        self._server = None
+        self.live_port: int | None = None
+        if live_port is not None:
+            self._server = foxglove.start_server(name=f"emds_lab: {self.path.parent.name}",
+                                                 host=live_host, port=int(live_port),
+                                                 context=self._context)
+            self.live_port = self._server.port()
+            _log.info("live view: open Foxglove and connect to ws://%s:%d", live_host,
+                      self.live_port)
         self._last_flush = time.monotonic()
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
@@ -114,7 +149,7 @@ class RunLogger:
             self._thread.start()
 
     # -- writing -------------------------------------------------------------
-    def write(self, topic: str, schema_name: str, message: dict, t: float) -> None:
+    def write(self, topic: str, schema_name: str, message: Any, t: float) -> None:
         """Append one message.
 
         Parameters
@@ -122,10 +157,11 @@ class RunLogger:
         topic : str
             Channel topic, e.g. ``"/loop_state"``; one schema per topic.
         schema_name : str
-            A shipped schema name, e.g. ``"emds_lab.LoopState"``, ``"foxglove.SceneUpdate"``.
-        message : dict
-            The message; numpy arrays and scalars are converted, NaN and
-            +-inf become null.
+            ``"foxglove.<Type>"`` (a message of :mod:`foxglove.messages`, e.g.
+            from :mod:`emds_lab.log.foxglove`) or a project schema such as
+            ``"emds_lab.LoopState"`` (a dict; numpy arrays and scalars are
+            converted, NaN and +-inf become null).
+        message : foxglove message or dict
         t : float
             Run time in seconds (log and publish time).
 
@@ -135,40 +171,45 @@ class RunLogger:
             Unknown schema name, a topic reused with another schema, a bad
             ``t``, or a closed logger.
         TypeError
-            A value JSON cannot represent.
+            A value JSON cannot represent, or a message of the wrong type.
         """
         log_time = seconds_to_ns(t)
-        data = encode_message(message)
         with self._lock:
             if self._closed:
                 raise ValueError(f"RunLogger for {self.path} is closed; cannot write {topic!r}")
-            channel_id = self._channel(topic, schema_name)
-            seq = self._sequence[channel_id]
-            self._sequence[channel_id] = seq + 1
-            self._writer.add_message(channel_id, log_time=log_time, data=data,
-                                     publish_time=log_time, sequence=seq)
+            channel, is_json = self._channel(topic, schema_name)
+            if is_json:
+                channel.log(encode_message(message), log_time=log_time)
+            else:
+                try:
+                    channel.log(message, log_time=log_time)
+                except TypeError:
+                    raise TypeError(f"topic {topic!r} takes {schema_name} messages (see "
+                                    f"emds_lab.log.foxglove), got a "
+                                    f"{type(message).__name__}") from None
             self.n_messages += 1
             self._pending += 1
             self.last_t = max(self.last_t, float(t))
             if time.monotonic() - self._last_flush >= self.flush_interval_s:
                 self._flush_locked()
 
-    def _channel(self, topic: str, schema_name: str) -> int:
+    def _channel(self, topic: str, schema_name: str) -> tuple[Any, bool]:
         known = self._channels.get(topic)
         if known is not None:
             if known[1] != schema_name:
                 raise ValueError(f"topic {topic!r} was registered with schema {known[1]!r}, "
                                  f"cannot write a {schema_name!r} message on it")
-            return known[0]
-        schema_id = self._schemas.get(schema_name)
-        if schema_id is None:
-            schema_id = self._writer.register_schema(schema_name, SCHEMA_ENCODING,
-                                                     schema_bytes(schema_name))
-            self._schemas[schema_name] = schema_id
-        channel_id = self._writer.register_channel(topic, MESSAGE_ENCODING, schema_id)
-        self._channels[topic] = (channel_id, schema_name)
-        self._sequence[channel_id] = 0
-        return channel_id
+            return known[0], known[2]
+        if schema_name.startswith("foxglove."):
+            channel, is_json = _typed_channel_class(schema_name)(topic, context=self._context), False
+        else:
+            schema = foxglove.Schema(name=schema_name, encoding=SCHEMA_ENCODING,
+                                     data=schema_bytes(schema_name))
+            channel = foxglove.Channel(topic, schema=schema, message_encoding=MESSAGE_ENCODING,
+                                       context=self._context)
+            is_json = True
+        self._channels[topic] = (channel, schema_name, is_json)
+        return channel, is_json
 
     def add_metadata(self, name: str, data: dict[str, str]) -> None:
         """Write a metadata record (e.g. the resolved config, the seed) and flush.
@@ -187,7 +228,7 @@ class RunLogger:
         with self._lock:
             if self._closed:
                 raise ValueError(f"RunLogger for {self.path} is closed; cannot add {name!r}")
-            self._writer.add_metadata(name, dict(data))
+            self._writer.write_metadata(name, dict(data))
             self._flush_locked()
 
     # -- flushing and closing --------------------------------------------------
@@ -198,7 +239,7 @@ class RunLogger:
                 self._flush_locked()
 
     def _flush_locked(self) -> None:
-        self._writer.flush()  # closes the chunk (if it holds messages), flushes the stream
+        self._writer.flush()  # finishes the chunk (if any) and flushes the file
         self._pending = 0
         self._last_flush = time.monotonic()
 
@@ -213,15 +254,18 @@ class RunLogger:
                     self._flush_locked()
 
     def close(self) -> None:
-        """Write the summary and footer and close the file (idempotent)."""
+        """Stop the live server, write the summary and footer, close the file (idempotent)."""
         with self._lock:
             if self._closed:
                 return
             self._closed = True
             try:
-                self._writer.finish()
+                if self._server is not None:
+                    self._server.stop()
+                for channel, _, _ in self._channels.values():
+                    channel.close()
             finally:
-                self._file.close()
+                self._writer.close()
         self._stop.set()
         if self._thread is not None and self._thread is not threading.current_thread():
             self._thread.join()
@@ -250,20 +294,25 @@ class MCAPLogHandler(logging.Handler):
     Parameters
     ----------
     run_logger : RunLogger
+        Or the legacy JSON writer, with ``builder`` its ``log_message``.
     topic : str
         Topic of the log lines.
     clock : callable, optional
         Returns the current run time in seconds.
     level : int
         Minimum level handled.
+    builder : callable, optional
+        Builds the ``foxglove.Log`` message (default :func:`emds_lab.log.foxglove.log_message`).
     """
 
-    def __init__(self, run_logger: RunLogger, topic: str = LOG_TOPIC,
-                 clock: Callable[[], float] | None = None, level: int = logging.NOTSET) -> None:
+    def __init__(self, run_logger: Any, topic: str = LOG_TOPIC,
+                 clock: Callable[[], float] | None = None, level: int = logging.NOTSET,
+                 builder: Callable[..., Any] = log_message) -> None:
         super().__init__(level)
         self.run_logger = run_logger
         self.topic = topic
         self.clock = clock
+        self.builder = builder
         self._emitting = threading.local()
 
     def emit(self, record: logging.LogRecord) -> None:
@@ -272,8 +321,8 @@ class MCAPLogHandler(logging.Handler):
         self._emitting.active = True
         try:
             t = self.clock() if self.clock is not None else self.run_logger.last_t
-            msg = log_message(t, record.levelno, self.format(record), record.name,
-                              record.pathname or "", record.lineno or 0)
+            msg = self.builder(t, record.levelno, self.format(record), record.name,
+                               record.pathname or "", record.lineno or 0)
             self.run_logger.write(self.topic, "foxglove.Log", msg, t)
         except Exception:  # noqa: BLE001 - logging must never raise into the caller
             self.handleError(record)

@@ -1,11 +1,9 @@
-"""Small pure functions that build Foxglove messages as plain dicts.
+"""The JSON Foxglove builders of logs written before the Foxglove SDK (plain dicts).
 
-Each builder returns a dict that validates against the official Foxglove
-JSON schema of the same name (shipped in ``schemas/foxglove``); write it with
-:meth:`emds_lab.log.RunLogger.write` under that schema name, e.g.::
-
-    logger.write("/tf", "foxglove.FrameTransforms",
-                 frame_transforms([frame_transform(t, "world", "ee", p, q)]), t)
+Superseded by :mod:`emds_lab.log.foxglove` (SDK message objects, same
+signatures); kept for :mod:`emds_lab.log.legacy.json_writer`. Each builder
+returns a dict that validates against the official Foxglove JSON schema of the
+same name (shipped in ``emds_lab/log/legacy/schemas/foxglove``).
 
 Conventions: positions in metres, quaternions as (x, y, z, w), colors as
 (r, g, b) or (r, g, b, a) in [0, 1], times in seconds of the run's clock.

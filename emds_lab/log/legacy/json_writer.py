@@ -1,4 +1,9 @@
-"""Write a run's messages to one MCAP file, safe against being killed mid-way.
+"""The run-log writer before the Foxglove SDK: every message JSON, with mcap's Python writer.
+
+Kept callable so ``emds-lab-bench log`` and ``trial`` can measure it side by
+side with :class:`emds_lab.log.RunLogger`, and so tests can write logs in the
+old format (which :func:`emds_lab.log.read_run` still reads). Use it with the
+JSON builders of :mod:`emds_lab.log.legacy.json_builders`.
 
 Messages are JSON (``message_encoding="json"``) with the shipped JSON
 schemas (``schema_encoding="jsonschema"``), so a run opens in Foxglove. Log
@@ -28,8 +33,8 @@ from types import TracebackType
 from mcap.writer import CompressionType, Writer
 
 from emds_lab import __version__
-from emds_lab.log.encoding import encode_message
-from emds_lab.log.foxglove import log_message
+from emds_lab.log.encoding import encode_message_stdlib as encode_message
+from emds_lab.log.legacy.json_builders import log_message
 from emds_lab.log.schemas import MESSAGE_ENCODING, SCHEMA_ENCODING, schema_bytes
 
 _log = logging.getLogger(__name__)

@@ -1,13 +1,16 @@
 """The JSON schemas shipped with emds_lab, looked up by schema name.
 
-Two families live next to this file:
+Two families:
 
-- ``foxglove/*.json``: the official Foxglove schemas (MIT, see
-  ``foxglove/LICENSE-foxglove`` and ``foxglove/SOURCE``), copied unchanged.
-  Foxglove recognises a channel's type by the exact schema name, e.g.
-  ``"foxglove.SceneUpdate"``.
-- ``emds/*.json``: the project's own typed schemas (JSON Schema draft
-  2020-12), e.g. ``"emds_lab.LoopState"``.
+- ``emds/*.json`` (next to this file): the project's own typed schemas (JSON
+  Schema draft 2020-12), e.g. ``"emds_lab.LoopState"``; runs write these
+  topics as JSON.
+- ``emds_lab/log/legacy/schemas/foxglove/*.json``: the official Foxglove JSON
+  schemas (MIT, see ``LICENSE-foxglove`` and ``SOURCE`` there), copied
+  unchanged. Runs now write Foxglove's types as protobuf with the Foxglove
+  SDK's own schemas; these JSON copies are kept for the legacy JSON writer
+  (logs written before the SDK) and to check that a decoded message - JSON or
+  protobuf - has Foxglove's documented shape.
 
 A schema's name is its ``title``.
 """
@@ -19,6 +22,7 @@ from functools import lru_cache
 from pathlib import Path
 
 SCHEMA_DIR = Path(__file__).resolve().parent
+FOXGLOVE_JSON_DIR = SCHEMA_DIR.parent / "legacy" / "schemas" / "foxglove"
 SCHEMA_ENCODING = "jsonschema"
 MESSAGE_ENCODING = "json"
 
@@ -26,7 +30,8 @@ MESSAGE_ENCODING = "json"
 @lru_cache(maxsize=1)
 def _index() -> dict[str, Path]:
     index: dict[str, Path] = {}
-    for path in sorted(SCHEMA_DIR.glob("*/*.json")):
+    files = [*sorted(SCHEMA_DIR.glob("emds/*.json")), *sorted(FOXGLOVE_JSON_DIR.glob("*.json"))]
+    for path in files:
         with path.open("r", encoding="utf-8") as fh:
             title = json.load(fh).get("title")
         if not isinstance(title, str) or not title:
@@ -81,5 +86,5 @@ def load_schema(name: str) -> dict:
     return json.loads(schema_bytes(name))
 
 
-__all__ = ["MESSAGE_ENCODING", "SCHEMA_DIR", "SCHEMA_ENCODING", "load_schema", "schema_bytes",
+__all__ = ["FOXGLOVE_JSON_DIR", "MESSAGE_ENCODING", "SCHEMA_DIR", "SCHEMA_ENCODING", "load_schema", "schema_bytes",
            "schema_names"]

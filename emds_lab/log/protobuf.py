@@ -1,0 +1,117 @@
+"""Decode protobuf messages of a log (the Foxglove SDK's ``foxglove.*`` types) into dicts.
+
+A protobuf channel's schema record holds a ``FileDescriptorSet``: a
+description of the message fields, which is data. The message class is built
+from it with protobuf's own descriptor pool and message factory (no code from
+the file runs), and a decoded message is turned into the same plain dict the
+JSON logs written before the SDK hold, so every reader of a log sees one
+shape whatever the encoding:
+
+- times and durations ``{"sec": int, "nsec": int}``,
+- enums as their integer value,
+- ``bytes`` as base64 text (Foxglove's JSON form, e.g. ``PointCloud.data``),
+- every field present (proto3 defaults for unset ones).
+"""
+
+from __future__ import annotations
+
+import base64
+import hashlib
+from typing import Any
+
+from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
+from google.protobuf.descriptor import Descriptor, FieldDescriptor
+from google.protobuf.message import DecodeError, Message
+
+_TIME_TYPES = {"google.protobuf.Timestamp", "google.protobuf.Duration"}
+
+
+def _add_files(pool: descriptor_pool.DescriptorPool,
+               files: list[descriptor_pb2.FileDescriptorProto]) -> None:
+    """Add the files to the pool, each after the files it imports."""
+    by_name = {f.name: f for f in files}
+    added: set[str] = set()
+
+    def add(name: str, stack: tuple[str, ...] = ()) -> None:
+        if name in added:
+            return
+        if name in stack:
+            raise ValueError(f"protobuf schema imports form a cycle through {name!r}")
+        proto = by_name.get(name)
+        if proto is None:
+            raise ValueError(f"protobuf schema imports {name!r}, which it does not include")
+        for dep in proto.dependency:
+            add(dep, stack + (name,))
+        pool.Add(proto)
+        added.add(name)
+
+    for name in by_name:
+        add(name)
+
+
+class ProtobufDecoder:
+    """Message classes built from schema records, cached by schema name and content."""
+
+    def __init__(self) -> None:
+        self._classes: dict[tuple[str, str], type[Message]] = {}
+
+    def message_class(self, schema_name: str, schema_data: bytes) -> type[Message]:
+        """The class of ``schema_name`` described by a serialized ``FileDescriptorSet``.
+
+        Raises
+        ------
+        ValueError
+            If the schema data is not a descriptor set holding that message.
+        """
+        key = (schema_name, hashlib.sha1(schema_data).hexdigest())
+        cls = self._classes.get(key)
+        if cls is None:
+            try:
+                files = descriptor_pb2.FileDescriptorSet.FromString(schema_data).file
+                pool = descriptor_pool.DescriptorPool()
+                _add_files(pool, list(files))
+                desc = pool.FindMessageTypeByName(schema_name)
+            except (DecodeError, KeyError, TypeError, ValueError) as exc:
+                raise ValueError(f"schema {schema_name!r} is not a protobuf descriptor set "
+                                 f"holding that message ({exc})") from None
+            cls = message_factory.GetMessageClass(desc)
+            self._classes[key] = cls
+        return cls
+
+    def decode(self, schema_name: str, schema_data: bytes, data: bytes) -> dict:
+        """One message as a plain dict (see the module docstring).
+
+        Raises
+        ------
+        ValueError
+            If the schema or the message bytes cannot be decoded.
+        """
+        cls = self.message_class(schema_name, schema_data)
+        try:
+            message = cls.FromString(data)
+        except DecodeError as exc:
+            raise ValueError(f"not a valid {schema_name} protobuf message ({exc})") from None
+        return to_dict(message)
+
+
+def _value(field: FieldDescriptor, value: Any) -> Any:
+    if field.type == FieldDescriptor.TYPE_MESSAGE:
+        desc: Descriptor = field.message_type
+        if desc.full_name in _TIME_TYPES:
+            return {"sec": int(value.seconds), "nsec": int(value.nanos)}
+        return to_dict(value)
+    if field.type == FieldDescriptor.TYPE_BYTES:
+        return base64.b64encode(value).decode("ascii")
+    return value
+
+
+def to_dict(message: Message) -> dict:
+    """A protobuf message as a dict of plain values, every field present."""
+    out: dict[str, Any] = {}
+    for field in message.DESCRIPTOR.fields:
+        value = getattr(message, field.name)
+        if field.is_repeated:
+            out[field.name] = [_value(field, v) for v in value]
+        else:
+            out[field.name] = _value(field, value)
+    return out
