@@ -47,6 +47,10 @@ LIVE_HOST = "127.0.0.1"
 _COMPRESSION = {"zstd": MCAPCompression.Zstd, "lz4": MCAPCompression.Lz4, "none": None}
 
 
+class LiveViewError(RuntimeError):
+    """The live view's WebSocket server could not start (e.g. its port is taken)."""
+
+
 def seconds_to_ns(t: float) -> int:
     """Run time in seconds -> integer nanoseconds (MCAP log time).
 
@@ -134,10 +138,15 @@ class RunLogger:
         self._server = None
         self.live_port: int | None = None
         if live_port is not None:
-            self._server = foxglove.start_server(name=f"emds_lab: {self.path.parent.name}",
-                                                 host=live_host, port=int(live_port),
-                                                 context=self._context)
-            self.live_port = self._server.port()
+            try:
+                self._server = foxglove.start_server(name=f"emds_lab: {self.path.parent.name}",
+                                                     host=live_host, port=int(live_port),
+                                                     context=self._context)
+            except RuntimeError as exc:
+                self._writer.close()
+                raise LiveViewError(f"cannot serve the live view on {live_host}:{live_port} "
+                                    f"({exc})") from None
+            self.live_port = self._server.port
             _log.info("live view: open Foxglove and connect to ws://%s:%d", live_host,
                       self.live_port)
         self._last_flush = time.monotonic()

@@ -20,31 +20,21 @@ from .loop import LoopParts, Step, Trajectory
 _PRIMITIVE_COLOR = (0.85, 0.55, 0.2, 0.9)
 
 
-def primitive_shapes(spec: Any) -> dict[str, list[dict]]:
+def primitive_shapes(spec: Any) -> dict[str, list]:
     """Foxglove primitives (object frame) of an :class:`~emds_lab.sim.objects.ObjectSpec`."""
-    shapes: dict[str, list[dict]] = {"cylinders": [], "spheres": [], "cubes": []}
+    shapes: dict[str, list] = {"cylinders": [], "spheres": [], "cubes": []}
     for prim in spec.primitives:
-        pose = fg.pose(prim.position, prim.orientation)
-        color = fg.color(_PRIMITIVE_COLOR)
         if prim.kind == "cylinder":
             r, h = prim.dimensions
             shapes["cylinders"].append(
-                {
-                    "pose": pose,
-                    "size": fg.vector3([2 * r, 2 * r, h]),
-                    "bottom_scale": 1.0,
-                    "top_scale": 1.0,
-                    "color": color,
-                }
+                fg.cylinder(prim.position, 2 * r, h, _PRIMITIVE_COLOR, prim.orientation)
             )
         elif prim.kind == "sphere":
             (r,) = prim.dimensions
-            shapes["spheres"].append(
-                {"pose": pose, "size": fg.vector3([2 * r] * 3), "color": color}
-            )
+            shapes["spheres"].extend(fg.spheres([prim.position], 2 * r, _PRIMITIVE_COLOR))
         else:
             shapes["cubes"].append(
-                {"pose": pose, "size": fg.vector3(prim.dimensions), "color": color}
+                fg.cube(prim.position, prim.dimensions, _PRIMITIVE_COLOR, prim.orientation)
             )
     return shapes
 

@@ -15,7 +15,7 @@ from hydra.utils import instantiate
 from omegaconf import DictConfig
 
 import emds_lab
-from emds_lab.log.writer import MCAPLogHandler, RunLogger
+from emds_lab.log.writer import LiveViewError, MCAPLogHandler, RunLogger
 
 from .base import Task, resolved_yaml
 from .loop import LoopParts, Step, Trajectory, jsonable
@@ -80,6 +80,26 @@ def git_commit() -> str:
         return ""
 
 
+def live_options(cfg: DictConfig) -> dict[str, Any]:
+    """``RunLogger`` keywords of the live view (``log.live``, ``log.live_host``, ``log.live_port``).
+
+    Raises
+    ------
+    ConfigError
+        If ``log.live_port`` is not a TCP port, or the live view is asked for without a log.
+    """
+    if not cfg.log.get("live", False):
+        return {}
+    port = cfg.log.live_port
+    if not isinstance(port, int) or not 0 <= port <= 65535:
+        raise ConfigError(f"config key 'log.live_port': expected a TCP port in 0..65535 "
+                          f"(0 = any free port), got {port!r}")
+    if not cfg.log.enabled:
+        raise ConfigError("config key 'log.live': the live view serves the run's log; "
+                          "it needs log.enabled=true")
+    return {"live_port": port, "live_host": str(cfg.log.live_host)}
+
+
 def run_task(
     cfg: DictConfig,
     run_dir: str | Path | None,
@@ -106,11 +126,14 @@ def run_task(
     rng = np.random.default_rng(int(cfg.seed))
     task: Task = instantiate(cfg.task, _convert_="all")
     write_log = bool(cfg.log.enabled) if write_log is None else write_log
-    logger = (
-        RunLogger(run_dir / "run.mcap", flush_interval_s=cfg.log.flush_interval_s)
-        if (write_log and run_dir is not None)
-        else None
-    )
+    logger = None
+    if write_log and run_dir is not None:
+        try:
+            logger = RunLogger(run_dir / "run.mcap", flush_interval_s=cfg.log.flush_interval_s,
+                               **live_options(cfg))
+        except LiveViewError as err:
+            raise ConfigError(f"config key 'log.live_port': {err}; choose a free port, "
+                              "or 0 for any") from None
     handler = None
     if logger is not None:
         logger.add_metadata("config", {"yaml": resolved_yaml(cfg)})

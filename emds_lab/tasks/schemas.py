@@ -235,6 +235,9 @@ class LogConf:
     flush_interval_s: float = 1.0
     state_every: int = 1  # log the loop state every N steps
     scene_every: int = 20  # log frames and scene every N steps
+    live: bool = False  # also serve the run to Foxglove on a WebSocket (Foxglove SDK)
+    live_host: str = "127.0.0.1"
+    live_port: int = 8765  # 0: any free port (the run logs which)
 
 
 @dataclass

@@ -1,10 +1,26 @@
-"""Messages of every kind the project logs, for the log tests."""
+"""Messages of every kind the project logs, for the log tests.
+
+The builders default to the Foxglove SDK ones; pass ``fx=json_builders`` (from
+:mod:`emds_lab.log.legacy`) for the messages of logs written before the SDK.
+"""
 
 from __future__ import annotations
 
+from types import ModuleType
+
 import numpy as np
 
-from emds_lab.log import foxglove as fx
+from emds_lab.log import foxglove as sdk_builders
+from emds_lab.log.encoding import to_jsonable
+from emds_lab.log.protobuf import ProtobufDecoder
+
+
+def plain(message: object) -> dict:
+    """A message as the reader gives it back: JSON dicts as plain JSON, SDK messages decoded."""
+    if isinstance(message, dict):
+        return to_jsonable(message)
+    schema = type(message).get_schema()
+    return ProtobufDecoder().decode(schema.name, schema.data, message.encode())
 
 
 def loop_state(t: float, i: int = 0) -> dict:
@@ -14,7 +30,7 @@ def loop_state(t: float, i: int = 0) -> dict:
             "extra": {"i": i, "kappa": np.float32(0.5)}}
 
 
-def scene(t: float) -> dict:
+def scene(t: float, fx: ModuleType = sdk_builders):
     line = fx.line_strip(np.array([[0.0, 0.0, 0.0], [0.1, 0.2, 0.3], [0.4, 0.5, 0.6]]),
                          rgba=(1, 0, 0))
     entity = fx.scene_entity(
@@ -27,7 +43,7 @@ def scene(t: float) -> dict:
     return fx.scene_update([entity])
 
 
-def every_kind(t: float) -> list[tuple[str, str, dict]]:
+def every_kind(t: float, fx: ModuleType = sdk_builders) -> list[tuple[str, str, object]]:
     """(topic, schema name, message) for each message kind."""
     return [
         ("/loop_state", "emds_lab.LoopState", loop_state(t)),
@@ -40,7 +56,7 @@ def every_kind(t: float) -> list[tuple[str, str, dict]]:
             fx.frame_transform(t, "world", "ee", [0.1, 0.2, 0.3], [0.0, 0.0, 0.0, 1.0]),
             fx.frame_transform(t, "ee", "finger", np.array([0, 0, 0.05]),
                                np.array([0.0, 0.7071067811865476, 0.0, 0.7071067811865476]))])),
-        ("/scene", "foxglove.SceneUpdate", scene(t)),
+        ("/scene", "foxglove.SceneUpdate", scene(t, fx)),
         ("/particles", "foxglove.PointCloud",
          fx.point_cloud(t, "world", np.arange(12.0).reshape(4, 3), np.array([0.1, 0.2, 0.3, 0.4]))),
         ("/log", "foxglove.Log", fx.log_message(t, "INFO", "contact on finger 2", "emds_lab.test")),

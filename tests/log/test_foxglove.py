@@ -1,17 +1,44 @@
-"""The Foxglove builders produce messages that validate against the official schemas."""
+"""The Foxglove builders produce messages that validate against the official schemas.
+
+Every test runs on both builders: the Foxglove SDK ones (:mod:`emds_lab.log.foxglove`,
+protobuf, decoded back the way the reader decodes a log) and the JSON ones of logs written
+before the SDK (:mod:`emds_lab.log.legacy.json_builders`). Both must read back as the same
+dicts, valid against Foxglove's JSON schemas.
+"""
 
 from __future__ import annotations
 
 import logging
+from types import SimpleNamespace
 
 import jsonschema
 import numpy as np
 import pytest
 
-from emds_lab.log import foxglove as fx
+from emds_lab.log import foxglove as sdk_builders
 from emds_lab.log import load_schema
+from emds_lab.log.encoding import decode_message, encode_message_stdlib
+from emds_lab.log.legacy import json_builders
+from emds_lab.log.protobuf import ProtobufDecoder
 
 from .helpers import scene
+
+
+def _plain_sdk(message: object) -> dict:
+    schema = type(message).get_schema()
+    return ProtobufDecoder().decode(schema.name, schema.data, message.encode())
+
+
+def _plain_json(message: dict) -> dict:
+    return decode_message(encode_message_stdlib(message))
+
+
+@pytest.fixture(params=["sdk", "json"])
+def fox(request) -> SimpleNamespace:
+    """``fox.fx``: a builder module; ``fox.plain(msg)``: the message as a log reads it back."""
+    if request.param == "sdk":
+        return SimpleNamespace(fx=sdk_builders, plain=_plain_sdk)
+    return SimpleNamespace(fx=json_builders, plain=_plain_json)
 
 
 def _validate(message: dict, name: str) -> None:
@@ -27,27 +54,29 @@ def _rotate(q: dict, v: np.ndarray) -> np.ndarray:
 
 @pytest.mark.parametrize("t, sec, nsec", [(0.0, 0, 0), (1.5, 1, 500_000_000),
                                           (2.000000001, 2, 1), (12.3456789994, 12, 345678999)])
-def test_timestamp_splits_seconds(t: float, sec: int, nsec: int) -> None:
-    assert fx.timestamp(t) == {"sec": sec, "nsec": nsec}
+def test_timestamp_splits_seconds(fox, t: float, sec: int, nsec: int) -> None:
+    tf = fox.plain(fox.fx.frame_transform(t, "a", "b", [0, 0, 0], [0, 0, 0, 1]))
+    assert tf["timestamp"] == {"sec": sec, "nsec": nsec}
 
 
 @pytest.mark.parametrize("bad", [-1e-3, float("nan"), float("inf")])
-def test_timestamp_rejects_negative_and_non_finite(bad: float) -> None:
+def test_timestamp_rejects_negative_and_non_finite(fox, bad: float) -> None:
     with pytest.raises(ValueError, match="timestamp"):
-        fx.timestamp(bad)
+        fox.fx.timestamp(bad)
 
 
-def test_frame_transforms_validate() -> None:
-    msg = fx.frame_transforms([fx.frame_transform(0.25, "world", "ee", np.array([1.0, 2, 3]),
-                                                  np.array([0, 0, np.sin(0.5), np.cos(0.5)]))])
+def test_frame_transforms_validate(fox) -> None:
+    fx = fox.fx
+    msg = fox.plain(fx.frame_transforms([fx.frame_transform(
+        0.25, "world", "ee", np.array([1.0, 2, 3]), np.array([0, 0, np.sin(0.5), np.cos(0.5)]))]))
     _validate(msg, "foxglove.FrameTransforms")
     tf = msg["transforms"][0]
     assert tf["child_frame_id"] == "ee" and tf["translation"] == {"x": 1.0, "y": 2.0, "z": 3.0}
     assert all(type(v) is float for v in tf["rotation"].values())
 
 
-def test_scene_update_with_every_primitive_validates() -> None:
-    msg = scene(1.0)
+def test_scene_update_with_every_primitive_validates(fox) -> None:
+    msg = fox.plain(scene(1.0, fox.fx))
     _validate(msg, "foxglove.SceneUpdate")
     entity = msg["entities"][0]
     _validate(entity, "foxglove.SceneEntity")
@@ -61,16 +90,16 @@ def test_scene_update_with_every_primitive_validates() -> None:
     assert len(entity["lines"][0]["points"]) == 3 and len(entity["spheres"]) == 2
 
 
-def test_scene_entity_rejects_bad_line_points() -> None:
+def test_scene_entity_rejects_bad_line_points(fox) -> None:
     with pytest.raises(ValueError, match=r"shape \(n, 3\)"):
-        fx.line_strip(np.zeros((4, 2)))
+        fox.fx.line_strip(np.zeros((4, 2)))
 
 
 @pytest.mark.parametrize("vector", [[0.0, 0.0, 0.2], [1.0, 0.0, 0.0], [-2.0, 0.0, 0.0],
                                     [0.3, -0.4, 1.2], [0.0, -1.0, 0.0]])
-def test_arrow_points_along_vector_with_its_length(vector: list[float]) -> None:
+def test_arrow_points_along_vector_with_its_length(fox, vector: list[float]) -> None:
     v = np.asarray(vector)
-    a = fx.arrow([1.0, 2.0, 3.0], v, head_fraction=0.3)
+    a = fox.plain(fox.fx.arrow([1.0, 2.0, 3.0], v, head_fraction=0.3))
     _validate(a, "foxglove.ArrowPrimitive")
     q = a["pose"]["orientation"]
     assert np.isclose(np.linalg.norm([q["x"], q["y"], q["z"], q["w"]]), 1.0)
@@ -80,48 +109,59 @@ def test_arrow_points_along_vector_with_its_length(vector: list[float]) -> None:
     assert np.isclose(a["head_length"], 0.3 * np.linalg.norm(v))
 
 
-def test_zero_arrow_is_valid_and_empty() -> None:
-    a = fx.arrow([0, 0, 0], [0, 0, 0])
+def test_zero_arrow_is_valid_and_empty(fox) -> None:
+    a = fox.plain(fox.fx.arrow([0, 0, 0], [0, 0, 0]))
     _validate(a, "foxglove.ArrowPrimitive")
     assert a["shaft_length"] == 0.0 and a["head_length"] == 0.0
 
 
-def test_point_cloud_validates_and_unpacks() -> None:
+def test_point_cloud_validates_and_unpacks(fox) -> None:
     rng = np.random.default_rng(3)
     pts, vals = rng.normal(size=(50, 3)), rng.uniform(size=50)
-    msg = fx.point_cloud(2.0, "world", pts, vals)
+    msg = fox.plain(fox.fx.point_cloud(2.0, "world", pts, vals))
     _validate(msg, "foxglove.PointCloud")
     assert msg["point_stride"] == 16
     assert [f["name"] for f in msg["fields"]] == ["x", "y", "z", "value"]
-    back = fx.unpack_point_cloud(msg)
+    back = sdk_builders.unpack_point_cloud(msg)
     np.testing.assert_allclose(back[:, :3], pts, rtol=1e-6, atol=1e-6)
     np.testing.assert_allclose(back[:, 3], vals, rtol=1e-6, atol=1e-7)
 
 
-def test_point_cloud_rejects_mismatched_values() -> None:
+def test_point_cloud_rejects_mismatched_values(fox) -> None:
     with pytest.raises(ValueError, match=r"shape \(3,\)"):
-        fx.point_cloud(0.0, "world", np.zeros((3, 3)), np.zeros(4))
+        fox.fx.point_cloud(0.0, "world", np.zeros((3, 3)), np.zeros(4))
 
 
 @pytest.mark.parametrize("level, expected", [(logging.DEBUG, 1), (logging.INFO, 2),
                                              (logging.WARNING, 3), (logging.ERROR, 4),
                                              (logging.CRITICAL, 5), ("warn", 3), ("FATAL", 5)])
-def test_log_message_levels(level: int | str, expected: int) -> None:
-    msg = fx.log_message(0.5, level, "hello", "emds_lab.x", "file.py", 12)
+def test_log_message_levels(fox, level: int | str, expected: int) -> None:
+    msg = fox.plain(fox.fx.log_message(0.5, level, "hello", "emds_lab.x", "file.py", 12))
     _validate(msg, "foxglove.Log")
     assert msg["level"] == expected and msg["line"] == 12
 
 
-def test_log_message_rejects_unknown_level_name() -> None:
+def test_log_message_rejects_unknown_level_name(fox) -> None:
     with pytest.raises(ValueError, match="log level"):
-        fx.log_message(0.0, "LOUD", "x", "y")
+        fox.fx.log_message(0.0, "LOUD", "x", "y")
 
 
-def test_scene_entity_flattens_lists_of_primitives_and_rejects_junk() -> None:
+def test_scene_entity_flattens_lists_of_primitives_and_rejects_junk(fox) -> None:
+    fx = fox.fx
     a = fx.spheres(np.zeros((2, 3)), 0.1)
     b = fx.spheres(np.ones((1, 3)), 0.2)
-    entity = fx.scene_entity(0.0, "world", "s", spheres=[a, b])
+    entity = fox.plain(fx.scene_entity(0.0, "world", "s", spheres=[a, b]))
     _validate(entity, "foxglove.SceneEntity")
     assert [s["size"]["x"] for s in entity["spheres"]] == [0.1, 0.1, 0.2]
-    with pytest.raises(TypeError, match="arrows must hold primitive dicts"):
+    with pytest.raises(TypeError, match="arrows must hold"):
         fx.scene_entity(0.0, "world", "s", arrows=[np.zeros(3)])
+
+
+def test_sdk_and_json_builders_read_back_the_same() -> None:
+    """The reader gives one shape for old (JSON) and new (protobuf) logs."""
+    assert _plain_sdk(scene(2.5, sdk_builders)) == _plain_json(scene(2.5, json_builders))
+    args = (0.75, "world", np.arange(6.0).reshape(2, 3), np.array([0.5, 1.0]), "weight")
+    assert _plain_sdk(sdk_builders.point_cloud(*args)) == \
+        _plain_json(json_builders.point_cloud(*args))
+    assert _plain_sdk(sdk_builders.log_message(1.0, "ERROR", "x", "n", "f.py", 3)) == \
+        _plain_json(json_builders.log_message(1.0, "ERROR", "x", "n", "f.py", 3))

@@ -16,7 +16,7 @@ from hypothesis import strategies as st
 from emds_lab.log import MCAPLogHandler, RunLogger, load_schema, read_run
 from emds_lab.log.encoding import decode_message, encode_message, to_jsonable
 
-from .helpers import every_kind, loop_state
+from .helpers import every_kind, loop_state, plain
 
 
 def test_every_message_kind_round_trips(tmp_path: Path) -> None:
@@ -26,7 +26,7 @@ def test_every_message_kind_round_trips(tmp_path: Path) -> None:
             t = 0.1 * k
             for topic, name, message in every_kind(t):
                 log.write(topic, name, message, t)
-                written.setdefault(topic, []).append((round(t * 1e9) / 1e9, to_jsonable(message)))
+                written.setdefault(topic, []).append((round(t * 1e9) / 1e9, plain(message)))
     run_log = read_run(tmp_path)  # a run directory
     assert not run_log.salvaged and run_log.salvage_note is None
     assert run_log.n_messages == 5 * len(every_kind(0.0))
@@ -78,7 +78,8 @@ def test_same_messages_give_identical_message_records(tmp_path: Path) -> None:
             records.append([(m.log_time, m.publish_time, m.sequence, m.data)
                             for _, _, m in make_reader(fh).iter_messages()])
     assert len(records[0]) == 50 and records[0] == records[1]
-    assert [r[2] for r in records[0]] == list(range(50))
+    first = records[0][0][2]
+    assert [r[2] for r in records[0]] == list(range(first, first + 50))
 
 
 def test_metadata_round_trips(tmp_path: Path) -> None:
@@ -99,15 +100,19 @@ def test_metadata_must_be_strings(tmp_path: Path) -> None:
 
 def test_write_errors_name_the_problem(tmp_path: Path) -> None:
     with RunLogger(tmp_path / "run.mcap") as log:
-        with pytest.raises(ValueError, match="unknown schema name 'foxglove.Nope'"):
+        with pytest.raises(ValueError, match="unknown Foxglove schema 'foxglove.Nope'"):
             log.write("/x", "foxglove.Nope", {}, 0.0)
         log.write("/x", "emds_lab.Metrics", {"a": 1}, 0.0)
         with pytest.raises(ValueError, match="topic '/x' was registered with schema"):
             log.write("/x", "foxglove.Log", {}, 0.0)
         with pytest.raises(ValueError, match=">= 0"):
             log.write("/x", "emds_lab.Metrics", {"a": 1}, -1.0)
+        with pytest.raises(ValueError, match="unknown schema name 'emds_lab.Nope'"):
+            log.write("/y", "emds_lab.Nope", {}, 0.0)
         with pytest.raises(TypeError, match="object"):
             log.write("/x", "emds_lab.Metrics", {"a": object()}, 0.0)
+        with pytest.raises(TypeError, match="takes foxglove.Log messages.*got a dict"):
+            log.write("/log", "foxglove.Log", {"message": "x"}, 0.0)
     with pytest.raises(ValueError, match="closed"):
         log.write("/x", "emds_lab.Metrics", {"a": 1}, 1.0)
     assert read_run(tmp_path).messages("/x") == [(0.0, {"a": 1})]
