@@ -6,15 +6,23 @@ the real-time factor (plant seconds per wall second) and the split: physics (the
 ``step``), filter (the estimator's ``update``), logging (``RunLogger.write`` and the task's
 scene), and the rest (observe, DS, signal, metrics). Fig. 7 is not drawn (``task.plot=false``):
 plotting is not part of the loop. The physics step is compared at ``world.dt`` = 2 ms (the
-task's default) and 1 ms, and the whole trial with logging off.
+task's default) and 1 ms.
+
+Logging overhead: the same trial with the Foxglove SDK writer (``default``), with the legacy
+JSON writer and builders (``legacy_log``, :func:`emds_lab.bench.log.legacy_logging`) and with
+logging off (``no_log``), run alternately ``repeats`` times in this process; each figure is the
+median over the repeats, and ``log_overhead`` is (wall - no-log wall) / no-log wall, and the
+same for the process CPU time (``cpu_s``, all threads; steadier than wall time on a shared
+machine).
 """
 
 from __future__ import annotations
 
 import tempfile
 import time
-from contextlib import contextmanager
+from contextlib import contextmanager, nullcontext
 from pathlib import Path
+from statistics import median
 from typing import Any, Callable
 
 from emds_lab.cli.main import CONF_DIR
@@ -37,10 +45,12 @@ class _Timer:
 @contextmanager
 def _instrumented(timer: _Timer):
     """Time plant.step, estimator.update and the log writes of every trial built inside."""
+    from emds_lab.log.legacy.json_writer import RunLogger as LegacyRunLogger
     from emds_lab.log.writer import RunLogger
     from emds_lab.tasks.search_grasp import SearchGraspTask
 
-    build, write, scene = SearchGraspTask.build, RunLogger.write, SearchGraspTask.log_scene
+    build, scene = SearchGraspTask.build, SearchGraspTask.log_scene
+    writes = {cls: cls.write for cls in (RunLogger, LegacyRunLogger)}
 
     def timed_build(self, cfg, rng):
         parts = build(self, cfg, rng)
@@ -49,10 +59,15 @@ def _instrumented(timer: _Timer):
         return parts
 
     in_scene = [False]
-    timed_write = timer.wrap("log_state", write)
 
-    def state_write(self, *args, **kwargs):  # writes outside log_scene: the loop state
-        return write(self, *args, **kwargs) if in_scene[0] else timed_write(self, *args, **kwargs)
+    def state_writer(write: Callable) -> Callable:
+        timed_write = timer.wrap("log_state", write)
+
+        def state_write(self, *args, **kwargs):  # writes outside log_scene: the loop state
+            if in_scene[0]:
+                return write(self, *args, **kwargs)
+            return timed_write(self, *args, **kwargs)
+        return state_write
 
     timed_scene = timer.wrap("log_scene", scene)
 
@@ -64,33 +79,41 @@ def _instrumented(timer: _Timer):
             in_scene[0] = False
 
     SearchGraspTask.build = timed_build
-    RunLogger.write = state_write
+    for cls, write in writes.items():
+        cls.write = state_writer(write)
     SearchGraspTask.log_scene = scene_with_writes
     try:
         yield
     finally:
-        SearchGraspTask.build, RunLogger.write, SearchGraspTask.log_scene = build, write, scene
+        SearchGraspTask.build, SearchGraspTask.log_scene = build, scene
+        for cls, write in writes.items():
+            cls.write = write
 
 
-def one_trial(overrides: list[str], log: bool = True) -> dict[str, float]:
-    """Wall time and split of one trial composed with ``overrides``."""
+def one_trial(overrides: list[str], log: bool = True, legacy: bool = False) -> dict[str, float]:
+    """Wall time and split of one trial composed with ``overrides``.
+
+    ``legacy``: log with the legacy JSON writer and builders instead of the Foxglove SDK.
+    """
     from hydra import compose, initialize_config_dir
 
+    from emds_lab.bench.log import legacy_logging
     from emds_lab.tasks.runner import run_task
 
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
         cfg = compose("config", overrides=["task=search_grasp", "task.plot=false",
                                            f"log.enabled={str(log).lower()}"] + overrides)
     timer = _Timer()
-    with tempfile.TemporaryDirectory() as tmp, _instrumented(timer):
-        start = time.perf_counter()
+    with tempfile.TemporaryDirectory() as tmp, _instrumented(timer), \
+            (legacy_logging() if legacy else nullcontext()):
+        start, cpu_start = time.perf_counter(), time.process_time()
         result = run_task(cfg, Path(tmp))
-        wall = time.perf_counter() - start
+        wall, cpu = time.perf_counter() - start, time.process_time() - cpu_start
         mcap_bytes = (Path(tmp) / "run.mcap").stat().st_size if log else 0
     plant_s = float(result.trajectory.t[-1])
     split = {k: round(v, 3) for k, v in timer.seconds.items()}
     logging_s = split.get("log_state", 0.0) + split.get("log_scene", 0.0)
-    return {"wall_s": round(wall, 3), "plant_s": round(plant_s, 2),
+    return {"wall_s": round(wall, 3), "cpu_s": round(cpu, 3), "plant_s": round(plant_s, 2),
             "real_time_factor": round(plant_s / wall, 2),
             "physics_s": split.get("physics", 0.0), "filter_s": split.get("filter", 0.0),
             "logging_s": round(logging_s, 3), "log_state_s": split.get("log_state", 0.0),
@@ -100,16 +123,33 @@ def one_trial(overrides: list[str], log: bool = True) -> dict[str, float]:
             "mcap_kb": round(mcap_bytes / 1024), "time_to_reach": result.metrics["time_to_reach"]}
 
 
+def _median(trials: list[dict[str, float]]) -> dict[str, float]:
+    """Median of every figure over repeated trials (round-trip: same keys)."""
+    return {k: round(median(t[k] for t in trials), 3) if isinstance(trials[0][k], float)
+            else trials[0][k] for k in trials[0]}
+
+
 def run(quick: bool = False) -> dict:
     """The ``trial`` benchmark of ``emds-lab-bench`` (JSON figures).
 
-    ``default``: the shipped config (500 Hz physics, logging on); ``dt_1ms``: 1 kHz
-    physics; ``no_log``: logging off. ``quick`` runs only ``default``, for 10 s.
+    ``default``: the shipped config (500 Hz physics, logging on, Foxglove SDK writer);
+    ``legacy_log``: the legacy JSON writer and builders; ``no_log``: logging off; the three
+    alternate ``repeats`` times (medians). ``dt_1ms``: 1 kHz physics, once.
+    ``quick``: 10-s trials, one repeat, no ``dt_1ms``.
     """
-    duration = 10.0 if quick else 30.0
+    duration, repeats = (10.0, 1) if quick else (30.0, 5)
     base = [f"task.duration={duration}"]
-    out: dict[str, Any] = {"duration_s": duration, "default": one_trial(base)}
+    modes = {"default": {}, "legacy_log": {"legacy": True}, "no_log": {"log": False}}
+    trials: dict[str, list[dict[str, float]]] = {m: [] for m in modes}
+    for _ in range(repeats):
+        for mode, kwargs in modes.items():
+            trials[mode].append(one_trial(base, **kwargs))
+    out: dict[str, Any] = {"duration_s": duration, "repeats": repeats}
+    out.update({mode: _median(got) for mode, got in trials.items()})
+    out["log_overhead"] = {
+        f"{mode}_{clock}": round((out[mode][f"{clock}_s"] - out["no_log"][f"{clock}_s"])
+                                 / out["no_log"][f"{clock}_s"], 3)
+        for mode in ("default", "legacy_log") for clock in ("wall", "cpu")}
     if not quick:
         out["dt_1ms"] = one_trial(base + ["plant.world.dt=0.001"])
-        out["no_log"] = one_trial(base, log=False)
     return out

@@ -76,6 +76,16 @@ def _typed_channel_class(schema_name: str) -> type:
     return cls
 
 
+class _Subscriptions:
+    """Server listener (Foxglove SDK protocol) that notes when a live client subscribes."""
+
+    def __init__(self) -> None:
+        self.subscribed = threading.Event()
+
+    def on_subscribe(self, client: Any, channel: Any) -> None:
+        self.subscribed.set()
+
+
 class RunLogger:
     """Context manager that writes one run's ``run.mcap`` (and serves it live if asked).
 
@@ -136,12 +146,14 @@ class RunLogger:
                                           context=self._context, writer_options=options)
         self._writer.flush()
         self._server = None
+        self._subscriptions = _Subscriptions()
         self.live_port: int | None = None
         if live_port is not None:
             try:
                 self._server = foxglove.start_server(name=f"emds_lab: {self.path.parent.name}",
                                                      host=live_host, port=int(live_port),
-                                                     context=self._context)
+                                                     context=self._context,
+                                                     server_listener=self._subscriptions)
             except RuntimeError as exc:
                 self._writer.close()
                 raise LiveViewError(f"cannot serve the live view on {live_host}:{live_port} "
@@ -156,6 +168,21 @@ class RunLogger:
             self._thread = threading.Thread(target=self._flush_loop, daemon=True,
                                             name=f"RunLogger-flush:{self.path.name}")
             self._thread.start()
+
+    def wait_for_live_client(self, timeout_s: float) -> bool:
+        """Wait until a live client (Foxglove) subscribes to a channel, at most ``timeout_s``.
+
+        Returns
+        -------
+        subscribed : bool
+            True if a client subscribed in time; False if not, or without a live server.
+        """
+        if self._server is None:
+            return False
+        if not self._subscriptions.subscribed.is_set():
+            _log.info("waiting up to %.0f s for Foxglove to connect to ws://127.0.0.1:%d",
+                      timeout_s, self.live_port)
+        return self._subscriptions.subscribed.wait(max(float(timeout_s), 0.0))
 
     # -- writing -------------------------------------------------------------
     def write(self, topic: str, schema_name: str, message: Any, t: float) -> None:
@@ -187,8 +214,8 @@ class RunLogger:
             if self._closed:
                 raise ValueError(f"RunLogger for {self.path} is closed; cannot write {topic!r}")
             channel, is_json = self._channel(topic, schema_name)
-            if is_json:
-                channel.log(encode_message(message), log_time=log_time)
+            if is_json:  # the SDK Channel's own base: skips its per-call type checks
+                channel.base.log(encode_message(message), log_time)
             else:
                 try:
                     channel.log(message, log_time=log_time)

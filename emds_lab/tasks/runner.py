@@ -38,8 +38,10 @@ class LoopLogger:
     """Observer that writes the loop state every ``state_every`` steps and the task's scene
     every ``scene_every`` steps."""
 
-    def __init__(self, logger: RunLogger, state_every: int = 1, scene_every: int = 20) -> None:
+    def __init__(self, logger: RunLogger, state_every: int = 1, scene_every: int = 20,
+                 live_wait_s: float = 0.0) -> None:
         self.logger = logger
+        self.live_wait_s = float(live_wait_s)
         self.task: Task | None = None
         self.parts: LoopParts | None = None
         self.state_every, self.scene_every = max(1, state_every), max(1, scene_every)
@@ -63,6 +65,8 @@ class LoopLogger:
             self.logger.write(STATE_TOPIC, "emds_lab.LoopState", msg, step.obs.t)
         if step.k % self.scene_every == 0:
             self.task.log_scene(self.logger, step, self.parts)
+        if step.k == 0 and self.live_wait_s > 0:  # the first step's channels now exist
+            self.logger.wait_for_live_client(self.live_wait_s)
 
 
 def git_commit() -> str:
@@ -152,7 +156,8 @@ def run_task(
     task.logger = logger
     try:
         loggers = (
-            [LoopLogger(logger, cfg.log.state_every, cfg.log.scene_every)]
+            [LoopLogger(logger, cfg.log.state_every, cfg.log.scene_every,
+                        float(cfg.log.get("live_wait_s", 0.0)) if cfg.log.get("live") else 0.0)]
             if logger is not None
             else []
         )

@@ -238,6 +238,7 @@ class LogConf:
     live: bool = False  # also serve the run to Foxglove on a WebSocket (Foxglove SDK)
     live_host: str = "127.0.0.1"
     live_port: int = 8765  # 0: any free port (the run logs which)
+    live_wait_s: float = 0.0  # after the first step, wait up to this long for Foxglove
 
 
 @dataclass

@@ -3,8 +3,9 @@
 A loopback client speaks the Foxglove WebSocket protocol (subprotocol
 ``foxglove.sdk.v1``) to a real short trial in a subprocess: it gets the server
 info, the channel advertisements of the run's topics, subscribes, and gets
-message frames while the trial runs; the trial then ends cleanly and its
-``run.mcap`` is complete.
+message frames while the trial runs (``log.live_wait_s`` holds the trial after its first
+step until the client subscribes, so a loaded machine cannot make it miss the run); the trial
+then ends cleanly and its ``run.mcap`` is complete.
 """
 
 from __future__ import annotations
@@ -62,13 +63,22 @@ async def _watch(port: int, proc: subprocess.Popen, deadline: float) -> dict:
             if isinstance(frame, str):
                 msg = json.loads(frame)
                 seen["ops"].append(msg["op"])
+                channels = []
                 if msg["op"] == "advertise":
-                    subs = []
-                    for ch in msg["channels"]:
-                        seen["channels"][ch["topic"]] = ch
-                        sub_id = len(by_subscription) + 1
-                        by_subscription[sub_id] = ch["topic"]
-                        subs.append({"id": sub_id, "channelId": ch["id"]})
+                    channels = msg["channels"]
+                    seen["channels"].update({ch["topic"]: ch for ch in channels})
+                elif msg["op"] == "status" and msg["message"].startswith("Unknown channel ID"):
+                    # the SDK can advertise a new channel a moment before it takes
+                    # subscriptions to it: subscribe again
+                    await asyncio.sleep(0.05)
+                    wanted = int(msg["message"].rsplit(":", 1)[1])
+                    channels = [ch for ch in seen["channels"].values() if ch["id"] == wanted]
+                subs = []
+                for ch in channels:
+                    sub_id = len(by_subscription) + 1
+                    by_subscription[sub_id] = ch["topic"]
+                    subs.append({"id": sub_id, "channelId": ch["id"]})
+                if subs:
                     await ws.send(json.dumps({"op": "subscribe", "subscriptions": subs}))
             elif frame[0] == MESSAGE_DATA:
                 sub_id, log_time = struct.unpack_from("<IQ", frame, 1)
@@ -84,7 +94,7 @@ def test_live_run_serves_channels_and_messages_then_ends_cleanly(tmp_path: Path)
     env = {**os.environ, "MPLBACKEND": "Agg", "HYDRA_FULL_ERROR": "0"}
     proc = subprocess.Popen(
         [sys.executable, "-m", "emds_lab.cli.main", "task=search_grasp", "task.duration=10",
-         "task.plot=false", "log.live=true", f"log.live_port={port}",
+         "task.plot=false", "log.live=true", f"log.live_port={port}", "log.live_wait_s=60",
          f"hydra.run.dir={run_dir}"],
         cwd=REPO, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
@@ -101,7 +111,7 @@ def test_live_run_serves_channels_and_messages_then_ends_cleanly(tmp_path: Path)
         channel = seen["channels"][topic]
         assert channel["schemaName"] == schema
         assert channel["encoding"] == ("json" if schema.startswith("emds_lab.") else "protobuf")
-        assert seen["messages"][topic], f"no message frame on {topic}"
+        assert seen["messages"].get(topic), f"no message frame on {topic}: {seen['ops']}"
     # a live JSON frame is the same message the file holds at that time
     log_time, data = seen["messages"]["/loop/state"][0]
     state = json.loads(data)
