@@ -105,12 +105,18 @@ def _value(field: FieldDescriptor, value: Any) -> Any:
     return value
 
 
+def _is_repeated(field: FieldDescriptor) -> bool:
+    if hasattr(field, "is_repeated"):  # protobuf >= 5.29 (``label`` is deprecated)
+        return bool(field.is_repeated)
+    return field.label == FieldDescriptor.LABEL_REPEATED
+
+
 def to_dict(message: Message) -> dict:
     """A protobuf message as a dict of plain values, every field present."""
     out: dict[str, Any] = {}
     for field in message.DESCRIPTOR.fields:
         value = getattr(message, field.name)
-        if field.is_repeated:
+        if _is_repeated(field):
             out[field.name] = [_value(field, v) for v in value]
         else:
             out[field.name] = _value(field, value)

@@ -237,7 +237,8 @@ class RunLogger:
                                  f"cannot write a {schema_name!r} message on it")
             return known[0], known[2]
         if schema_name.startswith("foxglove."):
-            channel, is_json = _typed_channel_class(schema_name)(topic, context=self._context), False
+            channel = _typed_channel_class(schema_name)(topic, context=self._context)
+            is_json = False
         else:
             schema = foxglove.Schema(name=schema_name, encoding=SCHEMA_ENCODING,
                                      data=schema_bytes(schema_name))

@@ -120,6 +120,29 @@ def test_live_run_serves_channels_and_messages_then_ends_cleanly(tmp_path: Path)
     assert not run_log.salvaged
     assert (log_time / 1e9, state) in run_log.messages("/loop/state")
     assert json.loads(out.strip().splitlines()[-1])["duration"] > 0
+    _check_live_layout(seen["channels"])
+
+
+def _check_live_layout(channels: dict) -> None:
+    """The shipped live layout shows channels the live run advertises, every panel placed."""
+    layout = json.loads((REPO / "conf" / "foxglove" / "exp1_live_layout.json").read_text())
+    panels = layout["configById"]
+    assert set(panels["3D!live"]["topics"]) <= set(channels)
+    plotted = {p["value"].partition(".")[0] for k, v in panels.items() if k.startswith("Plot!")
+               for p in v["paths"]}
+    assert plotted == {"/loop/state"}
+    assert panels["Log!live"]["topicToRender"] == "/log"
+    placed: set[str] = set()
+
+    def walk(node: object) -> None:
+        if isinstance(node, str):
+            placed.add(node)
+        else:
+            walk(node["first"])
+            walk(node["second"])
+
+    walk(layout["layout"])
+    assert placed == set(panels)
 
 
 def test_live_port_out_of_range_is_a_config_error(cli, tmp_path: Path) -> None:

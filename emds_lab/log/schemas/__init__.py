@@ -86,5 +86,5 @@ def load_schema(name: str) -> dict:
     return json.loads(schema_bytes(name))
 
 
-__all__ = ["FOXGLOVE_JSON_DIR", "MESSAGE_ENCODING", "SCHEMA_DIR", "SCHEMA_ENCODING", "load_schema", "schema_bytes",
-           "schema_names"]
+__all__ = ["FOXGLOVE_JSON_DIR", "MESSAGE_ENCODING", "SCHEMA_DIR", "SCHEMA_ENCODING", "load_schema",
+           "schema_bytes", "schema_names"]
