@@ -15,6 +15,8 @@ benchmark, and for tests that need a log in the old format).
 
 from __future__ import annotations
 
+import importlib
+import pkgutil
 import sys
 import tempfile
 import time
@@ -35,6 +37,17 @@ WRITERS: dict[str, tuple[type, ModuleType]] = {
 }
 
 
+def _import_task_modules() -> None:
+    """Import every task and experiment module, so that all their ``fg`` can be swapped."""
+    for package_name in ("emds_lab.tasks", "emds_lab.experiments"):
+        try:
+            package = importlib.import_module(package_name)
+        except ModuleNotFoundError:
+            continue
+        for info in pkgutil.walk_packages(package.__path__, prefix=f"{package_name}."):
+            importlib.import_module(info.name)
+
+
 @contextmanager
 def legacy_logging() -> Iterator[None]:
     """Runs inside write their logs the old way: legacy JSON builders and writer.
@@ -45,6 +58,7 @@ def legacy_logging() -> Iterator[None]:
     """
     from emds_lab.tasks import runner
 
+    _import_task_modules()
     swapped: list[tuple[ModuleType, str, object]] = []
 
     def swap(module: ModuleType, name: str, value: object) -> None:

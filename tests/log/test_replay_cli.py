@@ -85,3 +85,38 @@ def test_run_without_metrics(tmp_path: Path, capsys) -> None:
     assert main([str(tmp_path), "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["metrics"] is None and out["n_messages"] == 1
+
+
+def test_a_log_in_the_old_json_format_replays_and_checks(tmp_path: Path) -> None:
+    """A real run logged the way runs were logged before the Foxglove SDK (every message
+    JSON, mcap's Python writer, the JSON builders) is read, redrawn and re-checked; its
+    Foxglove topics read back as the same dicts as a new log's."""
+    from hydra import compose, initialize_config_dir
+
+    from emds_lab.bench.log import legacy_logging
+    from emds_lab.log import read_run
+    from emds_lab.tasks.runner import run_task
+
+    from ..conftest import REPO
+
+    overrides = ["task=search_grasp", "task.duration=2", "task.plot=false"]
+    with initialize_config_dir(config_dir=str(REPO / "conf"), version_base="1.3"):
+        cfg = compose("config", overrides=overrides)
+    with legacy_logging():
+        run_task(cfg, tmp_path / "old")
+    run_task(cfg, tmp_path / "new")
+    old, new = read_run(tmp_path / "old"), read_run(tmp_path / "new")
+    assert old.topics().keys() == new.topics().keys()
+    for topic in old.topics():
+        assert old.encoding(topic) == "json"
+        assert new.encoding(topic) == ("protobuf" if new.schema(topic).startswith("foxglove.")
+                                       else "json")
+        if topic not in ("/filter/timing", "/metrics", "/log"):  # wall-clock timings differ
+            assert old.messages(topic) == new.messages(topic), topic
+    assert new.messages("/loop/state")
+    proc = _replay(str(tmp_path / "old"), "--check", "--json")
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads(proc.stdout)["max_abs_diff"] == 0.0
+    proc = _replay(str(tmp_path / "old"), "--plot", str(tmp_path / "fig"))
+    assert proc.returncode == 0, proc.stderr
+    assert list((tmp_path / "fig").glob("*.png"))
