@@ -107,16 +107,22 @@ def test_a_log_in_the_old_json_format_replays_and_checks(tmp_path: Path) -> None
     run_task(cfg, tmp_path / "new")
     old, new = read_run(tmp_path / "old"), read_run(tmp_path / "new")
     assert old.topics().keys() == new.topics().keys()
+
+    def without_timings(messages: list) -> list:  # wall-clock filter timings differ per run
+        for _, m in messages:
+            m.get("extra", {}).pop("filter_update_s", None)
+        return messages
+
     for topic in old.topics():
         assert old.encoding(topic) == "json"
         assert new.encoding(topic) == ("protobuf" if new.schema(topic).startswith("foxglove.")
                                        else "json")
-        if topic not in ("/filter/timing", "/metrics", "/log"):  # wall-clock timings differ
-            assert old.messages(topic) == new.messages(topic), topic
+        if topic not in ("/filter/timing", "/metrics", "/log"):
+            assert without_timings(old.messages(topic)) == without_timings(new.messages(topic))
     assert new.messages("/loop/state")
     proc = _replay(str(tmp_path / "old"), "--check", "--json")
     assert proc.returncode == 0, proc.stderr
-    assert json.loads(proc.stdout)["max_abs_diff"] == 0.0
+    assert json.loads(proc.stdout)["check"]["max_abs_diff"] == 0.0
     proc = _replay(str(tmp_path / "old"), "--plot", str(tmp_path / "fig"))
     assert proc.returncode == 0, proc.stderr
     assert list((tmp_path / "fig").glob("*.png"))
