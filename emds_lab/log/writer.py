@@ -116,7 +116,7 @@ class RunLogger:
     """
 
     def __init__(self, path: str | Path, *, flush_interval_s: float = 1.0,
-                 chunk_size: int = 1024 * 1024, compression: str = "zstd",
+                 chunk_size: int = 64 * 1024, compression: str = "zstd",
                  background_flush: bool = True, live_port: int | None = None,
                  live_host: str = LIVE_HOST) -> None:
         if not flush_interval_s >= 0.0:
