@@ -16,6 +16,8 @@ defaults:
   - _self_
 
 seed: 0
+# log.*: enabled, flush_interval_s, state_every, scene_every, live, live_host, live_port,
+# live_wait_s (defaults in emds_lab/tasks/schemas.py LogConf; README "Logs")
 
 hydra:
   run:

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import base64
 import hashlib
+from functools import lru_cache
 from typing import Any
 
 from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
@@ -94,15 +95,13 @@ class ProtobufDecoder:
         return to_dict(message)
 
 
-def _value(field: FieldDescriptor, value: Any) -> Any:
+_SCALAR, _BYTES, _TIME, _MESSAGE = range(4)
+
+
+def _kind(field: FieldDescriptor) -> int:
     if field.type == FieldDescriptor.TYPE_MESSAGE:
-        desc: Descriptor = field.message_type
-        if desc.full_name in _TIME_TYPES:
-            return {"sec": int(value.seconds), "nsec": int(value.nanos)}
-        return to_dict(value)
-    if field.type == FieldDescriptor.TYPE_BYTES:
-        return base64.b64encode(value).decode("ascii")
-    return value
+        return _TIME if field.message_type.full_name in _TIME_TYPES else _MESSAGE
+    return _BYTES if field.type == FieldDescriptor.TYPE_BYTES else _SCALAR
 
 
 def _is_repeated(field: FieldDescriptor) -> bool:
@@ -111,13 +110,29 @@ def _is_repeated(field: FieldDescriptor) -> bool:
     return field.label == FieldDescriptor.LABEL_REPEATED
 
 
+@lru_cache(maxsize=None)
+def _fields(desc: Descriptor) -> tuple[tuple[str, int, bool], ...]:
+    """(name, kind, repeated) of every field of a message type."""
+    return tuple((f.name, _kind(f), _is_repeated(f)) for f in desc.fields)
+
+
+def _value(kind: int, value: Any) -> Any:
+    if kind == _SCALAR:
+        return value
+    if kind == _MESSAGE:
+        return to_dict(value)
+    if kind == _TIME:
+        return {"sec": int(value.seconds), "nsec": int(value.nanos)}
+    return base64.b64encode(value).decode("ascii")
+
+
 def to_dict(message: Message) -> dict:
     """A protobuf message as a dict of plain values, every field present."""
     out: dict[str, Any] = {}
-    for field in message.DESCRIPTOR.fields:
-        value = getattr(message, field.name)
-        if _is_repeated(field):
-            out[field.name] = [_value(field, v) for v in value]
+    for name, kind, repeated in _fields(message.DESCRIPTOR):
+        value = getattr(message, name)
+        if repeated:
+            out[name] = list(value) if kind == _SCALAR else [_value(kind, v) for v in value]
         else:
-            out[field.name] = _value(field, value)
+            out[name] = _value(kind, value)
     return out
