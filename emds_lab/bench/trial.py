@@ -142,6 +142,7 @@ def run(quick: bool = False) -> dict:
     base = [f"task.duration={duration}"]
     modes = {"default": {}, "legacy_log": {"legacy": True}, "no_log": {"log": False}}
     trials: dict[str, list[dict[str, float]]] = {m: [] for m in modes}
+    one_trial(base, log=False)  # warm-up (imports, first PyBullet world), not counted
     for _ in range(repeats):
         for mode, kwargs in modes.items():
             trials[mode].append(one_trial(base, **kwargs))
