@@ -6,7 +6,12 @@ Every task is the same loop (see README, "Architecture")::
     belief = estimator.update(obs)            # optional
     s      = signal.update(obs.t, obs, belief)
     xdot   = emds.velocity(obs.x, s)
-    plant.command(xdot); plant.step(dt)
+    plant.command(xdot, field); plant.step()
+
+The true state of the world (object poses) is not part of the Observation: it is a
+separate :class:`GroundTruth` that the loop hands only to the task's metrics,
+termination and scripted teachers (``Task.on_truth``), never to the estimator, the
+signal or the attractor logic.
 
 These types are plain dataclasses with numpy arrays so that every layer
 (signals, estimation, sim, tasks) can share them without importing each other.
@@ -15,7 +20,7 @@ These types are plain dataclasses with numpy arrays so that every layer
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Protocol, runtime_checkable
+from typing import Any, Callable, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -60,7 +65,8 @@ class Observation:
     wrench : array, shape (6,) or None
         Force-torque sensor reading (force, torque) in the world frame, if any.
     extra : dict
-        Plant-specific extras (joint positions, finger closure, ...).
+        Plant-specific sensor extras (joint positions, finger closure, ...); never the
+        true object poses (see :class:`GroundTruth`).
     """
 
     t: float
@@ -69,6 +75,31 @@ class Observation:
     contacts: list[Contact] = field(default_factory=list)
     wrench: np.ndarray | None = None
     extra: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass
+class GroundTruth:
+    """The simulator's true state of the world at one step, for metrics and teachers only.
+
+    Attributes
+    ----------
+    t : float
+        Time in seconds since the start of the run.
+    object_poses : array, shape (n_objects, 3)
+        Planar poses (x in m, y in m, yaw in rad) of the objects (obstacles included), in
+        the world frame; shape (0, 3) for a plant without objects.
+    object_world_poses : list of (position, quaternion)
+        6-D poses: position (3,) in m and orientation quaternion (x, y, z, w), world frame.
+    """
+
+    t: float
+    object_poses: np.ndarray
+    object_world_poses: list[tuple[tuple[float, ...], tuple[float, ...]]] = field(
+        default_factory=list)
+
+
+#: The DS at this step's s: x, shape (d,) -> xdot, shape (d,).
+VelocityField = Callable[[np.ndarray], np.ndarray]
 
 
 @dataclass
@@ -98,7 +129,14 @@ class Belief:
 
 @runtime_checkable
 class Plant(Protocol):
-    """What the loop drives: a kinematic integrator or a simulated robot."""
+    """What the loop drives: a kinematic integrator or a simulated robot.
+
+    ``command`` receives the desired velocity and the DS it came from with this step's s
+    held (zero-order hold over the step); a plant that integrates the DS itself (the
+    kinematic plant with RK4) uses the field, a plant that tracks a velocity (the robot's
+    controller) uses ``xdot_des``. ``ground_truth`` is the simulator's true state, read by
+    the loop for the task's metrics and teachers only.
+    """
 
     dt: float
 
@@ -106,7 +144,9 @@ class Plant(Protocol):
 
     def observe(self) -> Observation: ...
 
-    def command(self, xdot_des: np.ndarray) -> None: ...
+    def ground_truth(self) -> GroundTruth: ...
+
+    def command(self, xdot_des: np.ndarray, field: VelocityField | None = None) -> None: ...
 
     def step(self) -> None: ...
 

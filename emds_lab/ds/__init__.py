@@ -11,7 +11,7 @@ from .activation import (
     SmoothStepActivation,
     TableActivation,
 )
-from .emds import EMDS, lmds
+from .emds import EMDS
 from .integrate import integrate_step, rollout
 from .locality import BumpLocality, GaussianLocality, smoothstep
 from .maps import IdentityMap, ProgrammedMap, ReshapingMap
@@ -23,6 +23,6 @@ __all__ = [
     "Activation", "BumpLocality", "ConstantActivation", "EMDS", "GPActivation",
     "GaussianLocality", "IdentityMap", "LinearDS", "LogisticActivation", "Modulation",
     "OriginalDynamics", "ProgrammedMap", "ReshapingMap", "SmoothStepActivation",
-    "TableActivation", "cap_speed", "integrate_step", "lmds", "rodrigues", "rollout",
+    "TableActivation", "cap_speed", "integrate_step", "rodrigues", "rollout",
     "rotation_matrix_2d", "smoothstep",
 ]

@@ -92,7 +92,3 @@ class EMDS:
             return np.full(n, float(self.activation(S[0])))
         return np.atleast_1d(np.asarray(self.activation(S), dtype=float))
 
-
-def lmds(od: OriginalDynamics, modulation: Modulation) -> EMDS:
-    """LMDS: the EMDS that never inhibits the modulation (h = 1)."""
-    return EMDS(od, modulation, ConstantActivation(1.0))

@@ -212,7 +212,6 @@ class PassiveDSController:
         self._target = tuple(v / norm for v in self.config.orientation)
         self._zeros = [0.0] * robot.n_dof
         self._arm = list(robot.arm_joints)
-        self._movable = list(robot.movable_joints)
         self._offset = list(robot.grasp_offset)
         self._rest = np.asarray(robot.rest_posture, dtype=float)
         urdf_damping = [p.getJointInfo(robot.body_id, j, physicsClientId=client_id)[6]
@@ -303,17 +302,3 @@ class PassiveDSController:
         """Arm torques ``A qdot + b`` for fresh arm joint velocities (shape (7,))."""
         self.torques = self._a @ qd_arm + self._b
         return self.torques
-
-    def compute(self) -> np.ndarray:
-        """Read the state, update the model and return the arm torques (shape (7,))."""
-        states = p.getJointStates(self.robot.body_id, self._movable, physicsClientId=self.client_id)
-        self.update_model([s[0] for s in states])
-        return self.torque(np.array([s[1] for s in states[:7]]))
-
-    def apply(self) -> None:
-        """:meth:`compute` and send the torques for the next physics step."""
-        tau = self.compute()
-        p.setJointMotorControlArray(
-            self.robot.body_id, self._arm, p.TORQUE_CONTROL, forces=tau.tolist(),
-            physicsClientId=self.client_id,
-        )

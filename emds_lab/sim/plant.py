@@ -25,7 +25,7 @@ from emds_lab.sim.controller import ControllerConfig, PassiveDSController
 from emds_lab.sim.fingers import FingerConfig, FingerController
 from emds_lab.sim.tactile import TactileSensor, WristForceTorqueSensor
 from emds_lab.sim.world import World, WorldConfig
-from emds_lab.types import Contact, Observation
+from emds_lab.types import Contact, GroundTruth, Observation, VelocityField
 
 
 @dataclass
@@ -197,8 +197,8 @@ class PyBulletPlant:
         """The grasp point's state, tactile contacts, wrist wrench and extras.
 
         ``extra`` holds ``q`` (n_dof,), ``finger_closure`` (float),
-        ``finger_targets`` (n_finger_joints,), ``object_poses`` (n_objects, 3)
-        and ``palm_orientation`` (quaternion xyzw).
+        ``finger_targets`` (n_finger_joints,) and ``palm_orientation`` (quaternion
+        xyzw); the true object poses are in :meth:`ground_truth`, not here.
         """
         c, body = self.world.client_id, self.robot.body_id
         states = p.getJointStates(body, self._movable, physicsClientId=c)
@@ -222,13 +222,18 @@ class PyBulletPlant:
                 "q": q,
                 "finger_closure": self.fingers.closure,
                 "finger_targets": self.fingers.targets.copy(),
-                "object_poses": self.world.object_poses(),
                 "palm_orientation": np.array(palm),
             },
         )
 
-    def command(self, xdot_des: np.ndarray) -> None:
-        """Set the desired grasp-point velocity (shape (3,)) for the next step."""
+    def ground_truth(self) -> GroundTruth:
+        """The objects' true poses now (for metrics and scripted teachers only)."""
+        return GroundTruth(t=self.t, object_poses=self.world.object_poses(),
+                           object_world_poses=self.world.object_world_poses())
+
+    def command(self, xdot_des: np.ndarray, field: VelocityField | None = None) -> None:
+        """Set the desired grasp-point velocity (shape (3,)) for the next step; the
+        controller tracks it (``field``, the DS itself, is not needed)."""
         self.controller.set_desired_velocity(xdot_des)
 
     def set_attractor(self, x: np.ndarray | None) -> None:
@@ -300,18 +305,6 @@ class PyBulletPlant:
     def link_poses(self) -> dict[str, tuple[tuple[float, ...], tuple[float, ...]]]:
         """World poses of all robot links, by name (see :meth:`World.link_world_poses`)."""
         return self.world.link_world_poses()
-
-    def object_poses(self) -> np.ndarray:
-        """Planar poses (x, y, yaw) of the objects, shape (n_objects, 3)."""
-        return self.world.object_poses()
-
-    def object_world_poses(self) -> list[tuple[tuple[float, ...], tuple[float, ...]]]:
-        """6-D poses (position, quaternion xyzw) of the objects."""
-        return self.world.object_world_poses()
-
-    def grasp_point(self) -> np.ndarray:
-        """World position of the grasp point, shape (3,)."""
-        return self._grasp_pose()[0]
 
     # -- internals -----------------------------------------------------------------------
     def _grasp_pose(self) -> tuple[np.ndarray, tuple[float, ...]]:

@@ -12,6 +12,27 @@ from .runs import Run
 from .stats import GroupKey, metric_values
 
 
+#: Units of the shipped tasks' metrics (README, "Units"), for the axis labels.
+METRIC_UNITS = {
+    "time_to_estimate": "s", "time_to_reach": "s", "time_to_converge": "s", "duration": "s",
+    "filter_time_s": "s", "path_length": "m", "final_estimate_error": "m",
+    "final_reach_distance": "m", "final_distance": "m", "displacement": "m",
+    "max_displacement": "m", "max_force": "N", "n_contacts": "count",
+    "n_filter_updates": "count", "n_collisions": "count", "n_samples": "count",
+}
+
+
+def metric_label(metric: str) -> str:
+    """``metric [unit]`` for a known metric, else the metric's name."""
+    unit = METRIC_UNITS.get(metric)
+    return f"{metric} [{unit}]" if unit else metric
+
+
+def _tick_labels(ax, labels: list[str]) -> None:
+    """Group labels under the ticks (the figure is 1.1 in wide per group: no overlap)."""
+    ax.set_xticklabels(labels, fontsize=8)
+
+
 def _labels(groups: dict[GroupKey, list[Run]], keys: list[str]) -> list[str]:
     if not keys:
         return ["all runs"]
@@ -54,9 +75,9 @@ def box_plot(groups: dict[GroupKey, list[Run]], keys: list[str], metric: str, pa
         ax.plot(*zip(*refs), "rx", ms=9, mew=2, label=reference.label)
         ax.legend(loc="best", fontsize=8)
     ax.set_xticks(pos)
-    ax.set_xticklabels(_labels(groups, keys), fontsize=8)
+    _tick_labels(ax, _labels(groups, keys))
     ax.set_xlim(0.4, len(data) + 0.6)
-    ax.set_ylabel(metric)
+    ax.set_ylabel(metric_label(metric))
     ax.set_title(f"{metric} (n = {', '.join(str(d.size) for d in data)})", fontsize=10)
     ax.grid(axis="y", alpha=0.3)
     fig.tight_layout()
@@ -66,24 +87,29 @@ def box_plot(groups: dict[GroupKey, list[Run]], keys: list[str], metric: str, pa
 
 def rate_plot(groups: dict[GroupKey, list[Run]], keys: list[str], metrics: list[str],
               path: Path) -> Path:
-    """Bars of the success rate of each bool metric per group."""
-    fig, ax = _figure(len(groups) * max(1, len(metrics)) // 2 + 1)
+    """Bars of the success rate of each bool metric per group, each bar labelled ``k/n``
+    (so a rate of 0 is visible); the legend sits above the axes, clear of the bars."""
+    fig, ax = _figure(max(len(groups), len(groups) * len(metrics) // 2 + 1))
     width = 0.8 / max(1, len(metrics))
     pos = np.arange(len(groups))
     for j, metric in enumerate(metrics):
-        rates = [float(np.mean(v)) if (v := metric_values(runs, metric)).size else np.nan
-                 for runs in groups.values()]
-        ax.bar(pos + (j - (len(metrics) - 1) / 2) * width, rates, width, label=metric,
-               color=f"C{j % 10}")
+        values = [metric_values(runs, metric) for runs in groups.values()]
+        rates = [float(np.mean(v)) if v.size else np.nan for v in values]
+        bars = ax.bar(pos + (j - (len(metrics) - 1) / 2) * width, rates, width, label=metric,
+                      color=f"C{j % 10}")
+        ax.bar_label(bars, [f"{int(np.sum(v))}/{v.size}" if v.size else "n/a" for v in values],
+                     fontsize=7, padding=1)
     ax.set_xticks(pos)
-    ax.set_xticklabels(_labels(groups, keys), fontsize=8)
-    ax.set_ylim(0, 1.05)
-    ax.set_ylabel("rate (true / n)")
-    ax.legend(fontsize=8)
+    _tick_labels(ax, _labels(groups, keys))
+    ax.set_ylim(0, 1.12)
+    ax.set_ylabel("success rate (true runs / n) [-]")
+    ax.set_title("success rates per group", fontsize=10, pad=22)
+    ax.legend(fontsize=8, loc="lower center", bbox_to_anchor=(0.5, 1.0), ncol=len(metrics),
+              frameon=False)
     ax.grid(axis="y", alpha=0.3)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     return path
 
 
-__all__ = ["box_plot", "rate_plot"]
+__all__ = ["METRIC_UNITS", "box_plot", "metric_label", "rate_plot"]

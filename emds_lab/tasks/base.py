@@ -15,6 +15,7 @@ from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 
 from emds_lab.ds import EMDS
+from emds_lab.types import GroundTruth
 
 from .loop import LoopParts, Step, Trajectory, run_loop
 from .schemas import ConfigError
@@ -91,7 +92,12 @@ class Task:
 
     # --- per step ------------------------------------------------------------------------
     def on_step(self, step: Step, parts: LoopParts) -> None:
-        """Task logic after s is known and before the DS is evaluated (default: none)."""
+        """Task control logic after s is known and before the DS is evaluated (e.g. the
+        attractor from the belief); it must not read the ground truth (default: none)."""
+
+    def on_truth(self, step: Step, truth: GroundTruth, parts: LoopParts) -> None:
+        """Metrics, termination state and scripted teachers from the plant's true state,
+        after :meth:`on_step` (default: none)."""
 
     def log_scene(self, logger: Any, step: Step, parts: LoopParts) -> None:
         """Write frames and shapes of this step to the log (default: none)."""

@@ -7,16 +7,16 @@ from typing import Callable
 import numpy as np
 
 from emds_lab.ds.integrate import integrate_step
-from emds_lab.types import Observation
+from emds_lab.types import GroundTruth, Observation, VelocityField
 
 
 class KinematicPlant:
     """Integrates ``xdot`` with a fixed step (the paper's 2-D figures).
 
     With ``method="euler"`` the commanded velocity is applied for one step. With
-    ``method="rk4"`` the loop also hands over the DS with the current s held
-    (:meth:`hold_field`: zero-order hold of the signal over the step), and the plant
-    integrates it with classic Runge-Kutta.
+    ``method="rk4"`` the plant integrates the field that comes with the command (the DS
+    with the current s held: zero-order hold of the signal over the step) with classic
+    Runge-Kutta; a command without a field is applied as Euler.
 
     Parameters
     ----------
@@ -51,13 +51,14 @@ class KinematicPlant:
     def observe(self) -> Observation:
         return Observation(t=self.t, x=self.x.copy(), xdot=self._xdot.copy())
 
-    def command(self, xdot_des: np.ndarray) -> None:
-        self._xdot = np.asarray(xdot_des, dtype=float)
-        self._field = None
+    def ground_truth(self) -> GroundTruth:
+        """No objects: ``object_poses`` has shape (0, 3)."""
+        return GroundTruth(t=self.t, object_poses=np.zeros((0, 3)))
 
-    def hold_field(self, field: Callable[[np.ndarray], np.ndarray]) -> None:
-        """The DS with this step's s held, for RK4 (called by the loop after command)."""
-        self._field = lambda t, x: field(x)
+    def command(self, xdot_des: np.ndarray, field: VelocityField | None = None) -> None:
+        """The velocity for the next step and, for RK4, the DS it came from (s held)."""
+        self._xdot = np.asarray(xdot_des, dtype=float)
+        self._field = None if field is None else (lambda t, x: field(x))
 
     def step(self) -> None:
         if self.method == "rk4" and self._field is not None:

@@ -6,8 +6,9 @@
     belief = estimator.update(obs)              (optional)
     s      = signal.update(obs.t, obs, belief)
     task.on_step(step)                           (e.g. move the attractor to the belief)
+    task.on_truth(step, plant.ground_truth())    (metrics, termination, scripted teachers)
     h      = h_s(s);  xdot_des = M(x, h) f(x)
-    plant.command(xdot_des); plant.step()
+    plant.command(xdot_des, field); plant.step() (field: the DS with this step's h held)
     observers: log, progress
 """
 
@@ -19,7 +20,7 @@ from typing import Any, Callable, Protocol
 import numpy as np
 
 from emds_lab.ds import EMDS
-from emds_lab.types import Belief, Estimator, Observation, Plant, Signal
+from emds_lab.types import Belief, Estimator, GroundTruth, Observation, Plant, Signal
 
 
 @dataclass
@@ -100,7 +101,17 @@ def first_time(t: np.ndarray, condition: np.ndarray) -> float | None:
 
 
 class StepHook(Protocol):
+    """The task's part of the loop.
+
+    ``on_step`` is its control logic (e.g. the attractor); it gets the observation and
+    the belief, not the ground truth. ``on_truth`` gets the plant's
+    :class:`~emds_lab.types.GroundTruth`, explicitly, for metrics, termination and
+    scripted teachers.
+    """
+
     def on_step(self, step: Step, parts: LoopParts) -> None: ...
+
+    def on_truth(self, step: Step, truth: GroundTruth, parts: LoopParts) -> None: ...
 
 
 def run_loop(
@@ -121,8 +132,9 @@ def run_loop(
         row at the final state.
     x0 : array, shape (d,), optional
         Initial state handed to ``plant.reset``.
-    hook : object with ``on_step(step, parts)``, optional
-        Task logic run after s is known and before the DS is evaluated.
+    hook : StepHook, optional
+        Task logic run after s is known and before the DS is evaluated: ``on_step``, then
+        ``on_truth`` with ``plant.ground_truth()``.
     observers : list of objects with ``on_step(step)``
         Called after the DS is evaluated (logging, progress).
     should_stop : callable, optional
@@ -141,6 +153,7 @@ def run_loop(
         step = Step(k=k, obs=obs, belief=belief, s=s)
         if hook is not None:
             hook.on_step(step, parts)
+            hook.on_truth(step, plant.ground_truth(), parts)
         step.h = float(ds.h(s))
         step.xdot_des = ds.velocity_at_h(obs.x, step.h)
         step.attractor = ds.attractor.copy()
@@ -149,9 +162,7 @@ def run_loop(
             observer.on_step(step)
         if k == n_steps or (should_stop is not None and should_stop(step)):
             break
-        plant.command(step.xdot_des)
-        if hasattr(plant, "hold_field"):  # plants that integrate the DS themselves (RK4)
-            plant.hold_field(lambda x, h=step.h: ds.velocity_at_h(x, h))
+        plant.command(step.xdot_des, lambda x, h=step.h: ds.velocity_at_h(x, h))
         plant.step()
         obs = plant.observe()
     return Trajectory.from_steps(steps)

@@ -1,18 +1,21 @@
-"""Figures drawn by tasks (matplotlib, Agg backend)."""
+"""Figures of the kinematic rollouts (Fig. 1 in 2-D, a 3-D view otherwise).
+
+Drawn on :class:`matplotlib.figure.Figure` directly: no pyplot, so no global backend or
+figure state is touched (the PNG is rendered by Agg whatever ``MPLBACKEND`` says).
+The kinematic examples have no physical units: states are dimensionless ([-]).
+"""
 
 from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
+import numpy as np
+from matplotlib.figure import Figure
+from matplotlib.ticker import MaxNLocator
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+from emds_lab.ds import EMDS
 
-from emds_lab.ds import EMDS  # noqa: E402
-
-from .loop import Trajectory  # noqa: E402
+from .loop import Trajectory
 
 
 def locality_image(ds: EMDS, xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
@@ -39,15 +42,17 @@ def plot_rollout_2d(traj: Trajectory, ds: EMDS, path: Path, title: str = "",
         extent = [lo[0] - pad, hi[0] + pad, lo[1] - pad, hi[1] + pad]
     xs = np.linspace(extent[0], extent[1], 120)
     ys = np.linspace(extent[2], extent[3], 120)
-    fig, (ax, ax2) = plt.subplots(2, 1, figsize=(5.5, 7.5), gridspec_kw={"height_ratios": [3, 1]})
+    fig = Figure(figsize=(5.8, 7.8))
+    ax, ax2 = fig.subplots(2, 1, gridspec_kw={"height_ratios": [3, 1]})
     ax.imshow(locality_image(ds, xs, ys), extent=extent, origin="lower", cmap="Greys",
               alpha=0.5, vmin=0, vmax=1.5, aspect="auto")
     X, Y = np.meshgrid(xs[::6], ys[::6])
     V = ds.velocity_at_h(np.c_[X.ravel(), Y.ravel()], 1.0)
     ax.streamplot(X, Y, V[:, 0].reshape(X.shape), V[:, 1].reshape(X.shape), color="0.6",
                   density=0.8, linewidth=0.6, arrowsize=0.6)
+    ax.plot([], [], color="0.6", linewidth=0.6, label="field at h = 1")
     s = traj.s[:, 0]
-    ax.plot(traj.x[:, 0], traj.x[:, 1], color="k", linewidth=1.0)
+    ax.plot(traj.x[:, 0], traj.x[:, 1], color="k", linewidth=1.0, label="trajectory")
     # arrows at equal arc-length spacing; length proportional to speed (longest = 8 % of
     # the plot width) so that a speed scaling is visible
     arc = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(traj.x, axis=0), axis=1))]
@@ -57,19 +62,54 @@ def plot_rollout_2d(traj: Trajectory, ds: EMDS, path: Path, title: str = "",
     q = ax.quiver(traj.x[idx, 0], traj.x[idx, 1], V[:, 0] * scale, V[:, 1] * scale, s[idx],
                   cmap="coolwarm", clim=(0, 1), angles="xy", scale_units="xy", scale=1.0,
                   pivot="tail", width=0.006)
-    ax.plot(*traj.attractor[-1, :2], marker="*", color="gold", markersize=14, markeredgecolor="k")
+    ax.plot(*traj.attractor[-1, :2], marker="*", color="gold", markersize=14, markeredgecolor="k",
+            linestyle="none", label="attractor")
     ax.set_xlim(extent[:2])
     ax.set_ylim(extent[2:])
     ax.set_aspect("equal")
+    ax.set_xlabel("$x_1$ [-]")
+    ax.set_ylabel("$x_2$ [-]")
     ax.set_title(title)
-    fig.colorbar(q, ax=ax, label="s", shrink=0.8)
-    ax2.plot(traj.t, s, label="s")
-    ax2.plot(traj.t, traj.h, label="$h_s(s)$")
-    ax2.set_xlabel("t [s]")
-    ax2.set_ylim(-0.05, 1.05)
-    ax2.legend(loc="best")
+    ax.legend(loc="upper right", fontsize=7, framealpha=0.8)
+    fig.colorbar(q, ax=ax, label="s [-] (arrows: velocity)", shrink=0.8)
+    _signal_axes(ax2, traj)
+    return _save(fig, path)
+
+
+def plot_rollout_3d(traj: Trajectory, path: Path, title: str = "") -> Path:
+    """A 3-D rollout: the path coloured by s with start and attractor, s(t) and h_s below."""
+    fig = Figure(figsize=(6.0, 7.8))
+    ax = fig.add_subplot(3, 1, (1, 2), projection="3d")
+    x, s = traj.x, traj.s[:, 0]
+    ax.plot(x[:, 0], x[:, 1], x[:, 2], color="k", linewidth=0.8, label="trajectory")
+    sc = ax.scatter(x[:, 0], x[:, 1], x[:, 2], c=s, cmap="coolwarm", vmin=0, vmax=1, s=6)
+    ax.scatter(*x[0], marker="^", color="g", s=50, label="start")
+    ax.scatter(*traj.attractor[-1, :3], marker="*", color="gold", edgecolor="k", s=160,
+               label="attractor")
+    ax.set_xlabel("$x_1$ [-]")
+    ax.set_ylabel("$x_2$ [-]")
+    ax.set_zlabel("$x_3$ [-]")
+    for axis in (ax.xaxis, ax.yaxis, ax.zaxis):  # few ticks: no overlapping tick labels
+        axis.set_major_locator(MaxNLocator(4))
+    ax.set_title(title)
+    ax.legend(loc="upper left", fontsize=7)
+    fig.colorbar(sc, ax=ax, label="s [-]", shrink=0.7, pad=0.12)
+    _signal_axes(fig.add_subplot(3, 1, 3), traj)
+    return _save(fig, path)
+
+
+def _signal_axes(ax, traj: Trajectory) -> None:
+    ax.plot(traj.t, traj.s[:, 0], label="s")
+    ax.plot(traj.t, traj.h, label="$h_s(s)$")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("s, $h_s$ [-]")
+    ax.set_ylim(-0.05, 1.05)
+    ax.legend(loc="best", fontsize=8)
+
+
+def _save(fig: Figure, path: Path) -> Path:
     fig.tight_layout()
+    path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)
-    plt.close(fig)
     return path

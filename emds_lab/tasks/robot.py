@@ -103,7 +103,8 @@ class RobotTask(Task):
             fg.frame_transform(t, "world", name, pos, quat)
             for name, (pos, quat) in plant.link_poses().items()
         ]
-        for i, (pos, quat) in enumerate(plant.object_world_poses()):
+        # the log shows the true scene (the simulator's objects), read explicitly
+        for i, (pos, quat) in enumerate(plant.ground_truth().object_world_poses):
             transforms.append(fg.frame_transform(t, "world", f"object_{i}", pos, quat))
         transforms.append(fg.frame_transform(t, "world", "attractor", step.attractor, (0, 0, 0, 1)))
         logger.write("/tf", "foxglove.FrameTransforms", fg.frame_transforms(transforms), t)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 from pathlib import Path
 from typing import Any
 
@@ -12,6 +13,8 @@ from emds_lab.log import foxglove as fg
 
 from .base import Task, build_ds
 from .loop import LoopParts, Step, Trajectory
+
+log = logging.getLogger(__name__)
 
 
 def time_to_converge(t: np.ndarray, dist: np.ndarray, tol: float) -> float | None:
@@ -126,10 +129,16 @@ class RolloutTask(Task):
         }
 
     def plots(self, traj: Trajectory, out_dir: Path, cfg: DictConfig | None = None) -> list[Path]:
-        if not self.plot or traj.x.shape[1] != 2 or cfg is None:
+        """Fig. 1 layout for d = 2 (needs ``cfg`` for the field), a 3-D view for d = 3."""
+        if not self.plot:
             return []
-        from .plotting import plot_rollout_2d
+        from .plotting import plot_rollout_2d, plot_rollout_3d
 
-        path = Path(out_dir) / f"{self.name}.png"
-        plot_rollout_2d(traj, build_ds(cfg), path, title=self.name, extent=self.plot_extent)
-        return [path]
+        path, d = Path(out_dir) / f"{self.name}.png", traj.x.shape[1]
+        if d == 2 and cfg is not None:
+            return [plot_rollout_2d(traj, build_ds(cfg), path, self.name, self.plot_extent)]
+        if d == 3:
+            return [plot_rollout_3d(traj, path, self.name)]
+        log.warning("%s: no figure for a %d-D rollout%s", self.name, d,
+                    "" if d != 2 else " without its config (the field needs it)")
+        return []

@@ -253,7 +253,6 @@ class Config:
     plant: Any = MISSING
     estimator: Any = None
     object: Any = None  # the object of the robot tasks (emds_lab.sim.world.ObjectConfig keys)
-    teacher: Any = None
     log: LogConf = field(default_factory=LogConf)
     sweep: SweepConf = field(default_factory=SweepConf)
 

@@ -120,9 +120,9 @@ def test_a_movable_object_is_pushed_and_a_fixed_one_is_not():
     plant = make_plant("probe", objects)
     try:
         plant.reset(np.array([0.6, -0.12, 0.7]))  # probe tip beside the cylinder, low
-        before = plant.object_poses()[0].copy()
+        before = plant.ground_truth().object_poses[0].copy()
         obs = run(plant, (0.0, 0.05, 0.0), 3.0)
-        after = plant.object_poses()[0]
+        after = plant.ground_truth().object_poses[0]
         assert after[1] - before[1] > 0.02  # pushed along +y
         assert max(np.linalg.norm(o.wrench[:3]) for o in obs) > 0.5
     finally:
@@ -131,6 +131,6 @@ def test_a_movable_object_is_pushed_and_a_fixed_one_is_not():
     try:
         plant.reset(np.array([0.6, -0.12, 0.7]))
         run(plant, (0.0, 0.05, 0.0), 2.0)
-        assert np.allclose(plant.object_poses()[0], (0.6, 0.0, 0.0))
+        assert np.allclose(plant.ground_truth().object_poses[0], (0.6, 0.0, 0.0))
     finally:
         plant.close()

@@ -29,6 +29,7 @@ from emds_lab.sim.clone import CloneConfig, CloneWorld
 from emds_lab.tasks.base import build_component
 from emds_lab.tasks.loop import LoopParts, Step, Trajectory, first_time
 from emds_lab.tasks.robot import RobotTask
+from emds_lab.types import GroundTruth
 
 log = logging.getLogger(__name__)
 
@@ -226,14 +227,11 @@ class SearchGraspTask(RobotTask):
         parts.ds.od.attractor = attractor
         h = float(parts.ds.h(step.s))
         plant.set_attractor(attractor if h >= self.finger_gate else None)
-        true_xy = np.asarray(obs.extra["object_poses"])[0, :2]
         links = {c.link for c in obs.contacts}
         fingers = sum(any(link.startswith(f) for link in links) for f in FINGERS)
         upd = bool(belief.updated)
         step.extra.update({
             "altitude": float(obs.x[2] - self._table),
-            "estimate_error": float(np.linalg.norm(belief.mean[:2] - true_xy)),
-            "reach_distance": float(np.linalg.norm(obs.x[:2] - true_xy)),
             "contact_links": float(len(links)),
             "finger_contacts": float(fingers),
             "finger_closure": float(obs.extra.get("finger_closure", 0.0)),
@@ -247,8 +245,14 @@ class SearchGraspTask(RobotTask):
                 "update_s": float(belief.extra.get("update_s", 0.0)),
                 "ess": float(belief.extra.get("ess", 0.0)),
                 "resampled": bool(belief.extra.get("resampled", False))})
+
+    def on_truth(self, step: Step, truth: GroundTruth, parts: LoopParts) -> None:
+        """The errors against the true object position, and when the grasp first holds."""
+        true_xy = np.asarray(truth.object_poses)[0, :2]
+        step.extra["estimate_error"] = float(np.linalg.norm(step.belief.mean[:2] - true_xy))
+        step.extra["reach_distance"] = float(np.linalg.norm(step.obs.x[:2] - true_xy))
         if self._grasped(step.extra) and self._grasp_since is None:
-            self._grasp_since = float(obs.t)
+            self._grasp_since = float(step.obs.t)
 
     def _target(self, belief: Any) -> np.ndarray:
         mean = np.asarray(belief.mean[:2], dtype=float)
@@ -293,7 +297,8 @@ class SearchGraspTask(RobotTask):
         if not self.plot:
             return []
         from .plots import plot_fig7
-        return [plot_fig7(traj, Path(out_dir) / "fig7_s_h_altitude.png", self.name)]
+        return [plot_fig7(traj, Path(out_dir) / "fig7_s_h_altitude.png", self.name,
+                          self.tolerance)]
 
 
 def trial_metrics(traj: Trajectory, tolerance: float = 0.015) -> dict[str, Any]:

@@ -247,20 +247,19 @@ class TeachHsTask(SearchGraspTask):
 
 def plot_hs(model: Any, samples: tuple[np.ndarray, np.ndarray], path: str | Path) -> Path:
     """The learned h_s(s) with its samples and the GP's +-2 std band (paper Fig. 4)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure  # no pyplot: no global backend or figure state
 
     from emds_lab.learning.plotting import plot_activation
 
-    fig, ax = plt.subplots(figsize=(5.5, 3.8))
-    plot_activation(ax, model, samples, s_range=(0.0, max(1.1, float(np.max(samples[0])))))
+    fig = Figure(figsize=(5.5, 3.8))
+    ax = fig.add_subplot()
+    plot_activation(ax, model, samples, s_range=(0.0, max(1.1, float(np.max(samples[0])))),
+                    xlabel="s: PF position uncertainty [-]")
+    ax.set_ylabel("$h_s$ [-]")
     ax.set_title("Experiment 1: h_s learned from the teacher (cf. Fig. 4)")
     fig.tight_layout()
     path = Path(path)
     fig.savefig(path, dpi=110)
-    plt.close(fig)
     return path
 
 

@@ -30,6 +30,7 @@ from emds_lab.log import foxglove as fg
 from emds_lab.signals.contact import CollisionDetector
 from emds_lab.tasks.loop import LoopParts, Step, Trajectory
 from emds_lab.tasks.robot import RobotTask
+from emds_lab.types import GroundTruth
 
 __all__ = ["AvoidOverTask", "NavigateAngleTask", "ObstacleTask", "obstacle_metrics"]
 
@@ -144,10 +145,6 @@ class ObstacleTask(RobotTask):
         obs = step.obs
         if obs.wrench is None:
             raise ValueError("Exp. 2 tasks need plant.plant.read_wrench: true")
-        poses = obs.extra.get("object_poses")
-        poses = parts.plant.object_poses() if poses is None else poses
-        if self._initial_xy is None:
-            self._initial_xy = np.array(poses)[:, :2].copy()
         collision = self.detector.update(obs.t, obs.wrench[:3], obs.xdot)
         distance = float(np.linalg.norm(obs.x - self.target))
         if distance < self.reach_tolerance and self._t_reached is None:
@@ -157,11 +154,16 @@ class ObstacleTask(RobotTask):
             progress=float(np.dot(obs.x - self.x0, self._u) / self._length),
             collision=float(collision),
             force=float(np.linalg.norm(obs.wrench[:3])),
-            displacement=float(
-                np.linalg.norm(np.array(poses)[:, :2] - self._initial_xy, axis=1).sum()
-            ),
             distance=distance,
         )
+
+    def on_truth(self, step: Step, truth: GroundTruth, parts: LoopParts) -> None:
+        """Obstacle displacement (m, summed over obstacles) and positions, from the truth."""
+        poses = np.asarray(truth.object_poses)
+        if self._initial_xy is None:
+            self._initial_xy = poses[:, :2].copy()
+        step.extra["displacement"] = float(
+            np.linalg.norm(poses[:, :2] - self._initial_xy, axis=1).sum())
         for i, pose in enumerate(poses):
             step.extra[f"object{i}_x"], step.extra[f"object{i}_y"] = float(pose[0]), float(pose[1])
 

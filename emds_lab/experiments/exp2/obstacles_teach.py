@@ -11,8 +11,7 @@ slider when ``world.gui=true``) instead of h_s(s):
                         ``extra.h_teacher`` so the recovery error is a metric.
 
 The run writes ``<task name>_samples.npz`` (arrays ``s``, ``h``) and a Fig. 9 / Fig. 15
-plot of the GP fitted on them; :func:`collect_samples` merges the files of several runs
-(e.g. the 8 demonstrations of Exp. 2b) into one shipped samples file.
+plot of the GP fitted on them.
 """
 
 from __future__ import annotations
@@ -20,7 +19,7 @@ from __future__ import annotations
 import logging
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 from omegaconf import DictConfig
@@ -28,20 +27,20 @@ from omegaconf import DictConfig
 from emds_lab.learning import (
     estimate_activation,
     fit_activation_from_samples,
-    load_activation_samples,
     plot_activation,
     save_activation_samples,
 )
 from emds_lab.signals.contact import contact_angle
 from emds_lab.tasks.base import build_ds
 from emds_lab.tasks.loop import LoopParts, Step, Trajectory
+from emds_lab.types import GroundTruth
 
 from .obstacles import AvoidOverTask
 
 log = logging.getLogger(__name__)
 
 __all__ = ["AngleTeacher", "AvoidOverTeacher", "SliderActivation", "TeachAvoidOverTask",
-           "TeachNavigateAngleTask", "collect_samples", "samples_from_trajectory"]
+           "TeachNavigateAngleTask", "samples_from_trajectory"]
 
 
 class SliderActivation:
@@ -215,10 +214,11 @@ class TeachAvoidOverTask(AvoidOverTask):
             xy = self.x0 + self._u * self.demo_progress * self._length + lateral * self.demo_offset
             plant.world.set_object_pose(0, [xy[0], xy[1], 0.0])
 
-    def on_step(self, step: Step, parts: LoopParts) -> None:
-        super().on_step(step, parts)
+    def on_truth(self, step: Step, truth: GroundTruth, parts: LoopParts) -> None:
+        """The scripted teacher sets h; it knows where the obstacles truly are."""
+        super().on_truth(step, truth, parts)
         det, obs = self.detector, step.obs
-        poses = np.asarray(obs.extra["object_poses"])
+        poses = np.asarray(truth.object_poses)
         angle = None
         if det.onset and det.onset_velocity is not None:
             angle = contact_angle(det.onset_force, det.onset_velocity)
@@ -249,7 +249,7 @@ class TeachAvoidOverTask(AvoidOverTask):
         return out
 
     def plots(self, traj: Trajectory, out_dir: Path, cfg: DictConfig | None = None) -> list[Path]:
-        import matplotlib.pyplot as plt
+        from matplotlib.figure import Figure  # no pyplot: no global backend or figure state
 
         out = super().plots(traj, out_dir, cfg)
         ds = build_ds(cfg) if (cfg is not None and self.mode == "demonstrator") else None
@@ -261,12 +261,18 @@ class TeachAvoidOverTask(AvoidOverTask):
             return out
         path = save_activation_samples(Path(out_dir) / f"{self.name}_samples.npz", S, H)
         model = fit_activation_from_samples(S, H, prior_mean=self.fixed_h, **self.gp)
-        fig, ax = plt.subplots(figsize=(6, 4))
-        plot_activation(ax, model, (S, H), xlabel="s: time since contact (s)")
+        fig = Figure(figsize=(6, 4))
+        ax = fig.add_subplot()
+        plot_activation(ax, model, (S, H))
+        if self.signal_dim == 1:
+            ax.set_xlabel("s: time since contact [s]")
+            ax.set_ylabel("$h_s$ [-]")
+        else:  # 2-D signal: h_s as a colour map (its colorbar drawn by plot_activation)
+            ax.set_xlabel("$s_0$: time since contact [s]")
+            ax.set_ylabel("$s_1$: contact angle [rad]")
         ax.set_title(f"{self.name}: h_s(s) from {self.mode} ({H.size} samples)")
         fig.tight_layout()
         fig.savefig(Path(out_dir) / f"{self.name}_hs.png", dpi=110)
-        plt.close(fig)
         return out + [path, Path(out_dir) / f"{self.name}_hs.png"]
 
 
@@ -286,12 +292,3 @@ class TeachNavigateAngleTask(TeachAvoidOverTask):
             plot_top_view(traj, Path(out_dir) / f"{self.name}_top.png", self.x0, self.target,
                           self.name)]
 
-
-def collect_samples(paths: Sequence[str | Path], out: str | Path) -> Path:
-    """Concatenate samples files (``.npz`` s, h) of several runs into ``out``."""
-    parts = [load_activation_samples(p) for p in paths]
-    if not parts:
-        raise ValueError("collect_samples: no samples files given")
-    S = np.concatenate([s for s, _ in parts])
-    H = np.concatenate([h for _, h in parts])
-    return save_activation_samples(out, S, H)
