@@ -11,7 +11,6 @@ from .preset import Reference
 from .runs import Run
 from .stats import GroupKey, metric_values
 
-
 #: Units of the shipped tasks' metrics (README, "Units"), for the axis labels.
 METRIC_UNITS = {
     "time_to_estimate": "s", "time_to_reach": "s", "time_to_converge": "s", "duration": "s",
