@@ -1,0 +1,340 @@
+"""Every example in README.md runs: each ```bash, ```yaml and ```python block.
+
+The blocks are found by parsing README.md, so a block added later is tested too. They run
+in README order in one scratch directory (``runs/`` is written there, as for a user), the
+CLIs as the console scripts of pyproject.toml. A ```yaml block whose header names a path
+(``# my_configs/task/x.yaml``) is written to that path, verbatim, for the commands after it.
+
+Most commands run exactly as written. The few that cannot are listed in :data:`SPECIAL`
+with what runs instead and why; the mapping is asserted, not assumed:
+
+- ``Reduced``: a study (hundreds of trials) runs as the same command plus overrides that
+  keep a few trials; the full command's trial count is computed from the composed config
+  (Hydra's basic sweeper splitting its ``hydra.sweeper.params`` and overrides) and must be
+  the number the README states.
+- ``Smaller``: the benchmarks run with ``--quick`` (same benchmarks, smaller sizes);
+  ``SubsetOf``: a command naming some of them is checked against that output.
+- ``Substitute``: placeholders (``runs/<date>/<time>_fig1a``) become the outputs of the
+  commands before, ``...`` a small sweep.
+- ``ComposeOnly``: needs what a test machine lacks (a SLURM cluster, a Ray cluster); the
+  command's config is composed with Hydra's API and the launcher checked.
+- ``SetUp``: ``pip install`` lines are run by CI itself (``.ci/run``): the line must be the
+  one in ``.ci/run``; what follows ``&&`` runs unless it is ``pytest`` (this suite).
+
+A command not in the table must run as written within :data:`DEFAULT_TIMEOUT` seconds and
+must not contain a placeholder; a longer new example fails with a message saying to add it
+to the table. A table entry that no longer matches a README command fails too.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import shlex
+import subprocess
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import pytest
+from hydra import compose, initialize_config_dir
+from omegaconf import OmegaConf
+
+from emds_lab.paths import CONF_DIR
+from emds_lab.sweep.progress import count_trials
+
+REPO = Path(__file__).resolve().parents[1]
+README = REPO / "README.md"
+DEFAULT_TIMEOUT = 180.0  # s, for a command not in SPECIAL
+PLACEHOLDER = re.compile(r"<[^>]*>|\.\.\.|\bSWEEP_[A-Z]\b|\bpartition=P\b")
+
+def console_scripts() -> dict[str, str]:
+    """``[project.scripts]`` of pyproject.toml: name -> "module:function" (no tomllib on 3.10)."""
+    text = (REPO / "pyproject.toml").read_text()
+    section = re.search(r"^\[project\.scripts\]\n(.*?)(?=^\[)", text, re.S | re.M).group(1)
+    return dict(re.findall(r'^([\w-]+)\s*=\s*"([\w.]+:\w+)"', section, re.M))
+
+
+SCRIPTS = console_scripts()
+
+
+# --- the special treatments ------------------------------------------------------------
+@dataclass
+class Reduced:
+    """Run with ``extra`` overrides appended; the full sweep has ``full_trials`` trials."""
+
+    extra: list[str]
+    full_trials: int
+    trials: int
+    why: str
+
+
+@dataclass
+class Smaller:
+    """Run with ``extra`` arguments appended (not a sweep)."""
+
+    extra: list[str]
+    why: str
+
+
+@dataclass
+class SubsetOf:
+    """The named benchmarks ran already in ``command`` (its JSON output has them)."""
+
+    command: str
+
+
+@dataclass
+class Substitute:
+    """Replace placeholders: ``{placeholder: rule}``; a rule names a produced output."""
+
+    rules: dict[str, str]
+    timeout: float = DEFAULT_TIMEOUT
+
+
+@dataclass
+class ComposeOnly:
+    """Compose the command's config and check ``hydra.launcher._target_`` ends with it."""
+
+    launcher: str
+    why: str
+    rules: dict[str, str] = field(default_factory=dict)
+
+
+@dataclass
+class SetUp:
+    """``pip install ... && then``: the install is .ci/run's; ``then`` runs (not pytest)."""
+
+
+SMALL_SWEEP = "task=fig1a task.plot=false seed=0,1"
+SPECIAL: dict[str, object] = {
+    "pip install -e '.[test]' && emds-lab": SetUp(),
+    "pip install -e '.[test]' && pytest": SetUp(),
+    "emds-lab -m experiment=exp1": Reduced(
+        ["object=cylinder", "seed=0"], full_trials=300, trials=2,
+        why="300 trials of 30 s; the same study with one object and one seed"),
+    "emds-lab -m experiment=exp2a": Reduced(
+        ["seed=0"], full_trials=150, trials=3, why="150 trials; the 3 conditions, one layout"),
+    "emds-lab-report runs/multirun/<date>/<time> --preset exp1_paper": Substitute(
+        {"runs/multirun/<date>/<time>": "sweep:experiment=exp1"}),
+    "emds-lab-report runs/multirun/<date>/<time>": Substitute(
+        {"runs/multirun/<date>/<time>": "sweep:latest"}),
+    "emds-lab-report SWEEP_A --compare SWEEP_B": Substitute(
+        {"SWEEP_A": "sweep:task=fig1a od.A=5,10", "SWEEP_B": "sweep:hydra.launcher.n_jobs=4"}),
+    "emds-lab -m hydra.launcher.n_jobs=4 ...": Substitute({"...": SMALL_SWEEP}),
+    "emds-lab -m hydra/launcher=slurm_local ...": Substitute({"...": SMALL_SWEEP}, 300),
+    "emds-lab -m hydra/launcher=slurm hydra.launcher.partition=P experiment=exp1": ComposeOnly(
+        "SlurmLauncher", why="needs a SLURM cluster (slurm_local runs the same code path)"),
+    "emds-lab -m hydra/launcher=ray_cluster ...": ComposeOnly(
+        "RayLauncher", why="starts a Ray cluster on 2 shared cores", rules={"...": SMALL_SWEEP}),
+    "emds-lab task=learn_gpmds task.learn.od_artifact=runs/<...>_learn_od/od.json": Substitute(
+        {"runs/<...>_learn_od/od.json": "file:*_learn_od/od.json"}),
+    "emds-lab task=rollout od=learned od.path=<od.json> modulation=gp_mds "
+    "modulation.path=<gp_mds.json> hs_model=learned hs_model.path=<hs.json> signal=ramp":
+        Substitute({"<od.json>": "file:*_learn_od/od.json",
+                    "<gp_mds.json>": "file:*_learn_gpmds/gp_mds.json",
+                    "<hs.json>": "file:*_learn_hs/hs.json"}),
+    "emds-lab-replay runs/<date>/<time>_fig1a": Substitute(
+        {"runs/<date>/<time>_fig1a": "run:fig1a"}),
+    "emds-lab-replay runs/<date>/<time>_fig1a --json": Substitute(
+        {"runs/<date>/<time>_fig1a": "run:fig1a"}),
+    "emds-lab-replay runs/<date>/<time>_fig1a --plot out/": Substitute(
+        {"runs/<date>/<time>_fig1a": "run:fig1a"}),
+    "emds-lab-replay runs/<date>/<time>_fig1a/run.mcap --check": Substitute(
+        {"runs/<date>/<time>_fig1a": "run:fig1a"}),
+    "emds-lab-bench": Smaller(["--quick"], why="every benchmark at full size takes minutes; "
+                                               "--quick runs the same ones at smaller sizes"),
+    "emds-lab-bench ds log pf trial": SubsetOf("emds-lab-bench"),
+}
+
+
+# --- parsing README.md --------------------------------------------------------------------
+@dataclass
+class Block:
+    lang: str
+    line: int
+    text: str
+
+    @property
+    def id(self) -> str:
+        return f"L{self.line}-{self.lang}"
+
+
+def readme_blocks() -> list[Block]:
+    text = README.read_text()
+    blocks = []
+    for m in re.finditer(r"^```(bash|yaml|python)\n(.*?)^```", text, re.S | re.M):
+        blocks.append(Block(m.group(1), text.count("\n", 0, m.start()) + 1, m.group(2)))
+    return blocks
+
+
+def commands(block_text: str) -> list[str]:
+    """The commands of a bash block: continuations joined, comments dropped, the user's
+    quoting kept, runs of spaces made one."""
+    out = []
+    for line in re.sub(r"\\\n\s*", " ", block_text).splitlines():
+        raw, quote = "", None
+        for ch in line:
+            if quote is None and ch == "#" and (not raw or raw[-1].isspace()):
+                break  # a comment
+            if ch in "'\"" and quote in (None, ch):
+                quote = None if quote == ch else ch
+            raw += ch
+        if raw.strip():
+            out.append(" ".join(raw.split()))
+    return out
+
+
+# --- running -------------------------------------------------------------------------------
+class Workspace:
+    """The user's directory: runs/ and the outputs of every command so far, in order."""
+
+    def __init__(self, root: Path) -> None:
+        self.root = root
+        self.sweeps: list[tuple[str, Path]] = []  # (command, sweep dir) in creation order
+        self.done: set[str] = set()  # commands run so far
+        self.stdout: dict[str, str] = {}  # README command -> what it printed
+        self.env = {**os.environ, "MPLBACKEND": "Agg", "HYDRA_FULL_ERROR": "0", "CI": "true",
+                    "PYTHONPATH": os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")])}
+
+    def _multirun_dirs(self) -> set[Path]:
+        return {p for p in (self.root / "runs" / "multirun").glob("*/*") if p.is_dir()}
+
+    def resolve(self, rule: str) -> str:
+        kind, _, what = rule.partition(":")
+        if kind == "sweep":
+            if what == "latest":
+                assert self.sweeps, "no sweep ran before this command"
+                return str(self.sweeps[-1][1])
+            made = [d for cmd, d in self.sweeps if what in cmd]
+            assert made, f"no sweep by a command containing {what!r} ran before"
+            return str(made[-1])
+        pattern = f"runs/*/*_{what}" if kind == "run" else f"runs/*/{what}"
+        found = sorted(self.root.glob(pattern), key=lambda p: p.stat().st_mtime)
+        assert found, f"{pattern} not found: run the whole README test module, in order"
+        return str(found[-1].relative_to(self.root))
+
+    def argv(self, command: str) -> list[str]:
+        words = shlex.split(command)
+        if words[0] in SCRIPTS:
+            module, func = SCRIPTS[words[0]].split(":")
+            call = f"import sys; from {module} import {func}; sys.argv[0] = {words[0]!r}; " \
+                   f"sys.exit({func}())"
+            return [sys.executable, "-c", call, *words[1:]]
+        if words[0] == "python":
+            return [sys.executable, *words[1:]]
+        raise AssertionError(f"README command {command!r}: unknown program {words[0]!r}")
+
+    def run(self, command: str, timeout: float) -> subprocess.CompletedProcess:
+        before = self._multirun_dirs()
+        try:
+            proc = subprocess.run(self.argv(command), cwd=self.root, env=self.env, text=True,
+                                  capture_output=True, timeout=timeout)
+        except subprocess.TimeoutExpired:
+            pytest.fail(f"README command {command!r} took over {timeout:.0f} s: run it in a "
+                        f"reduced form and list it in tests/test_readme.py SPECIAL")
+        assert proc.returncode == 0, f"{command!r} exit {proc.returncode}:\n{proc.stderr[-3000:]}"
+        for d in sorted(self._multirun_dirs() - before):
+            self.sweeps.append((command, d))
+        return proc
+
+
+def substitute(command: str, rules: dict[str, str], ws: Workspace) -> str:
+    for placeholder, rule in rules.items():
+        assert placeholder in command, f"{placeholder!r} not in {command!r}"
+        value = rule if not re.match(r"^(sweep|run|file):", rule) else ws.resolve(rule)
+        command = command.replace(placeholder, value)
+    assert not PLACEHOLDER.search(command), f"placeholder left in {command!r}"
+    return command
+
+
+def hydra_overrides(command: str) -> list[str]:
+    return [w for w in shlex.split(command)[1:] if w not in ("-m", "--multirun")]
+
+
+def composed_trials(overrides: list[str]) -> int:
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        cfg = compose("config", overrides=overrides, return_hydra_config=True)
+    params = OmegaConf.to_container(cfg.hydra.sweeper.params or {}, resolve=False)
+    task_overrides = [o for o in overrides if not o.startswith("hydra")]
+    total = count_trials(task_overrides, params)
+    assert total is not None
+    return total
+
+
+def run_command(command: str, ws: Workspace) -> None:
+    if command in ws.done:  # the same example twice in the README: it ran already
+        return
+    ws.done.add(command)
+    special = SPECIAL.get(command)
+    if special is None:
+        assert not PLACEHOLDER.search(command), (
+            f"README command {command!r} has a placeholder: list it in SPECIAL")
+        ws.run(command, DEFAULT_TIMEOUT)
+    elif isinstance(special, SetUp):
+        install, _, then = command.partition(" && ")
+        ci = (REPO / ".ci" / "run").read_text()
+        assert any(line.strip().startswith(install) for line in ci.splitlines()), (
+            f"README's {install!r} is not what .ci/run runs")
+        if then.strip() != "pytest":
+            ws.run(then, DEFAULT_TIMEOUT)
+        else:
+            assert command in ci, "README's test command differs from .ci/run's"
+    elif isinstance(special, Reduced):  # the full sweep has the README's number of trials
+        assert composed_trials(hydra_overrides(command)) == special.full_trials
+        assert composed_trials(hydra_overrides(command) + special.extra) == special.trials
+        n_before = len(ws.sweeps)
+        ws.run(f"{command} {' '.join(special.extra)}", 600)
+        sweep = ws.sweeps[n_before][1]
+        assert len(list(sweep.glob("*/metrics.json"))) == special.trials, sweep
+        ws.sweeps[n_before] = (command, sweep)
+    elif isinstance(special, Smaller):
+        ws.stdout[command] = ws.run(f"{command} {' '.join(special.extra)}", 600).stdout
+    elif isinstance(special, SubsetOf):
+        assert special.command in ws.stdout, f"{special.command!r} must run before {command!r}"
+        results = json.loads(ws.stdout[special.command])
+        names = shlex.split(command)[1:]
+        assert names and all(name in results for name in names), (names, sorted(results))
+    elif isinstance(special, Substitute):
+        ws.run(substitute(command, special.rules, ws), special.timeout)
+    elif isinstance(special, ComposeOnly):
+        overrides = hydra_overrides(substitute(command, special.rules, ws))
+        with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+            cfg = compose("config", overrides=overrides, return_hydra_config=True)
+        assert str(cfg.hydra.launcher._target_).endswith(special.launcher)
+    else:
+        raise AssertionError(special)
+
+
+@pytest.fixture(scope="module")
+def workspace(tmp_path_factory) -> Workspace:
+    return Workspace(tmp_path_factory.mktemp("readme"))
+
+
+BLOCKS = readme_blocks()
+
+
+def test_the_special_table_matches_the_readme():
+    found = {c for b in BLOCKS if b.lang == "bash" for c in commands(b.text)}
+    stale = sorted(set(SPECIAL) - found)
+    assert not stale, f"SPECIAL lists commands that are not in README.md: {stale}"
+    assert any(b.lang == "yaml" for b in BLOCKS) and any(b.lang == "bash" for b in BLOCKS)
+
+
+@pytest.mark.parametrize("block", BLOCKS, ids=[b.id for b in BLOCKS])
+def test_readme_block(block: Block, workspace: Workspace):
+    if block.lang == "yaml":
+        header = re.search(r"^#\s*(\S+\.yaml)\s*$", block.text, re.M)
+        assert header, "a YAML example names the file it is saved as in a header comment"
+        path = workspace.root / header.group(1)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(block.text)
+        return
+    if block.lang == "python":
+        proc = subprocess.run([sys.executable, "-c", block.text], cwd=workspace.root,
+                              env=workspace.env, capture_output=True, text=True, timeout=120)
+        assert proc.returncode == 0, proc.stderr
+        return
+    for command in commands(block.text):
+        run_command(command, workspace)
