@@ -127,7 +127,7 @@ SPECIAL: dict[str, object] = {
     "emds-lab -m hydra/launcher=slurm hydra.launcher.partition=P experiment=exp1": ComposeOnly(
         "SlurmLauncher", why="needs a SLURM cluster (slurm_local runs the same code path)"),
     "emds-lab -m hydra/launcher=ray_cluster ...": ComposeOnly(
-        "RayLauncher", why="starts a Ray cluster on 2 shared cores", rules={"...": SMALL_SWEEP}),
+        "RayLauncher", why="starts a Ray cluster on 2 shared cores", rules={"...": "task=fig1a"}),
     "emds-lab task=learn_gpmds task.learn.od_artifact=runs/<...>_learn_od/od.json": Substitute(
         {"runs/<...>_learn_od/od.json": "file:*_learn_od/od.json"}),
     "emds-lab task=rollout od=learned od.path=<od.json> modulation=gp_mds "
@@ -240,12 +240,13 @@ class Workspace:
         return proc
 
 
-def substitute(command: str, rules: dict[str, str], ws: Workspace) -> str:
+def substitute(command: str, rules: dict[str, str], ws: Workspace, run: bool = True) -> str:
+    """The command with its placeholders replaced (none may be left if it is to ``run``)."""
     for placeholder, rule in rules.items():
         assert placeholder in command, f"{placeholder!r} not in {command!r}"
         value = rule if not re.match(r"^(sweep|run|file):", rule) else ws.resolve(rule)
         command = command.replace(placeholder, value)
-    assert not PLACEHOLDER.search(command), f"placeholder left in {command!r}"
+    assert not (run and PLACEHOLDER.search(command)), f"placeholder left in {command!r}"
     return command
 
 
@@ -299,7 +300,7 @@ def run_command(command: str, ws: Workspace) -> None:
     elif isinstance(special, Substitute):
         ws.run(substitute(command, special.rules, ws), special.timeout)
     elif isinstance(special, ComposeOnly):
-        overrides = hydra_overrides(substitute(command, special.rules, ws))
+        overrides = hydra_overrides(substitute(command, special.rules, ws, run=False))
         with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
             cfg = compose("config", overrides=overrides, return_hydra_config=True)
         assert str(cfg.hydra.launcher._target_).endswith(special.launcher)
