@@ -13,9 +13,12 @@ defaults:
   - condition: null   # emds | lmds | ... (conf/condition/, @package _global_)
   - experiment: null  # study presets (conf/experiment/, @package _global_)
   - override hydra/launcher: local  # -m runs trials in parallel (joblib, all cores)
+  - override hydra/sweeper: emds  # the basic sweep without composing every job up front
   - _self_
 
 seed: 0
+# log.*: enabled, flush_interval_s, state_every, scene_every, live, live_host, live_port,
+# live_wait_s (defaults in emds_lab/tasks/schemas.py LogConf; README "Logs")
 
 hydra:
   run:

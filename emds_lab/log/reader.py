@@ -8,13 +8,18 @@ lost; the message and metadata indexes are compared with what was read. What was
 or does not check is in :attr:`RunLog.problems`; ``salvaged`` is True unless the file is
 complete and intact.
 
-Messages are decoded with ``json.loads`` only: nothing in a log executes code.
+Messages are decoded by their channel's encoding: ``json`` (the project's
+topics, and every topic of logs written before the Foxglove SDK) with a JSON
+parser, ``protobuf`` (the SDK's ``foxglove.*`` types) with message classes
+built from the schema record's descriptor set (:mod:`emds_lab.log.protobuf`).
+Both give the same plain dicts; nothing in a log executes code.
 """
 
 from __future__ import annotations
 
 import logging
 import os
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -31,6 +36,7 @@ from mcap.records import (
 )
 
 from emds_lab.log.encoding import decode_message
+from emds_lab.log.protobuf import ProtobufDecoder
 from emds_lab.log.scan import MCAP_MAGIC, Problem, Scan, scan, summary_records
 
 _log = logging.getLogger(__name__)
@@ -86,6 +92,7 @@ class RunLog:
     problems: list[dict] = field(default_factory=list)
     expected_messages: int | None = None
     _schemas: dict[str, str] = field(default_factory=dict, repr=False)
+    _codecs: dict[str, tuple[str, bytes]] = field(default_factory=dict, repr=False)
     _raw: dict[str, list[tuple[int, bytes]]] = field(default_factory=dict, repr=False)
     _decoded: dict[str, list[tuple[float, dict]]] = field(default_factory=dict, repr=False)
 
@@ -144,6 +151,11 @@ class RunLog:
         self._check_topic(topic)
         return self._schemas[topic]
 
+    def encoding(self, topic: str) -> str:
+        """Message encoding of a topic: ``"json"`` or ``"protobuf"``."""
+        self._check_topic(topic)
+        return self._codecs.get(topic, ("json", b""))[0]
+
     def messages(self, topic: str) -> list[tuple[float, dict]]:
         """All messages of a topic in time order (file order for equal times).
 
@@ -158,19 +170,31 @@ class RunLog:
         KeyError
             If the log has no such topic (the message lists the topics it has).
         LogReadError
-            If a message is not a JSON object.
+            If a message cannot be decoded (not a JSON object, not a valid
+            protobuf message of the topic's schema, or an unknown encoding).
         """
         self._check_topic(topic)
         if topic not in self._decoded:
+            decode = self._decoder(topic)
             decoded = []
             for i, (ns, data) in enumerate(self._raw.get(topic, [])):
                 try:
-                    decoded.append((ns / 1e9, decode_message(data)))
+                    decoded.append((ns / 1e9, decode(data)))
                 except ValueError as exc:
-                    raise LogReadError(self.path, f"message {i} on topic {topic!r} is not a "
-                                                  f"JSON object ({exc})") from None
+                    raise LogReadError(self.path, f"message {i} on topic {topic!r} cannot be "
+                                                  f"decoded ({exc})") from None
             self._decoded[topic] = decoded
         return self._decoded[topic]
+
+    def _decoder(self, topic: str) -> Callable[[bytes], dict]:
+        encoding, schema_data = self._codecs.get(topic, ("json", b""))
+        if encoding == "json":
+            return decode_message
+        if encoding == "protobuf":
+            name, protobuf = self._schemas[topic], ProtobufDecoder()
+            return lambda data: protobuf.decode(name, schema_data, data)
+        raise LogReadError(self.path, f"topic {topic!r} has message encoding {encoding!r}; "
+                                      "expected 'json' or 'protobuf'")
 
     def last_message(self, topic: str) -> tuple[float, dict] | None:
         """The latest message of a topic, or None if the topic is absent or empty."""
@@ -189,8 +213,9 @@ class _Collector:
 
     def __init__(self, result: Scan) -> None:
         self.scan = result
-        self.schemas: dict[int, str] = {}
+        self.schemas: dict[int, Schema] = {}
         self.channels: dict[int, tuple[str, int]] = {}
+        self.encodings: dict[int, str] = {}
         self.messages: list[Message] = []
         self.metadata: dict[str, dict[str, str]] = {}
         self.metadata_at: dict[int, Metadata] = {}
@@ -233,11 +258,12 @@ class _Collector:
 
     def _add_definition(self, record: Schema | Channel) -> None:
         if isinstance(record, Schema):
-            self.schemas.setdefault(record.id, record.name)
+            self.schemas.setdefault(record.id, record)
             return
         known = self.channels.get(record.id)
         if known is None:
             self.channels[record.id] = (record.topic, record.schema_id)
+            self.encodings[record.id] = record.message_encoding
         elif known != (record.topic, record.schema_id):
             self.scan.problems.append(Problem(
                 "inconsistent", None, None, f"channel {record.id} is defined twice: "
@@ -261,9 +287,13 @@ class _Collector:
     def to_run_log(self, path: Path) -> RunLog:
         raw: dict[str, list[tuple[int, bytes]]] = {}
         schemas: dict[str, str] = {}
-        for topic, schema_id in self.channels.values():
+        codecs: dict[str, tuple[str, bytes]] = {}
+        for channel_id, (topic, schema_id) in self.channels.items():
             raw.setdefault(topic, [])
-            schemas[topic] = self.schemas.get(schema_id, "")
+            schema = self.schemas.get(schema_id)
+            schemas[topic] = schema.name if schema is not None else ""
+            codecs[topic] = (self.encodings[channel_id],
+                             schema.data if schema is not None else b"")
         for message in self.messages:
             channel = self.channels.get(message.channel_id)
             if channel is None:
@@ -290,7 +320,7 @@ class _Collector:
         note = _salvage_note(self.scan, problems, n_read, expected) if salvaged else None
         return RunLog(path=path, metadata=self.metadata, salvaged=salvaged, salvage_note=note,
                       problems=problems, expected_messages=expected,
-                      _schemas=schemas, _raw=raw)
+                      _schemas=schemas, _codecs=codecs, _raw=raw)
 
 
 def _salvage_note(result: Scan, problems: list[dict], n_read: int, expected: int | None) -> str:

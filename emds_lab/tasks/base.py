@@ -11,25 +11,65 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from hydra.errors import InstantiationException
 from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 
 from emds_lab.ds import EMDS
+from emds_lab.types import GroundTruth
 
+from .errors import ConfigError, as_config_error, is_input_error
 from .loop import LoopParts, Step, Trajectory, run_loop
-from .schemas import ConfigError
 
 
 def build_component(cfg: DictConfig, key: str, **kwargs: Any) -> Any:
-    """Instantiate ``cfg[key]`` by its ``_target_``, re-raising errors with the key named."""
+    """Instantiate ``cfg[key]`` by its ``_target_``.
+
+    Raises
+    ------
+    ConfigError
+        When the builder rejects its input (:func:`~emds_lab.tasks.errors.is_input_error`)
+        or the ``_target_`` does not exist, with the key named.
+    Exception
+        Any other error of the builder, unchanged (a failure of the run, not of the config).
+    """
     node = cfg.get(key)
     if node is None:
         return None
     try:
         return instantiate(node, _convert_="all", **kwargs)
-    except Exception as err:  # Hydra wraps the real error; surface it with the key
-        cause = err.__cause__ or err
-        raise ConfigError(f"cannot build '{key}' ({node.get('_target_')}): {cause}") from cause
+    except InstantiationException as err:  # Hydra wraps the builder's error
+        cause = err.__cause__
+        if cause is None or str(err).startswith("Error locating target"):
+            raise ConfigError(f"{key}._target_: {' '.join(str(err).split())}") from None
+        if is_input_error(cause):
+            raise as_config_error(cause, key) from cause
+        raise cause from None
+    except Exception as err:
+        if is_input_error(err):
+            raise as_config_error(err, key) from err
+        raise
+
+
+def check_parts(parts: LoopParts, x0: np.ndarray | None) -> None:
+    """Dimensions that only the built parts know (e.g. of a learned model), before the loop.
+
+    Raises
+    ------
+    ConfigError
+        ``task.x0`` against the dynamics' dimension, ``hs_model.input_dim`` against the
+        signal's.
+    """
+    dim = getattr(parts.ds, "dim", None)
+    if x0 is not None and dim is not None and np.shape(x0) != (dim,):
+        raise ConfigError("task.x0", f"{dim} values (the dimension of the dynamics)",
+                          np.asarray(x0).tolist())
+    activation = getattr(parts.ds, "activation", None)
+    input_dim = getattr(activation, "input_dim", None)
+    signal_dim = getattr(parts.signal, "dim", None)
+    if input_dim is not None and signal_dim is not None and input_dim != signal_dim:
+        raise ConfigError("hs_model.input_dim",
+                          f"{signal_dim} (the dimension of the signal s)", input_dim)
 
 
 def build_ds(cfg: DictConfig) -> EMDS:
@@ -49,8 +89,8 @@ class Task:
     """
 
     def __init__(self, name: str, duration: float, **options: Any) -> None:
-        if not duration > 0:
-            raise ConfigError(f"task.duration must be positive, got {duration}")
+        if not (isinstance(duration, (int, float)) and 0 < duration < float("inf")):
+            raise ConfigError("task.duration", "a finite number of seconds > 0", duration)
         self.name = name
         self.duration = float(duration)
         self.options = options
@@ -80,6 +120,7 @@ class Task:
         """
         parts = self.build(cfg, rng)
         try:
+            check_parts(parts, self.initial_state())
             for observer in observers:
                 if hasattr(observer, "bind"):
                     observer.bind(self, parts)
@@ -91,7 +132,12 @@ class Task:
 
     # --- per step ------------------------------------------------------------------------
     def on_step(self, step: Step, parts: LoopParts) -> None:
-        """Task logic after s is known and before the DS is evaluated (default: none)."""
+        """Task control logic after s is known and before the DS is evaluated (e.g. the
+        attractor from the belief); it must not read the ground truth (default: none)."""
+
+    def on_truth(self, step: Step, truth: GroundTruth, parts: LoopParts) -> None:
+        """Metrics, termination state and scripted teachers from the plant's true state,
+        after :meth:`on_step` (default: none)."""
 
     def log_scene(self, logger: Any, step: Step, parts: LoopParts) -> None:
         """Write frames and shapes of this step to the log (default: none)."""

@@ -21,12 +21,12 @@ MAGIC = b"\x89MCAP0\r\n"
 Edit = Callable[[str, float, dict], dict | None]  # (topic, t, message) -> message or None
 
 
-def read_all(path: Path) -> tuple[dict, list[tuple[str, str, bytes, int]]]:
-    """(metadata by name, [(topic, schema name, data, log_time)]) of an intact file."""
+def read_all(path: Path) -> tuple[dict, list[tuple]]:
+    """(metadata by name, [(topic, schema, channel, data, log_time)]) of an intact file."""
     with path.open("rb") as fh:
         reader = make_reader(fh)
         metadata = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
-        messages = [(channel.topic, schema.name, message.data, message.log_time)
+        messages = [(channel.topic, schema, channel, message.data, message.log_time)
                     for schema, channel, message in reader.iter_messages(log_time_order=False)]
     return metadata, messages
 
@@ -47,16 +47,18 @@ def rewrite(src: Path, dst: Path, config_yaml: str | None = None, edit: Edit | N
             writer.add_metadata(name, data)
         schemas: dict[str, int] = {}
         channels: dict[str, int] = {}
-        for topic, schema, data, log_time in messages:
-            if edit is not None:
+        for topic, schema, channel, data, log_time in messages:
+            if edit is not None and channel.message_encoding == "json":
                 message = edit(topic, log_time / 1e9, json.loads(data))
                 if message is None:
                     continue
                 data = json.dumps(message).encode()
-            if schema not in schemas:
-                schemas[schema] = writer.register_schema(schema, "jsonschema", b"{}")
+            if schema.name not in schemas:
+                schemas[schema.name] = writer.register_schema(schema.name, schema.encoding,
+                                                              schema.data)
             if topic not in channels:
-                channels[topic] = writer.register_channel(topic, "json", schemas[schema])
+                channels[topic] = writer.register_channel(topic, channel.message_encoding,
+                                                          schemas[schema.name])
             writer.add_message(channels[topic], log_time=log_time, data=data,
                                publish_time=log_time)
         writer.finish()
