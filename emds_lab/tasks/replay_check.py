@@ -62,21 +62,21 @@ def compare_states(logged: Trajectory, rerun: Trajectory, every: int, tol: float
     n_log, n_rerun = len(logged.t), len(theirs.t)
     n = min(n_log, n_rerun)
     first: tuple[int, str, Any, Any] | None = None
-    max_diff = 0.0
+    by_field: dict[str, float] = {}
     for name in sorted(set(mine) | set(other), key=lambda k: (k.startswith("extra."), k)):
         if name not in mine or name not in other:
             where = "the rerun" if name not in mine else "the log"
             only = _difference(topic, name, None, None, None, f"field only in {where}")
-            return _result(False, n_log, n_rerun, n, max_diff, only, tol, sorted(mine))
+            return _result(False, n_log, n_rerun, n, by_field, only, tol, sorted(mine))
         a, b = mine[name][:n], other[name][:n]
         if a.shape != b.shape:
             bad = _difference(topic, name, None, list(a.shape), list(b.shape),
                               "shapes differ")
-            return _result(False, n_log, n_rerun, n, max_diff, bad, tol, sorted(mine))
+            return _result(False, n_log, n_rerun, n, by_field, bad, tol, sorted(mine))
         if n:
             with np.errstate(invalid="ignore"):
                 diff = np.nan_to_num(np.abs(a - b), nan=0.0, posinf=np.inf)
-            max_diff = max(max_diff, float(np.max(diff)))
+            by_field[name] = float(np.max(diff))
             rows = ~_close(a, b, tol).reshape(n, -1).all(axis=1)
             if rows.any():
                 i = int(np.argmax(rows))
@@ -91,7 +91,7 @@ def compare_states(logged: Trajectory, rerun: Trajectory, every: int, tol: float
         t_missing = float((logged.t if n_log > n_rerun else theirs.t)[n])
         difference = _difference(topic, "rows", t_missing, n_log, n_rerun,
                                  f"the log has {n_log} rows, the rerun {n_rerun}")
-    return _result(difference is None, n_log, n_rerun, n, max_diff, difference, tol,
+    return _result(difference is None, n_log, n_rerun, n, by_field, difference, tol,
                    sorted(mine))
 
 
@@ -102,10 +102,13 @@ def _value(a: np.ndarray) -> Any:
     return [None if isinstance(v, float) and math.isnan(v) else v for v in np.ravel(a).tolist()]
 
 
-def _result(ok: bool, n_log: int, n_rerun: int, n: int, max_diff: float,
+def _result(ok: bool, n_log: int, n_rerun: int, n: int, by_field: dict[str, float],
             difference: dict | None, tol: float, fields: list[str]) -> dict[str, Any]:
+    """``max_abs_diff`` is the largest difference of the state ``x`` (as it always was);
+    ``max_abs_diff_by_field`` has every compared field's."""
     return {"ok": ok, "rows_logged": n_log, "rows_rerun": n_rerun, "rows_compared": n,
-            "max_abs_diff": max_diff if n else float("nan"), "fields_compared": fields,
+            "max_abs_diff": by_field.get("x", float("nan")) if n else float("nan"),
+            "max_abs_diff_by_field": by_field, "fields_compared": fields,
             "first_difference": difference, "tolerance": tol}
 
 
