@@ -93,6 +93,15 @@ def schema_of(cfg, group: str) -> type:
     return SCHEMAS[cfg[group]["_target_"]]
 
 
+#: A drawn config that is valid but long (task.duration=1e9, plant.dt=1e-9) is validated, not
+#: run: the property is about the checks, and a valid long run is just a long run.
+MAX_RUN_STEPS = 20_000
+
+
+def n_steps(cfg) -> float:
+    return float(cfg.task.duration) / float(cfg.plant.dt)
+
+
 numbers = st.one_of(
     st.floats(allow_nan=True, allow_infinity=True),
     st.sampled_from([0.0, -1.0, 1e-9, 0.01, 0.5, 1.0, 3.0, 1e9]),
@@ -102,7 +111,8 @@ values = st.one_of(numbers, st.lists(numbers, max_size=4))
 
 
 @pytest.mark.parametrize("context,group", CASES, ids=[f"{c[0]}:{g}" for c, g in CASES])
-@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=12, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.too_slow])
 @given(data=st.data())
 def test_random_values_run_or_give_a_config_error(context, group, data):
     cfg = copy.deepcopy(base_config(tuple(context)))
@@ -116,7 +126,7 @@ def test_random_values_run_or_give_a_config_error(context, group, data):
             return  # refused like a command-line override of the wrong type (exit 2)
     try:
         validate(cfg)
-        if context[0] in ("task=fig1a", "task=rollout"):
+        if context[0] in ("task=fig1a", "task=rollout") and n_steps(cfg) <= MAX_RUN_STEPS:
             metrics = run_task(cfg, run_dir=None).metrics
             json.dumps(metrics, allow_nan=False)  # strict JSON: raises on NaN or inf
             if metrics.get("converged") is False:
