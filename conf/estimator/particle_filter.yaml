@@ -13,3 +13,7 @@ table_margin: 0.005
 # links sense contact: holding the grasp then costs nothing (at 1e-4 rad the settled grasp's
 # micro-motions kept all 300 particles evaluated 5 times a second: 6 s of a 30-s trial).
 static_joint_tol: 0.002
+# What a particle's pose would make the hand feel, from the cloned PyBullet world: "field" (its
+# distance field, queried with numpy/numba: emds_lab.sim.clone_field) or "live" (one
+# getClosestPoints query per particle). `emds-lab-bench pf` reports their agreement.
+measurement: field

@@ -74,18 +74,17 @@ def weighted_pose_stats(
 
     Parameters
     ----------
-    particles : array, shape (n_particles, 3)
-        Columns x [m], y [m], yaw [rad].
+    particles : array, shape (n_particles, d)
+        Columns x [m], y [m], yaw [rad], and for d = 4 dz [m].
     weights : array, shape (n_particles,)
         Normalised weights.
 
     Returns
     -------
-    mean : array, shape (3,)
-    covariance : array, shape (3, 3)
+    mean : array, shape (d,)
+    covariance : array, shape (d, d)
     """
-    mean = np.empty(3)
-    mean[:2] = weights @ particles[:, :2]
+    mean = weights @ particles
     mean[2] = np.arctan2(weights @ np.sin(particles[:, 2]), weights @ np.cos(particles[:, 2]))
     residual = particles - mean
     residual[:, 2] = wrap_angle(residual[:, 2])
@@ -103,7 +102,7 @@ def make_belief(
 
     Parameters
     ----------
-    particles : array, shape (n_particles, 3)
+    particles : array, shape (n_particles, d)
     weights : array, shape (n_particles,)
         Normalised weights.
     updated : bool

@@ -59,6 +59,14 @@ class ParticleFilterConfig:
         last fused one and the same links sense contact: the measurement would
         be the same, and fusing it again would only make the filter
         over-confident (and cost a full update). Negative: never skip.
+    pose_dof : {3, 4}
+        3: particles are ``(x, y, yaw)`` on the table top. 4: ``(x, y, yaw, dz)``,
+        the object frame ``dz`` above the table (the study option
+        ``estimator=particle_filter_4dof``); the ``dz_*`` keys then apply.
+    dz_half_extent : float
+        Half width of the uniform prior of ``dz`` (m), centred on 0.
+    dz_roughening_std, dz_move_std : float
+        Roughening and move-proposal std of ``dz`` (m).
     likelihood : LikelihoodParams
     """
 
@@ -78,7 +86,16 @@ class ParticleFilterConfig:
     recovery_log_likelihood: float = -10.0
     recovery_fraction: float = 0.5
     recovery_candidates: int = 3000
+    pose_dof: int = 3
+    dz_half_extent: float = 0.02
+    dz_roughening_std: float = 0.001
+    dz_move_std: float = 0.0025
     likelihood: LikelihoodParams = field(default_factory=LikelihoodParams)
+
+    def pose_vector(self, planar: tuple[float, float, float], dz: float) -> np.ndarray:
+        """``planar`` (x, y, yaw), plus ``dz`` when ``pose_dof`` is 4; shape (pose_dof,)."""
+        values = [float(v) for v in planar] + ([float(dz)] if self.pose_dof == 4 else [])
+        return np.asarray(values)
 
     def __post_init__(self) -> None:
         if isinstance(self.likelihood, dict):
@@ -87,6 +104,11 @@ class ParticleFilterConfig:
             raise ValueError(f"estimator.n_particles must be >= 1, got {self.n_particles!r}")
         if len(self.nominal_xy) != 2:
             raise ValueError(f"estimator.nominal_xy must be (x, y), got {self.nominal_xy!r}")
+        if self.pose_dof not in (3, 4):
+            raise ValueError(f"estimator.pose_dof must be 3 or 4, got {self.pose_dof!r}")
+        for key in ("dz_half_extent", "dz_roughening_std", "dz_move_std"):
+            if not getattr(self, key) >= 0.0:
+                raise ValueError(f"estimator.{key} must be >= 0 m, got {getattr(self, key)!r}")
         if int(self.move_steps) < 0:
             raise ValueError(f"estimator.move_steps must be >= 0, got {self.move_steps!r}")
         for key in ("prior_half_extent", "roughening_std", "move_std"):

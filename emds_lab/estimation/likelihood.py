@@ -111,6 +111,31 @@ def contact_floor(params: LikelihoodParams, query_distance: float) -> float:
     )
 
 
+def needed_range(observed: ObservedLinks, params: LikelihoodParams,
+                 query_distance: float) -> tuple[np.ndarray, np.ndarray]:
+    """Per link, the predicted distances that can change :func:`log_likelihood`.
+
+    A sensing link scores distances up to ``query_distance`` (and its
+    position and normal). A free link is penalised only for
+    ``d < contact_margin`` and the penalty saturates at
+    ``d <= contact_margin - penalty_ramp``, so any farther distance (and
+    ``inf``) scores 0 and any deeper one the full penalty. A measurement model
+    told so may skip most of the hand without changing a log-likelihood.
+
+    Returns
+    -------
+    saturate : array, shape (n_links,)
+        Distances at or below this all score the same (``-inf``: no such level).
+    reach : array, shape (n_links,)
+        Distances beyond this all score the same as ``inf``.
+    """
+    free_reach = min(float(params.contact_margin), float(query_distance))
+    reach = np.where(observed.in_contact, float(query_distance), free_reach)
+    saturate = np.where(observed.in_contact, -np.inf,
+                        float(params.contact_margin - params.penalty_ramp))
+    return saturate, reach
+
+
 def log_likelihood(
     predicted: VirtualMeasurement,
     observed: ObservedLinks,

@@ -69,9 +69,35 @@ class MeasurementModel(Protocol):
         """Copy the robot's joint positions, shape (n_joints,), into the model."""
         ...
 
-    def measure(self, particles: np.ndarray) -> VirtualMeasurement:
-        """Predict contacts for particles, shape (n_particles, 3) = (x, y, yaw)."""
+    def measure(self, particles: np.ndarray, reach: np.ndarray | None = None,
+                saturate: np.ndarray | None = None) -> VirtualMeasurement:
+        """Predict contacts for particles, shape (n_particles, 3) = (x, y, yaw).
+
+        ``reach``, shape (n_links,), optional: per link the largest distance
+        reported (farther is ``inf``); default (and cap) ``query_distance``.
+        ``saturate``, shape (n_links,), optional: per link, a distance at or
+        below which the model may report any value at or below it (a model
+        may ignore it and stay exact). A 4-DOF filter passes particles of
+        shape (n_particles, 4) = (x, y, yaw, dz).
+        """
         ...
+
+
+def link_reach(reach: np.ndarray | None, n_links: int, query_distance: float) -> np.ndarray:
+    """Per-link reach, shape (n_links,): default ``query_distance``, capped by it.
+
+    Raises
+    ------
+    ValueError
+        If ``reach`` does not have one value per link.
+    """
+    if reach is None:
+        return np.full(n_links, float(query_distance))
+    reach = np.asarray(reach, dtype=float)
+    if reach.shape != (n_links,):
+        raise ValueError(f"reach must have one value per tactile link ({n_links}), "
+                         f"got shape {reach.shape}")
+    return np.minimum(reach, float(query_distance))
 
 
 @dataclass

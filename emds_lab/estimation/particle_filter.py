@@ -25,7 +25,7 @@ from emds_lab.estimation.belief import (
     wrap_angle,
 )
 from emds_lab.estimation.config import ParticleFilterConfig
-from emds_lab.estimation.likelihood import log_likelihood
+from emds_lab.estimation.likelihood import log_likelihood, needed_range
 from emds_lab.estimation.measurement import MeasurementModel, ObservedLinks, aggregate_contacts
 from emds_lab.estimation.rejuvenation import PoseBox, metropolis_move, reseed
 from emds_lab.estimation.resampling import resample_indices
@@ -69,7 +69,7 @@ class ParticleFilter:
         self.config = config
         self.model = model
         self.rng = rng
-        self.particles_ = np.zeros((0, 3))
+        self.particles_ = np.zeros((0, config.pose_dof))
         self.weights_ = np.zeros(0)
         self.last_update_t_: float | None = None
         self.belief_: Belief | None = None
@@ -211,12 +211,14 @@ class ParticleFilter:
         """Roughening noise, Metropolis-Hastings moves, uniform weights."""
         cfg = self.config
         n = len(particles)
-        particles = particles + self.rng.normal(size=(n, 3)) * np.asarray(cfg.roughening_std)
+        std = cfg.pose_vector(cfg.roughening_std, cfg.dz_roughening_std)
+        particles = particles + self.rng.normal(size=(n, len(std))) * std
         particles[:, 2] = wrap_angle(particles[:, 2])
         if cfg.move_steps > 0:
             particles, accepted = metropolis_move(
                 particles, lambda x: self._score(x, observed), self.rng,
-                np.asarray(cfg.move_std, dtype=float), self._prior_box(), int(cfg.move_steps),
+                cfg.pose_vector(cfg.move_std, cfg.dz_move_std), self._prior_box(),
+                int(cfg.move_steps),
             )
             self.n_moved_ += accepted
         self.particles_ = particles
@@ -225,13 +227,15 @@ class ParticleFilter:
     def _prior_box(self) -> PoseBox:
         cfg = self.config
         return PoseBox(
-            centre=np.array([cfg.nominal_xy[0], cfg.nominal_xy[1], cfg.nominal_yaw], dtype=float),
-            half=np.asarray(cfg.prior_half_extent, dtype=float),
+            centre=cfg.pose_vector((cfg.nominal_xy[0], cfg.nominal_xy[1], cfg.nominal_yaw), 0.0),
+            half=cfg.pose_vector(cfg.prior_half_extent, cfg.dz_half_extent),
         )
 
     def _score(self, particles: np.ndarray, observed: ObservedLinks) -> np.ndarray:
         """Log-likelihood of the current observation (the model is already synced)."""
-        predicted = self.model.measure(particles)
+        saturate, reach = needed_range(observed, self.config.likelihood,
+                                       self.model.query_distance)
+        predicted = self.model.measure(particles, reach, saturate)
         self.n_evaluated_ += predicted.n_evaluated
         return log_likelihood(
             predicted, observed, self.config.likelihood, self.model.query_distance

@@ -2,7 +2,8 @@
 
 Pure numpy steps used by :class:`~emds_lab.estimation.particle_filter.ParticleFilter`
 after resampling. ``score`` is any function mapping particles, shape (n, 3),
-to the log-likelihood of the current observation, shape (n,).
+to the log-likelihood of the current observation, shape (n,); a 4-DOF filter's
+particles are (n, 4) = (x, y, yaw, dz).
 """
 
 from __future__ import annotations
@@ -19,20 +20,20 @@ Score = Callable[[np.ndarray], np.ndarray]
 
 @dataclass(frozen=True)
 class PoseBox:
-    """A uniform box over (x, y, yaw): centre and half widths.
+    """A uniform box over (x, y, yaw) or (x, y, yaw, dz): centre and half widths.
 
     Attributes
     ----------
-    centre : array, shape (3,)
-    half : array, shape (3,)
+    centre : array, shape (d,)
+    half : array, shape (d,)
     """
 
     centre: np.ndarray
     half: np.ndarray
 
     def draw(self, rng: np.random.Generator, n: int) -> np.ndarray:
-        """n poses uniform in the box, shape (n, 3), yaw wrapped to [-pi, pi)."""
-        particles = self.centre + rng.uniform(-1.0, 1.0, size=(n, 3)) * self.half
+        """n poses uniform in the box, shape (n, d), yaw (column 2) wrapped to [-pi, pi)."""
+        particles = self.centre + rng.uniform(-1.0, 1.0, size=(n, len(self.centre))) * self.half
         particles[:, 2] = wrap_angle(particles[:, 2])
         return particles
 
@@ -81,7 +82,7 @@ def metropolis_move(
     current = score(particles)
     accepted_total = 0
     for _ in range(n_steps):
-        proposal = particles + rng.normal(size=(n, 3)) * step_std
+        proposal = particles + rng.normal(size=particles.shape) * step_std
         proposal[:, 2] = wrap_angle(proposal[:, 2])
         inside = box.contains(proposal)
         candidate = score(proposal)

@@ -1,14 +1,17 @@
-"""Deterministic resampling with filterpy's resamplers.
+"""Low-variance resampling driven by the run's own ``numpy.random.Generator``.
 
-filterpy's ``systematic_resample`` and ``stratified_resample`` draw their
-uniform numbers from numpy's *global* ``RandomState`` (``numpy.random.random``).
-The project allows randomness only from an explicit ``numpy.random.Generator``,
-so :func:`resample_indices` seeds a temporary global state from the filter's
-own Generator, calls the resampler, and restores the previous global state in
-a ``finally`` block. The result depends only on the Generator (same seed ->
-same indices) and the caller's global RNG state is left exactly as it was.
-This is not thread-safe (the global state is process-wide): do not run two
-filters' resampling steps concurrently in threads of one process.
+The two resamplers are filterpy's ``systematic_resample`` and
+``stratified_resample`` (Douc & Cappe 2005), written out here so that their
+uniform numbers come from the filter's Generator: filterpy draws them from
+numpy's *global* ``RandomState``, which the project does not use (and which
+would have to be seeded and restored around every call). Given the same
+uniform numbers both give exactly filterpy's indices
+(``tests/estimation/test_belief_resampling.py`` checks this against filterpy).
+
+* systematic: one uniform ``u``, positions ``(u + k) / n``, ``k = 0..n-1``;
+* stratified: one uniform per stratum, positions ``(u_k + k) / n``.
+
+Each position picks the first particle whose cumulative weight exceeds it.
 """
 
 from __future__ import annotations
@@ -16,17 +19,42 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import numpy as np
-from filterpy.monte_carlo import stratified_resample, systematic_resample
 
-RESAMPLERS: dict[str, Callable[[np.ndarray], np.ndarray]] = {
-    "systematic": systematic_resample,
-    "stratified": stratified_resample,
+
+def systematic_positions(n: int, rng: np.random.Generator) -> np.ndarray:
+    """Positions ``(u + k) / n`` with one uniform ``u``; shape (n,)."""
+    return (rng.random() + np.arange(n)) / n
+
+
+def stratified_positions(n: int, rng: np.random.Generator) -> np.ndarray:
+    """Positions ``(u_k + k) / n`` with one uniform per stratum; shape (n,)."""
+    return (rng.random(n) + np.arange(n)) / n
+
+
+RESAMPLERS: dict[str, Callable[[int, np.random.Generator], np.ndarray]] = {
+    "systematic": systematic_positions,
+    "stratified": stratified_positions,
 }
 
-# filterpy's loops index cumsum(weights)[j] until it exceeds a position < 1; if
-# round-off leaves cumsum[-1] slightly below 1 they run past the end. Inflating
-# the weights by this factor keeps cumsum[-1] >= 1 (bias ~1e-10, negligible).
-_ROUND_OFF_GUARD = 1.0 + 1e-10
+
+def indices_at(weights: np.ndarray, positions: np.ndarray) -> np.ndarray:
+    """For each position in [0, 1), the first particle whose cumulative weight exceeds it.
+
+    Parameters
+    ----------
+    weights : array, shape (n_particles,)
+        Normalised weights.
+    positions : array, shape (m,)
+        Sorted positions in [0, 1).
+
+    Returns
+    -------
+    indices : array of int, shape (m,)
+        In ``[0, n_particles)`` even if round-off leaves ``sum(weights)`` below 1.
+    """
+    cumulative = np.cumsum(np.asarray(weights, dtype=float))
+    indices = np.searchsorted(cumulative, positions, side="right")
+    return np.minimum(indices, len(cumulative) - 1).astype(np.intp)
 
 
 def resample_indices(weights: np.ndarray, method: str, rng: np.random.Generator) -> np.ndarray:
@@ -37,25 +65,17 @@ def resample_indices(weights: np.ndarray, method: str, rng: np.random.Generator)
     weights : array, shape (n_particles,)
         Normalised weights.
     method : {"systematic", "stratified"}
-        filterpy resampler.
     rng : numpy.random.Generator
-        Source of the seed for the temporary global state.
+        The only source of randomness (numpy's global state is not touched).
 
     Returns
     -------
     indices : array of int, shape (n_particles,)
     """
     try:
-        resampler = RESAMPLERS[method]
+        positions = RESAMPLERS[method]
     except KeyError:
         raise ValueError(
             f"resampler={method!r} is not known; expected one of {sorted(RESAMPLERS)}"
         ) from None
-    seed = int(rng.integers(0, 2**32 - 1, dtype=np.uint64))
-    saved = np.random.get_state()
-    try:
-        np.random.seed(seed)
-        indices = resampler(np.asarray(weights, dtype=float) * _ROUND_OFF_GUARD)
-    finally:
-        np.random.set_state(saved)
-    return np.asarray(indices, dtype=np.intp)
+    return indices_at(weights, positions(len(weights), rng))

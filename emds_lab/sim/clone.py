@@ -34,7 +34,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pybullet as p
 
-from emds_lab.estimation.measurement import VirtualMeasurement
+from emds_lab.estimation.measurement import VirtualMeasurement, link_reach
 from emds_lab.sim.objects import ObjectSpec, create_collision_shape
 from emds_lab.sim.quiet import silenced_fds
 from emds_lab.sim.robot import END_EFFECTORS, RobotHandle, load_robot, sync_configuration
@@ -59,17 +59,45 @@ class CloneConfig:
         Skip particles whose bounding spheres are out of reach (exact).
     query : {"hand_body", "robot_body", "robot_links"}
         Which body the queries use (same answers, different speed).
+    field_spacing, sample_spacing, patch_size : float
+        Grid spacing of the object's distance field, spacing of the tactile
+        links' surface samples and size of their fine patches (m), for
+        :class:`~emds_lab.sim.clone_field.FieldMeasurement`.
     """
 
     query_distance: float = 0.02
     cull: bool = True
     query: str = "hand_body"
+    field_spacing: float = 0.003
+    sample_spacing: float = 0.005
+    patch_size: float = 0.012
 
     def __post_init__(self) -> None:
         if not self.query_distance >= 0.0:
             raise ValueError(f"clone.query_distance must be >= 0 m, got {self.query_distance!r}")
+        for key in ("field_spacing", "sample_spacing", "patch_size"):
+            if not getattr(self, key) > 0.0:
+                raise ValueError(f"clone.{key} must be > 0 m, got {getattr(self, key)!r}")
         if self.query not in QUERY_MODES:
             raise ValueError(f"clone.query={self.query!r}; expected one of {list(QUERY_MODES)}")
+
+
+def particle_heights(particles: np.ndarray, table_height: float) -> np.ndarray:
+    """World z of each particle's object frame: the table top, plus ``dz`` for 4-DOF rows.
+
+    Parameters
+    ----------
+    particles : array, shape (n, 3) or (n, 4)
+    table_height : float
+
+    Returns
+    -------
+    z : array, shape (n,)
+    """
+    z = np.full(len(particles), float(table_height))
+    if particles.shape[1] == 4:
+        z += particles[:, 3]
+    return z
 
 
 def object_bounding_sphere(spec: ObjectSpec) -> tuple[np.ndarray, float]:
@@ -147,6 +175,7 @@ class CloneWorld:
             self.robot: RobotHandle = load_robot(
                 self.client_id, end_effector, tuple(base_position), base_yaw
             )
+        self.object_spec = object_spec
         self.shape = create_collision_shape(self.client_id, object_spec)
         self.object_centre, self.object_radius = object_bounding_sphere(object_spec)
         self.link_names = tuple(self.robot.tactile_links)
@@ -252,7 +281,8 @@ class CloneWorld:
 
         Parameters
         ----------
-        particles : array, shape (n_particles, 3)
+        particles : array, shape (n_particles, 3) or (n_particles, 4)
+            ``(x, y, yaw)`` or ``(x, y, yaw, dz)`` (see :func:`particle_heights`).
 
         Returns
         -------
@@ -263,20 +293,29 @@ class CloneWorld:
         ox, oy, oz = self.object_centre
         centres = np.column_stack(
             [particles[:, 0] + c * ox - s * oy, particles[:, 1] + s * ox + c * oy,
-             np.full(len(particles), self.table_height + oz)]
+             particle_heights(particles, self.table_height) + oz]
         )
         gap = np.linalg.norm(centres[:, None, :] - self._link_centres[None], axis=2)
         gap -= self._link_radii[None]
         # 1e-6 m slack: AABBs and link states are single precision in Bullet.
         return gap.min(axis=1) <= self.object_radius + self.query_distance + 1e-6
 
-    def measure(self, particles: np.ndarray) -> VirtualMeasurement:
+    def measure(self, particles: np.ndarray, reach: np.ndarray | None = None,
+                saturate: np.ndarray | None = None) -> VirtualMeasurement:
         """Predict the tactile contacts of every particle pose.
 
         Parameters
         ----------
-        particles : array, shape (n_particles, 3)
-            Object poses (x, y, yaw) on the table.
+        particles : array, shape (n_particles, 3) or (n_particles, 4)
+            Object poses (x, y, yaw) on the table, or (x, y, yaw, dz) with
+            the object frame ``dz`` above it (the 4-DOF filter).
+        reach : array, shape (n_links,), optional
+            Per link, the largest distance reported (m, capped at
+            ``query_distance``, the default): farther is ``inf``, as if out of
+            query range. The filter asks only links that sense nothing for
+            less (see :func:`emds_lab.estimation.likelihood.needed_range`).
+        saturate : array, shape (n_links,), optional
+            Ignored: the live query is exact at every depth.
 
         Returns
         -------
@@ -285,16 +324,18 @@ class CloneWorld:
             link's closest point and the normal (object -> link).
         """
         particles = np.asarray(particles, dtype=float)
-        if particles.ndim != 2 or particles.shape[1] != 3:
+        if particles.ndim != 2 or particles.shape[1] not in (3, 4):
             raise ValueError(
-                f"particles must have shape (n, 3) = (x, y, yaw), got {particles.shape}"
+                f"particles must have shape (n, 3) = (x, y, yaw) or (n, 4) = (x, y, yaw, dz), "
+                f"got {particles.shape}"
             )
         n, n_links = len(particles), len(self.link_names)
+        reach = link_reach(reach, n_links, self.query_distance)
         evaluated = self.reachable(particles) if self.config.cull else np.ones(n, dtype=bool)
         index = np.flatnonzero(evaluated)
         half = 0.5 * particles[index, 2]
         positions = np.column_stack(
-            [particles[index, :2], np.full(len(index), self.table_height)]
+            [particles[index, :2], particle_heights(particles[index], self.table_height)]
         ).tolist()
         orientations = np.column_stack(
             [np.zeros((len(index), 2)), np.sin(half), np.cos(half)]
@@ -309,6 +350,10 @@ class CloneWorld:
             distance[r, k] = [pt[8] for pt in points]
             point_on_link[r, k] = [pt[5] for pt in points]
             normal[r, k] = [pt[7] for pt in points]
+            beyond = distance > reach
+            distance[beyond] = np.inf
+            point_on_link[beyond] = np.nan
+            normal[beyond] = np.nan
         return VirtualMeasurement(distance, point_on_link, normal, evaluated)
 
     def _query(self, index, positions, orientations):

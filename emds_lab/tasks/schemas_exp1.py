@@ -52,6 +52,9 @@ class CloneConf:
     query_distance: float = 0.02
     cull: bool = True
     query: str = "hand_body"
+    field_spacing: float = 0.003
+    sample_spacing: float = 0.005
+    patch_size: float = 0.012
 
 
 @dataclass
@@ -73,6 +76,11 @@ class ParticleFilterConf:
     recovery_log_likelihood: float = -10.0
     recovery_fraction: float = 0.5
     recovery_candidates: int = 3000
+    pose_dof: int = 3
+    dz_half_extent: float = 0.02
+    dz_roughening_std: float = 0.001
+    dz_move_std: float = 0.0025
+    measurement: str = "field"
     likelihood: dict[str, Any] = field(default_factory=dict)
     clone: CloneConf = field(default_factory=CloneConf)
 

@@ -26,6 +26,7 @@ from omegaconf import DictConfig
 from emds_lab.estimation import ParticleFilter, ParticleFilterConfig
 from emds_lab.log import foxglove as fg
 from emds_lab.sim.clone import CloneConfig, CloneWorld
+from emds_lab.sim.clone_field import measurement_model
 
 from .base import build_component
 from .loop import LoopParts, Step, Trajectory
@@ -41,7 +42,8 @@ METRIC_KEYS = ("time_to_estimate", "time_to_reach", "grasped", "n_contacts",
 
 
 def particle_filter(plant: Any, rng: np.random.Generator, clone: dict | None = None,
-                    table_margin: float | None = 0.005, **config: Any) -> ParticleFilter:
+                    table_margin: float | None = 0.005, measurement: str = "field",
+                    **config: Any) -> ParticleFilter:
     """The particle filter over the first object's (x, y, yaw), with a cloned world.
 
     Parameters
@@ -54,6 +56,9 @@ def particle_filter(plant: Any, rng: np.random.Generator, clone: dict | None = N
     table_margin : float, optional
         Contacts lower than this above the table top (m) are ignored (the table, not the
         object); None keeps them. Sets ``ignore_contacts_below_z``.
+    measurement : {"field", "live"}
+        ``live``: one ``getClosestPoints`` query of the clone per particle;
+        ``field``: the clone's distance field (:mod:`emds_lab.sim.clone_field`).
     **config
         :class:`~emds_lab.estimation.ParticleFilterConfig` keys (lists become tuples).
     """
@@ -66,7 +71,7 @@ def particle_filter(plant: Any, rng: np.random.Generator, clone: dict | None = N
                              end_effector=wcfg.end_effector,
                              base_position=(*wcfg.robot_base, wcfg.table_height),
                              base_yaw=wcfg.robot_base_yaw, config=CloneConfig(**(clone or {})))
-    return ParticleFilter(pf_config, clone_world, rng)
+    return ParticleFilter(pf_config, measurement_model(clone_world, measurement), rng)
 
 
 def first_time(t: np.ndarray, condition: np.ndarray) -> float | None:

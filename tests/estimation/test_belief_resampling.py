@@ -1,4 +1,4 @@
-"""Weighted pose statistics and deterministic filterpy resampling."""
+"""Weighted pose statistics and deterministic resampling (checked against filterpy)."""
 
 import numpy as np
 import pytest
@@ -9,7 +9,9 @@ from emds_lab.estimation.belief import (
     weighted_pose_stats,
     wrap_angle,
 )
-from emds_lab.estimation.resampling import resample_indices
+from filterpy.monte_carlo import stratified_resample, systematic_resample
+
+from emds_lab.estimation.resampling import indices_at, resample_indices
 
 
 def test_circular_mean_across_the_wrap():
@@ -54,6 +56,32 @@ def test_resampling_is_seeded_and_leaves_global_state(method):
     # heavy particles are kept about N * w times (low-variance resamplers: +-1)
     counts = np.bincount(a, minlength=300)
     assert np.all(np.abs(counts - 300 * weights) < 2.0)
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_resamplers_give_filterpys_indices_for_the_same_uniforms(seed):
+    weights = normalize_log_weights(np.random.default_rng(seed).normal(size=257) * 2)
+    n = len(weights)
+    np.random.seed(seed)
+    expected_sys = systematic_resample(weights * (1 + 1e-10))
+    np.random.seed(seed)
+    u = np.random.random()
+    assert np.array_equal(indices_at(weights, (u + np.arange(n)) / n), expected_sys)
+    np.random.seed(seed)
+    expected_strat = stratified_resample(weights * (1 + 1e-10))
+    np.random.seed(seed)
+    u_k = np.random.random(n)
+    assert np.array_equal(indices_at(weights, (u_k + np.arange(n)) / n), expected_strat)
+
+
+def test_resampling_never_touches_the_global_rng():
+    np.random.seed(99)
+    expected = np.random.random(3)
+    np.random.seed(99)
+    weights = np.full(50, 1 / 50)
+    for method in ("systematic", "stratified"):
+        resample_indices(weights, method, np.random.default_rng(0))
+    assert np.array_equal(np.random.random(3), expected)
 
 
 def test_resampling_survives_weights_summing_below_one():
