@@ -5,8 +5,9 @@ Runs ``task=search_grasp`` (EMDS, cylinder, seed 0; 30 s of plant time, quick: 1
 the real-time factor (plant seconds per wall second) and the split: physics (the plant's
 ``step``), filter (the estimator's ``update``), logging (``RunLogger.write`` and the task's
 scene), and the rest (observe, DS, signal, metrics). Fig. 7 is not drawn (``task.plot=false``):
-plotting is not part of the loop. The physics step is compared at ``world.dt`` = 2 ms (the
-task's default) and 1 ms, and the whole trial with logging off.
+plotting is not part of the loop. The shipped config is compared, in the same process, with the
+previous implementation (live clone queries, 2-ms physics), with 1-ms physics, and with
+logging off.
 """
 
 from __future__ import annotations
@@ -72,15 +73,20 @@ def _instrumented(timer: _Timer):
         SearchGraspTask.build, RunLogger.write, SearchGraspTask.log_scene = build, write, scene
 
 
-def one_trial(overrides: list[str], log: bool = True) -> dict[str, float]:
-    """Wall time and split of one trial composed with ``overrides``."""
+def compose_trial(overrides: list[str], log: bool = True):
+    """The config of one ``task=search_grasp`` trial (no plot) with ``overrides``."""
     from hydra import compose, initialize_config_dir
 
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        return compose("config", overrides=["task=search_grasp", "task.plot=false",
+                                            f"log.enabled={str(log).lower()}"] + overrides)
+
+
+def one_trial(overrides: list[str], log: bool = True) -> dict[str, float]:
+    """Wall time and split of one trial composed with ``overrides``."""
     from emds_lab.tasks.runner import run_task
 
-    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        cfg = compose("config", overrides=["task=search_grasp", "task.plot=false",
-                                           f"log.enabled={str(log).lower()}"] + overrides)
+    cfg = compose_trial(overrides, log)
     timer = _Timer()
     with tempfile.TemporaryDirectory() as tmp, _instrumented(timer):
         start = time.perf_counter()
@@ -100,15 +106,29 @@ def one_trial(overrides: list[str], log: bool = True) -> dict[str, float]:
             "mcap_kb": round(mcap_bytes / 1024), "time_to_reach": result.metrics["time_to_reach"]}
 
 
+#: The previous implementation, still selectable by config: live clone queries, 500 Hz physics.
+OLD = ["estimator.measurement=live", "plant.world.dt=0.002"]
+
+
 def run(quick: bool = False) -> dict:
     """The ``trial`` benchmark of ``emds-lab-bench`` (JSON figures).
 
-    ``default``: the shipped config (500 Hz physics, logging on); ``dt_1ms``: 1 kHz
-    physics; ``no_log``: logging off. ``quick`` runs only ``default``, for 10 s.
+    ``default``: the shipped config (distance-field filter, logging on); ``old``: the
+    previous implementation (``estimator.measurement=live plant.world.dt=0.002``) in the
+    same process; ``dt_1ms``: 1 kHz physics; ``no_log``: logging off. A 1-s trial of each
+    path runs first, untimed, so one-time costs (imports, the numba kernel, the object's
+    distance field when not cached) are not charged to either. ``quick`` runs only
+    ``default`` and ``old``, for 10 s.
     """
     duration = 10.0 if quick else 30.0
     base = [f"task.duration={duration}"]
-    out: dict[str, Any] = {"duration_s": duration, "default": one_trial(base)}
+    for warm in ([], OLD):
+        one_trial(["task.duration=1.0"] + warm)
+    out: dict[str, Any] = {"duration_s": duration, "default": one_trial(base),
+                           "old": one_trial(base + OLD)}
+    out["speedup_wall"] = round(out["old"]["wall_s"] / out["default"]["wall_s"], 2)
+    out["speedup_filter"] = round(out["old"]["filter_s"] / max(out["default"]["filter_s"], 1e-9),
+                                  2)
     if not quick:
         out["dt_1ms"] = one_trial(base + ["plant.world.dt=0.001"])
         out["no_log"] = one_trial(base, log=False)

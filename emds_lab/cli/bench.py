@@ -13,7 +13,7 @@ import sys
 
 import numpy as np
 
-BENCHMARKS = ["ds", "log", "learning", "sim", "pf", "trial", "sweep"]
+BENCHMARKS = ["ds", "log", "learning", "sim", "pf", "trial", "rate", "sweep"]
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from filterpy.monte_carlo import stratified_resample, systematic_resample
 
 from emds_lab.estimation.belief import (
     effective_sample_size,
@@ -9,8 +10,6 @@ from emds_lab.estimation.belief import (
     weighted_pose_stats,
     wrap_angle,
 )
-from filterpy.monte_carlo import stratified_resample, systematic_resample
-
 from emds_lab.estimation.resampling import indices_at, resample_indices
 
 
