@@ -248,7 +248,7 @@ class PassiveDSController:
             f *= cap / speed
         self.desired_velocity = f
 
-    def update_model(self, q: list[float]) -> None:
+    def update_model(self, q: list[float], jacobian: tuple | None = None) -> None:
         """Recompute ``A`` and ``b`` at configuration ``q``.
 
         Parameters
@@ -257,9 +257,12 @@ class PassiveDSController:
             Positions of all movable joints (a list: PyBullet's dynamics
             calls crash on numpy arrays). They must be the client's current
             joint state: the palm orientation is read from the client.
+        jacobian : (linear, angular), optional
+            ``p.calculateJacobian`` of the grasp point at exactly this ``q``
+            (zero velocities), when the caller already has it; else computed.
         """
         cfg, c, body = self.config, self.client_id, self.robot.body_id
-        lin, ang = p.calculateJacobian(
+        lin, ang = jacobian or p.calculateJacobian(
             body, self.robot.grasp_link, self._offset, q, self._zeros, self._zeros,
             physicsClientId=c,
         )

@@ -139,6 +139,7 @@ class PyBulletPlant:
         self.t = 0.0
         self._contacts: list[Contact] | None = None
         self._observed: tuple[np.ndarray, np.ndarray] | None = None
+        self._jacobian: tuple[list[float], tuple] | None = None
 
     @classmethod
     def from_config(
@@ -188,6 +189,7 @@ class PyBulletPlant:
         self.attractor = None
         self._contacts = None
         self._observed = None
+        self._jacobian = None
         for _ in range(int(round(self.config.settle_time / self.dt))):
             self.step()
         self.t = 0.0
@@ -204,11 +206,12 @@ class PyBulletPlant:
         states = p.getJointStates(body, self._movable, physicsClientId=c)
         q = [s[0] for s in states]
         qd = np.array([s[1] for s in states[:7]])
-        lin, _ = p.calculateJacobian(
+        jacobian = p.calculateJacobian(
             body, self.robot.grasp_link, self._offset.tolist(), q, self._zeros, self._zeros,
             physicsClientId=c,
         )
-        xdot = np.array(lin)[:, :7] @ qd
+        self._jacobian = (q, jacobian)  # the controller's model at this state (step's k = 0)
+        xdot = np.array(jacobian[0])[:, :7] @ qd
         x, palm = self._grasp_pose()
         q = np.array(q)
         self._observed = (x, q[7:])
@@ -250,7 +253,10 @@ class PyBulletPlant:
         for k in range(self.substeps):
             states = p.getJointStates(body, movable, physicsClientId=c)
             if k % every == 0:  # always at k = 0: the new command takes effect now
-                self.controller.update_model([s[0] for s in states])
+                q = [s[0] for s in states]
+                cached = self._jacobian
+                self.controller.update_model(
+                    q, cached[1] if cached is not None and cached[0] == q else None)
                 self._compose()
             # tau = W [q0, qd0, q1, qd1, ...] + b
             state = np.fromiter((v for s in states for v in s[:2]), float, self._n_state)
@@ -262,6 +268,7 @@ class PyBulletPlant:
             self.world.step()
         self._contacts = None
         self._observed = None
+        self._jacobian = None
         self.t += self.dt
 
     def _update_fingers(self) -> None:
