@@ -1,12 +1,15 @@
 """Particle filter over an object's planar pose (x, y, yaw) from tactile contacts.
 
+With ``pose_dof=4`` the particles are (x, y, yaw, dz): the height of the object
+frame above the table is estimated too.
+
 The object is static, so there is no motion model: each measurement update
 multiplies the weights by the tactile likelihood
 (:mod:`emds_lab.estimation.likelihood`) of virtual measurements predicted by a
 :class:`~emds_lab.estimation.measurement.MeasurementModel` (the cloned
 PyBullet world); when the effective sample size falls below
-``ess_threshold * n_particles`` the particles are resampled (filterpy's
-systematic or stratified resampler), roughened with Gaussian noise, and
+``ess_threshold * n_particles`` the particles are resampled (systematic or
+stratified, driven by the filter's Generator), roughened with Gaussian noise, and
 moved by a few Metropolis-Hastings steps under the latest likelihood
 (resample-move, Gilks & Berzuini 2001).
 """
