@@ -85,9 +85,9 @@ def run(quick: bool = False, seeds: int = 10, jsonl: str | None = None,
     return summarise(rows, objects, seeds)
 
 
-def summarise(rows: dict, objects, seeds: int) -> dict[str, Any]:
-    """The JSON report of :func:`run` from its per-trial rows."""
+def summarise(rows: dict, objects, seeds: int, reference: str = SETTINGS[0][0]) -> dict[str, Any]:
+    """The JSON report of :func:`run` from rows ``{setting: {(object, seed): trial}}``."""
     return {"objects": list(objects), "seeds": seeds,
             "settings": {label: {"dt": dt, "control_period": cp, "measurement": m}
                          for label, dt, cp, m in SETTINGS},
-            "results": _summary(rows, SETTINGS[0][0])}
+            "results": _summary(rows, reference)}

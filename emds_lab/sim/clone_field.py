@@ -2,8 +2,8 @@
 
 :class:`FieldMeasurement` answers the same question as
 :meth:`emds_lab.sim.clone.CloneWorld.measure` - per particle pose and tactile
-link: signed distance, the link's closest point and the normal - with numpy
-instead of one ``getClosestPoints`` call per particle. Everything it knows
+link: signed distance, the link's closest point and the normal - with compiled
+array code instead of one ``getClosestPoints`` call per particle. Everything it knows
 comes from the clone's PyBullet client:
 
 * the object's **distance field** (:func:`object_field`): a regular grid in
@@ -16,18 +16,18 @@ comes from the clone's PyBullet client:
 * the tactile links' **surface samples** (:func:`link_samples`): the hits of
   a ``rayTestBatch`` grid cast at each link of the clone's query body along
   the link's six axis directions, stored in the link's frame and grouped into
-  patches of about ``patch_size``.
+  fine patches of about ``patch_size`` and coarse patches of three times that.
 
-A measurement moves the samples into each particle's object frame (a yaw
-rotation and a translation), discards the patches whose centre is out of
-reach (trilinear distance at the centre > patch radius + query distance +
-one grid cell), looks up the remaining samples' distances with
-:func:`scipy.ndimage.map_coordinates` (trilinear), and keeps per link the
-sample with the smallest distance: its position is the link's closest point,
-the interpolated field normal there (rotated into the world) the normal.
+A measurement moves the samples with the synced links (:meth:`FieldMeasurement.sync`)
+and, per particle pose and link, searches the link's closest sample in the
+particle's object frame (:func:`emds_lab.sim._field_kernel.closest_samples`,
+compiled with numba): patches are skipped by a bound that cannot drop the
+closest sample, samples are scored by trilinear interpolation of the field.
+The closest sample's position is the link's closest point, the interpolated
+field normal there (rotated into the world) the normal.
 
-It is an approximation of the live query (grid and sample spacing, default
-3 mm); ``emds_lab.bench.pf`` reports how often the two agree on each link's
+It is an approximation of the live query (grid spacing 3 mm, samples 5 mm by
+default); ``emds_lab.bench.pf`` reports how often the two agree on each link's
 contact / no-contact verdict and how well the filter's log-likelihoods
 correlate, and ``estimator.measurement=live`` keeps the live path.
 """
@@ -149,7 +149,7 @@ def object_field(client_id: int, shape: int, spec: ObjectSpec, spacing: float,
         field = _build_field(client_id, shape, spec, spacing, pad)
         try:
             path.parent.mkdir(parents=True, exist_ok=True)
-            tmp = path.with_suffix(".tmp.npz")
+            tmp = path.with_name(f"{path.stem}.{os.getpid()}.tmp.npz")  # workers may race
             np.savez(tmp, origin=field.origin, spacing=field.spacing, distance=field.distance,
                      normal=field.normal, pad=field.pad)
             tmp.replace(path)
