@@ -68,7 +68,8 @@ def _summary(rows: dict, reference: str) -> dict[str, Any]:
 
 
 def run(quick: bool = False, seeds: int = 10, jsonl: str | None = None,
-        objects: tuple[str, ...] = ("cylinder", "cross", "drill")) -> dict[str, Any]:
+        objects: tuple[str, ...] = ("cylinder", "cross", "drill"),
+        settings: tuple[str, ...] | None = None) -> dict[str, Any]:
     """Agreement of each setting with the first (1 kHz physics, live clone), per metric."""
     objects = ("cylinder",) if quick else tuple(objects)
     seeds = 2 if quick else seeds
@@ -76,6 +77,8 @@ def run(quick: bool = False, seeds: int = 10, jsonl: str | None = None,
     for obj in objects:
         for seed in range(seeds):
             for label, dt, period, measurement in SETTINGS:
+                if settings is not None and label not in settings:
+                    continue
                 trial = _trial(obj, seed, dt, period, measurement)
                 rows[label][(obj, seed)] = trial
                 if jsonl:

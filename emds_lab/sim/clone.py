@@ -69,7 +69,7 @@ class CloneConfig:
     cull: bool = True
     query: str = "hand_body"
     field_spacing: float = 0.003
-    sample_spacing: float = 0.005
+    sample_spacing: float = 0.004
     patch_size: float = 0.012
 
     def __post_init__(self) -> None:

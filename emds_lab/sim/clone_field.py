@@ -26,7 +26,7 @@ closest sample, samples are scored by trilinear interpolation of the field.
 The closest sample's position is the link's closest point, the interpolated
 field normal there (rotated into the world) the normal.
 
-It is an approximation of the live query (grid spacing 3 mm, samples 5 mm by
+It is an approximation of the live query (grid spacing 3 mm, samples 4 mm by
 default); ``emds_lab.bench.pf`` reports how often the two agree on each link's
 contact / no-contact verdict and how well the filter's log-likelihoods
 correlate, and ``estimator.measurement=live`` keeps the live path.
@@ -264,7 +264,8 @@ def link_frame(client_id: int, body: int, link: int) -> tuple[np.ndarray, np.nda
     if link == -1:
         pos, orn = p.getBasePositionAndOrientation(body, physicsClientId=client_id)
     else:
-        pos, orn = p.getLinkState(body, link, physicsClientId=client_id)[:2]
+        pos, orn = p.getLinkState(body, link, computeForwardKinematics=True,
+                                  physicsClientId=client_id)[:2]
     return np.asarray(pos), np.asarray(p.getMatrixFromQuaternion(orn)).reshape(3, 3)
 
 
@@ -277,6 +278,23 @@ def link_samples(client_id: int, body: int, links: list[int], spacing: float,
     the hits on that link (not on other links in front of it) are the samples,
     deduplicated to one per ``spacing / 2`` cell.
     """
+    # Alone in empty space: other bodies of the clone (the robot's own hand under the
+    # hand copy after a sync) would stop the rays first. Samples are stored in link frames.
+    pose = p.getBasePositionAndOrientation(body, physicsClientId=client_id)
+    p.resetBasePositionAndOrientation(body, (0.0, 0.0, 1000.0), pose[1],
+                                      physicsClientId=client_id)
+    try:
+        p.performCollisionDetection(physicsClientId=client_id)  # fresh AABBs for the rays
+        per_link = _cast_samples(client_id, body, links, spacing)
+    finally:
+        p.resetBasePositionAndOrientation(body, *pose, physicsClientId=client_id)
+        p.performCollisionDetection(physicsClientId=client_id)
+    return _hierarchy(per_link, patch_size)
+
+
+def _cast_samples(client_id: int, body: int, links: list[int], spacing: float
+                  ) -> list[np.ndarray]:
+    """Per link, its ray-cast surface samples in its frame, shape (m, 3)."""
     per_link = []
     for column, link in enumerate(links):
         pos, rot = link_frame(client_id, body, link)
@@ -311,6 +329,11 @@ def link_samples(client_id: int, body: int, links: list[int], spacing: float,
                             return_index=True)
         points = points[np.sort(keep)]
         per_link.append(points)
+    return per_link
+
+
+def _hierarchy(per_link: list[np.ndarray], patch_size: float) -> LinkSamples:
+    """Group each link's samples into fine and coarse patches."""
     local, link_of, fine_groups, fine_links, coarse_groups, coarse_links = [], [], [], [], [], []
     n_samples = n_fine = 0
     for column, points in enumerate(per_link):

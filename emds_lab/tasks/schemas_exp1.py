@@ -53,7 +53,7 @@ class CloneConf:
     cull: bool = True
     query: str = "hand_body"
     field_spacing: float = 0.003
-    sample_spacing: float = 0.005
+    sample_spacing: float = 0.004
     patch_size: float = 0.012
 
 
