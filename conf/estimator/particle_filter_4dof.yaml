@@ -7,3 +7,4 @@ defaults:
 n_particles: 3000
 pose_dof: 4
 dz_half_extent: 0.02
+measurement: field

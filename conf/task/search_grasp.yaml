@@ -19,6 +19,6 @@ task:
   x0: [0.45, -0.25, 0.77]
 plant:
   world:
-    dt: 0.002   # 500 Hz physics: same tracking and times as 1 kHz, half the cost (bench trial)
+    dt: 0.0025  # 400 Hz physics: same times as 500 Hz / 1 kHz over 30 trials (README, bench rate)
   plant:
     read_wrench: false  # the wrist force-torque sensor is not used here (saves ~10 % per trial)

@@ -108,27 +108,31 @@ def one_trial(overrides: list[str], log: bool = True) -> dict[str, float]:
 
 #: The previous implementation, still selectable by config: live clone queries, 500 Hz physics.
 OLD = ["estimator.measurement=live", "plant.world.dt=0.002"]
+#: The distance-field measurement model.
+FIELD = ["estimator.measurement=field"]
 
 
 def run(quick: bool = False) -> dict:
     """The ``trial`` benchmark of ``emds-lab-bench`` (JSON figures).
 
-    ``default``: the shipped config (distance-field filter, logging on); ``old``: the
-    previous implementation (``estimator.measurement=live plant.world.dt=0.002``) in the
-    same process; ``dt_1ms``: 1 kHz physics; ``no_log``: logging off. A 1-s trial of each
+    ``default``: the shipped config (live clone queries, 400 Hz physics, logging on);
+    ``field``: the same with ``estimator.measurement=field``; ``old``: the previous
+    implementation (``plant.world.dt=0.002``, live) in the same process; ``dt_1ms``: 1 kHz
+    physics; ``no_log``: logging off. A 1-s trial of each
     path runs first, untimed, so one-time costs (imports, the numba kernel, the object's
     distance field when not cached) are not charged to either. ``quick`` runs only
-    ``default`` and ``old``, for 10 s.
+    ``default``, ``field`` and ``old``, for 10 s.
     """
     duration = 10.0 if quick else 30.0
     base = [f"task.duration={duration}"]
-    for warm in ([], OLD):
+    for warm in ([], FIELD, OLD):
         one_trial(["task.duration=1.0"] + warm)
     out: dict[str, Any] = {"duration_s": duration, "default": one_trial(base),
-                           "old": one_trial(base + OLD)}
-    out["speedup_wall"] = round(out["old"]["wall_s"] / out["default"]["wall_s"], 2)
-    out["speedup_filter"] = round(out["old"]["filter_s"] / max(out["default"]["filter_s"], 1e-9),
-                                  2)
+                           "field": one_trial(base + FIELD), "old": one_trial(base + OLD)}
+    for new in ("default", "field"):
+        out[f"speedup_wall_{new}"] = round(out["old"]["wall_s"] / out[new]["wall_s"], 2)
+        out[f"speedup_filter_{new}"] = round(
+            out["old"]["filter_s"] / max(out[new]["filter_s"], 1e-9), 2)
     if not quick:
         out["dt_1ms"] = one_trial(base + ["plant.world.dt=0.001"])
         out["no_log"] = one_trial(base, log=False)

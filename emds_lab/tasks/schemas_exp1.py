@@ -80,7 +80,7 @@ class ParticleFilterConf:
     dz_half_extent: float = 0.02
     dz_roughening_std: float = 0.001
     dz_move_std: float = 0.0025
-    measurement: str = "field"
+    measurement: str = "live"
     likelihood: dict[str, Any] = field(default_factory=dict)
     clone: CloneConf = field(default_factory=CloneConf)
 

@@ -42,7 +42,7 @@ METRIC_KEYS = ("time_to_estimate", "time_to_reach", "grasped", "n_contacts",
 
 
 def particle_filter(plant: Any, rng: np.random.Generator, clone: dict | None = None,
-                    table_margin: float | None = 0.005, measurement: str = "field",
+                    table_margin: float | None = 0.005, measurement: str = "live",
                     **config: Any) -> ParticleFilter:
     """The particle filter over the first object's (x, y, yaw), with a cloned world.
 
