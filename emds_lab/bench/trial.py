@@ -121,19 +121,30 @@ def run(quick: bool = False) -> dict:
     implementation (``plant.world.dt=0.002``, live) in the same process; ``dt_1ms``: 1 kHz
     physics; ``no_log``: logging off. A 1-s trial of each
     path runs first, untimed, so one-time costs (imports, the numba kernel, the object's
-    distance field when not cached) are not charged to either. ``quick`` runs only
-    ``default``, ``field`` and ``old``, for 10 s.
+    distance field when not cached) are not charged to either; then ``default``, ``field``
+    and ``old`` run twice, interleaved, and the faster run of each is reported (the load of a
+    shared machine drifts). ``quick`` runs each once, for 10 s, and skips the rest.
     """
     duration = 10.0 if quick else 30.0
     base = [f"task.duration={duration}"]
-    for warm in ([], FIELD, OLD):
-        one_trial(["task.duration=1.0"] + warm)
-    out: dict[str, Any] = {"duration_s": duration, "default": one_trial(base),
-                           "field": one_trial(base + FIELD), "old": one_trial(base + OLD)}
+    variants = {"default": base, "field": base + FIELD, "old": base + OLD}
+    for warm in variants.values():
+        one_trial(warm[1:] + ["task.duration=1.0"])  # warm[0] is the duration
+    # interleaved repeats, the fastest of each kept: the machine's load drifts
+    runs: dict[str, list[dict]] = {name: [] for name in variants}
+    for _ in range(1 if quick else 2):
+        for name, overrides in variants.items():
+            runs[name].append(one_trial(overrides))
+    out: dict[str, Any] = {"duration_s": duration}
+    for name, trials in runs.items():
+        out[name] = min(trials, key=lambda r: r["wall_s"])
+        out[name]["wall_s_all"] = [r["wall_s"] for r in trials]
     for new in ("default", "field"):
         out[f"speedup_wall_{new}"] = round(out["old"]["wall_s"] / out[new]["wall_s"], 2)
         out[f"speedup_filter_{new}"] = round(
             out["old"]["filter_s"] / max(out[new]["filter_s"], 1e-9), 2)
+        out[f"speedup_physics_{new}"] = round(
+            out["old"]["physics_s"] / max(out[new]["physics_s"], 1e-9), 2)
     if not quick:
         out["dt_1ms"] = one_trial(base + ["plant.world.dt=0.001"])
         out["no_log"] = one_trial(base, log=False)
