@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
-import numpy as np
+if TYPE_CHECKING:  # imported when used: the config schemas read this module at start-up
+    import numpy as np
 
-from emds_lab.estimation.likelihood import LikelihoodParams
-from emds_lab.estimation.resampling import RESAMPLERS
+    from emds_lab.estimation.likelihood import LikelihoodParams
 
 
 @dataclass
@@ -68,12 +70,13 @@ class ParticleFilterConfig:
     dz_roughening_std, dz_move_std : float
         Roughening and move-proposal std of ``dz`` (m).
     likelihood : LikelihoodParams
+        (a dict of its keys is converted; the default: its defaults)
     """
 
     n_particles: int = 300
     nominal_xy: tuple[float, float] = (0.0, 0.0)
     nominal_yaw: float = 0.0
-    prior_half_extent: tuple[float, float, float] = (0.1, 0.1, np.pi / 2)
+    prior_half_extent: tuple[float, float, float] = (0.1, 0.1, math.pi / 2)
     update_period_s: float = 0.2
     ess_threshold: float = 0.5
     resampler: str = "systematic"
@@ -90,15 +93,19 @@ class ParticleFilterConfig:
     dz_half_extent: float = 0.02
     dz_roughening_std: float = 0.001
     dz_move_std: float = 0.0025
-    likelihood: LikelihoodParams = field(default_factory=LikelihoodParams)
+    likelihood: LikelihoodParams = field(default_factory=dict)
 
     def pose_vector(self, planar: tuple[float, float, float], dz: float) -> np.ndarray:
         """``planar`` (x, y, yaw), plus ``dz`` when ``pose_dof`` is 4; shape (pose_dof,)."""
+        import numpy as np
+
         values = [float(v) for v in planar] + ([float(dz)] if self.pose_dof == 4 else [])
         return np.asarray(values)
 
     def __post_init__(self) -> None:
         if isinstance(self.likelihood, dict):
+            from emds_lab.estimation.likelihood import LikelihoodParams
+
             self.likelihood = LikelihoodParams(**self.likelihood)
         if int(self.n_particles) < 1:
             raise ValueError(f"estimator.n_particles must be >= 1, got {self.n_particles!r}")
@@ -133,6 +140,8 @@ class ParticleFilterConfig:
             raise ValueError(
                 f"estimator.update_period_s must be >= 0, got {self.update_period_s!r}"
             )
+        from emds_lab.estimation.resampling import RESAMPLERS  # (imports filterpy)
+
         if self.resampler not in RESAMPLERS:
             raise ValueError(
                 f"estimator.resampler={self.resampler!r}; expected one of {sorted(RESAMPLERS)}"
