@@ -5,17 +5,24 @@ Runs ``task=search_grasp`` (EMDS, cylinder, seed 0; 30 s of plant time, quick: 1
 the real-time factor (plant seconds per wall second) and the split: physics (the plant's
 ``step``), filter (the estimator's ``update``), logging (``RunLogger.write`` and the task's
 scene), and the rest (observe, DS, signal, metrics). Fig. 7 is not drawn (``task.plot=false``):
-plotting is not part of the loop. The shipped config is compared, in the same process, with the
-previous implementation (live clone queries, 2-ms physics), with 1-ms physics, and with
-logging off.
+plotting is not part of the loop. The physics step is compared at ``world.dt`` = 2.5 ms (the
+task's default) and 1 ms.
+
+Logging overhead: the same trial with the Foxglove SDK writer (``default``), with the legacy
+JSON writer and builders (``legacy_log``, :func:`emds_lab.bench.log.legacy_logging`) and with
+logging off (``no_log``), run alternately ``repeats`` times in this process; each figure is the
+median over the repeats, and ``log_overhead`` is (wall - no-log wall) / no-log wall, and the
+same for the process CPU time (``cpu_s``, all threads; steadier than wall time on a shared
+machine).
 """
 
 from __future__ import annotations
 
 import tempfile
 import time
-from contextlib import contextmanager
+from contextlib import contextmanager, nullcontext
 from pathlib import Path
+from statistics import median
 from typing import Any, Callable
 
 import emds_lab.experiments  # noqa: F401  (registers the experiments' config schemas)
@@ -40,9 +47,11 @@ class _Timer:
 def _instrumented(timer: _Timer):
     """Time plant.step, estimator.update and the log writes of every trial built inside."""
     from emds_lab.experiments.exp1.search_grasp import SearchGraspTask
+    from emds_lab.log.legacy.json_writer import RunLogger as LegacyRunLogger
     from emds_lab.log.writer import RunLogger
 
-    build, write, scene = SearchGraspTask.build, RunLogger.write, SearchGraspTask.log_scene
+    build, scene = SearchGraspTask.build, SearchGraspTask.log_scene
+    writes = {cls: cls.write for cls in (RunLogger, LegacyRunLogger)}
 
     def timed_build(self, cfg, rng):
         parts = build(self, cfg, rng)
@@ -51,10 +60,15 @@ def _instrumented(timer: _Timer):
         return parts
 
     in_scene = [False]
-    timed_write = timer.wrap("log_state", write)
 
-    def state_write(self, *args, **kwargs):  # writes outside log_scene: the loop state
-        return write(self, *args, **kwargs) if in_scene[0] else timed_write(self, *args, **kwargs)
+    def state_writer(write: Callable) -> Callable:
+        timed_write = timer.wrap("log_state", write)
+
+        def state_write(self, *args, **kwargs):  # writes outside log_scene: the loop state
+            if in_scene[0]:
+                return write(self, *args, **kwargs)
+            return timed_write(self, *args, **kwargs)
+        return state_write
 
     timed_scene = timer.wrap("log_scene", scene)
 
@@ -66,12 +80,15 @@ def _instrumented(timer: _Timer):
             in_scene[0] = False
 
     SearchGraspTask.build = timed_build
-    RunLogger.write = state_write
+    for cls, write in writes.items():
+        cls.write = state_writer(write)
     SearchGraspTask.log_scene = scene_with_writes
     try:
         yield
     finally:
-        SearchGraspTask.build, RunLogger.write, SearchGraspTask.log_scene = build, write, scene
+        SearchGraspTask.build, SearchGraspTask.log_scene = build, scene
+        for cls, write in writes.items():
+            cls.write = write
 
 
 def compose_trial(overrides: list[str], log: bool = True):
@@ -83,21 +100,26 @@ def compose_trial(overrides: list[str], log: bool = True):
                                             f"log.enabled={str(log).lower()}"] + overrides)
 
 
-def one_trial(overrides: list[str], log: bool = True) -> dict[str, float]:
-    """Wall time and split of one trial composed with ``overrides``."""
+def one_trial(overrides: list[str], log: bool = True, legacy: bool = False) -> dict[str, float]:
+    """Wall time and split of one trial composed with ``overrides``.
+
+    ``legacy``: log with the legacy JSON writer and builders instead of the Foxglove SDK.
+    """
+    from emds_lab.bench.log import legacy_logging
     from emds_lab.tasks.runner import run_task
 
     cfg = compose_trial(overrides, log)
     timer = _Timer()
-    with tempfile.TemporaryDirectory() as tmp, _instrumented(timer):
-        start = time.perf_counter()
+    with tempfile.TemporaryDirectory() as tmp, _instrumented(timer), \
+            (legacy_logging() if legacy else nullcontext()):
+        start, cpu_start = time.perf_counter(), time.process_time()
         result = run_task(cfg, Path(tmp))
-        wall = time.perf_counter() - start
+        wall, cpu = time.perf_counter() - start, time.process_time() - cpu_start
         mcap_bytes = (Path(tmp) / "run.mcap").stat().st_size if log else 0
     plant_s = float(result.trajectory.t[-1])
     split = {k: round(v, 3) for k, v in timer.seconds.items()}
     logging_s = split.get("log_state", 0.0) + split.get("log_scene", 0.0)
-    return {"wall_s": round(wall, 3), "plant_s": round(plant_s, 2),
+    return {"wall_s": round(wall, 3), "cpu_s": round(cpu, 3), "plant_s": round(plant_s, 2),
             "real_time_factor": round(plant_s / wall, 2),
             "physics_s": split.get("physics", 0.0), "filter_s": split.get("filter", 0.0),
             "logging_s": round(logging_s, 3), "log_state_s": split.get("log_state", 0.0),
@@ -107,45 +129,64 @@ def one_trial(overrides: list[str], log: bool = True) -> dict[str, float]:
             "mcap_kb": round(mcap_bytes / 1024), "time_to_reach": result.metrics["time_to_reach"]}
 
 
+def _median(trials: list[dict[str, float]]) -> dict[str, float]:
+    """Median of every figure over repeated trials (round-trip: same keys)."""
+    return {k: round(median(t[k] for t in trials), 3) if isinstance(trials[0][k], float)
+            else trials[0][k] for k in trials[0]}
+
+
 #: The previous implementation, still selectable by config: live clone queries, 500 Hz physics.
 OLD = ["estimator.measurement=live", "plant.world.dt=0.002"]
 #: The distance-field measurement model.
 FIELD = ["estimator.measurement=field"]
 
 
+def filter_and_physics(base: list[str], repeats: int) -> dict[str, Any]:
+    """The shipped trial (live, 400 Hz) against ``field`` and ``old`` (live, 500 Hz).
+
+    A 1-s warm-up of each first (imports, numba kernel, distance field), then the three
+    alternate ``repeats`` times; medians.
+    """
+    variants = {"default": [], "field": FIELD, "old": OLD}
+    for extra in variants.values():
+        one_trial(["task.duration=1.0"] + extra, log=False)
+    runs: dict[str, list[dict[str, float]]] = {name: [] for name in variants}
+    for _ in range(repeats):
+        for name, extra in variants.items():
+            runs[name].append(one_trial(base + extra))
+    out: dict[str, Any] = {name: _median(got) for name, got in runs.items()}
+    for new in ("default", "field"):
+        for figure in ("wall_s", "physics_s", "filter_s"):
+            out[f"speedup_{figure[:-2]}_{new}"] = round(
+                out["old"][figure] / max(out[new][figure], 1e-9), 2)
+    return out
+
+
 def run(quick: bool = False) -> dict:
     """The ``trial`` benchmark of ``emds-lab-bench`` (JSON figures).
 
-    ``default``: the shipped config (live clone queries, 400 Hz physics, logging on);
-    ``field``: the same with ``estimator.measurement=field``; ``old``: the previous
-    implementation (``plant.world.dt=0.002``, live) in the same process; ``dt_1ms``: 1 kHz
-    physics; ``no_log``: logging off. A 1-s trial of each
-    path runs first, untimed, so one-time costs (imports, the numba kernel, the object's
-    distance field when not cached) are not charged to either; then ``default``, ``field``
-    and ``old`` run twice, interleaved, and the faster run of each is reported (the load of a
-    shared machine drifts). ``quick`` runs each once, for 10 s, and skips the rest.
+    ``default``: the shipped config (400 Hz physics, logging on, Foxglove SDK writer);
+    ``legacy_log``: the legacy JSON writer and builders; ``no_log``: logging off; the three
+    alternate ``repeats`` times (medians). ``filter_and_physics``: the shipped filter and
+    physics rate against ``estimator.measurement=field`` and the previous implementation
+    (:func:`filter_and_physics`). ``dt_1ms``: 1 kHz physics, once.
+    ``quick``: 10-s trials, one repeat, no ``dt_1ms``.
     """
-    duration = 10.0 if quick else 30.0
+    duration, repeats = (10.0, 1) if quick else (30.0, 5)
     base = [f"task.duration={duration}"]
-    variants = {"default": base, "field": base + FIELD, "old": base + OLD}
-    for warm in variants.values():
-        one_trial(warm[1:] + ["task.duration=1.0"])  # warm[0] is the duration
-    # interleaved repeats, the fastest of each kept: the machine's load drifts
-    runs: dict[str, list[dict]] = {name: [] for name in variants}
-    for _ in range(1 if quick else 2):
-        for name, overrides in variants.items():
-            runs[name].append(one_trial(overrides))
-    out: dict[str, Any] = {"duration_s": duration}
-    for name, trials in runs.items():
-        out[name] = min(trials, key=lambda r: r["wall_s"])
-        out[name]["wall_s_all"] = [r["wall_s"] for r in trials]
-    for new in ("default", "field"):
-        out[f"speedup_wall_{new}"] = round(out["old"]["wall_s"] / out[new]["wall_s"], 2)
-        out[f"speedup_filter_{new}"] = round(
-            out["old"]["filter_s"] / max(out[new]["filter_s"], 1e-9), 2)
-        out[f"speedup_physics_{new}"] = round(
-            out["old"]["physics_s"] / max(out[new]["physics_s"], 1e-9), 2)
+    modes = {"default": {}, "legacy_log": {"legacy": True}, "no_log": {"log": False}}
+    trials: dict[str, list[dict[str, float]]] = {m: [] for m in modes}
+    one_trial(base, log=False)  # warm-up (imports, first PyBullet world), not counted
+    for _ in range(repeats):
+        for mode, kwargs in modes.items():
+            trials[mode].append(one_trial(base, **kwargs))
+    out: dict[str, Any] = {"duration_s": duration, "repeats": repeats}
+    out.update({mode: _median(got) for mode, got in trials.items()})
+    out["log_overhead"] = {
+        f"{mode}_{clock}": round((out[mode][f"{clock}_s"] - out["no_log"][f"{clock}_s"])
+                                 / out["no_log"][f"{clock}_s"], 3)
+        for mode in ("default", "legacy_log") for clock in ("wall", "cpu")}
+    out["filter_and_physics"] = filter_and_physics(base, 1 if quick else 2)
     if not quick:
         out["dt_1ms"] = one_trial(base + ["plant.world.dt=0.001"])
-        out["no_log"] = one_trial(base, log=False)
     return out

@@ -15,7 +15,7 @@ import numpy as np
 
 from emds_lab.tasks.errors import strict_json
 
-BENCHMARKS = ["ds", "log", "learning", "sim", "pf", "trial", "rate", "sweep"]
+BENCHMARKS = ["ds", "log", "learning", "sim", "pf", "trial", "rate", "sweep", "startup"]
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import json
 import logging
 import subprocess
@@ -14,7 +15,7 @@ import numpy as np
 from omegaconf import DictConfig
 
 import emds_lab
-from emds_lab.log.writer import MCAPLogHandler, RunLogger
+from emds_lab.log.writer import LiveViewError, MCAPLogHandler, RunLogger
 
 from .base import Task, build_component, resolved_yaml
 from .errors import ConfigError, strict_json
@@ -38,8 +39,10 @@ class LoopLogger:
     """Observer that writes the loop state every ``state_every`` steps and the task's scene
     every ``scene_every`` steps."""
 
-    def __init__(self, logger: RunLogger, state_every: int = 1, scene_every: int = 20) -> None:
+    def __init__(self, logger: RunLogger, state_every: int = 1, scene_every: int = 20,
+                 live_wait_s: float = 0.0) -> None:
         self.logger = logger
+        self.live_wait_s = float(live_wait_s)
         self.task: Task | None = None
         self.parts: LoopParts | None = None
         self.state_every, self.scene_every = max(1, state_every), max(1, scene_every)
@@ -63,10 +66,14 @@ class LoopLogger:
             self.logger.write(STATE_TOPIC, "emds_lab.LoopState", msg, step.obs.t)
         if step.k % self.scene_every == 0:
             self.task.log_scene(self.logger, step, self.parts)
+        if step.k == 0 and self.live_wait_s > 0:  # the first step's channels now exist
+            self.logger.wait_for_live_client(self.live_wait_s)
 
 
+@functools.lru_cache(maxsize=1)
 def git_commit() -> str:
-    """The commit of the emds_lab checkout, or '' outside a git checkout."""
+    """The commit of the emds_lab checkout, or '' outside a git checkout (asked once per
+    process: a sweep worker runs many trials)."""
     try:
         out = subprocess.run(
             ["git", "rev-parse", "HEAD"],
@@ -78,6 +85,26 @@ def git_commit() -> str:
         return out.stdout.strip() if out.returncode == 0 else ""
     except (OSError, subprocess.SubprocessError):
         return ""
+
+
+def live_options(log_cfg: Any, write_log: bool = True) -> dict[str, Any]:
+    """``RunLogger`` keywords of the live view (``log.live``, ``log.live_host``, ``log.live_port``).
+
+    Raises
+    ------
+    ConfigError
+        If ``log.live_port`` is not a TCP port, or the live view is asked for without a log.
+    """
+    if log_cfg.get("live", False) is not True:
+        return {}
+    port = log_cfg.get("live_port", 8765)
+    if isinstance(port, bool) or not isinstance(port, int) or not 0 <= port <= 65535:
+        raise ConfigError(f"config key 'log.live_port': expected a TCP port in 0..65535 "
+                          f"(0 = any free port), got {port!r}")
+    if not write_log:
+        raise ConfigError("config key 'log.live': the live view serves the run's log; "
+                          "it needs log.enabled=true")
+    return {"live_port": port, "live_host": str(log_cfg.get("live_host", "127.0.0.1"))}
 
 
 def run_task(
@@ -118,13 +145,27 @@ def run_task(
     log_cfg = cfg.get("log") or {}
     if write_log is None:
         write_log = log_cfg.get("enabled", True) is not False
-    logger = (RunLogger(run_dir / "run.mcap", flush_interval_s=_flush_interval(log_cfg))
-              if (write_log and run_dir is not None) else None)
+    live, live_error = {}, None
+    try:
+        live = live_options(log_cfg, bool(write_log))
+    except ConfigError as err:
+        live_error = err
+    logger = None
+    if write_log and run_dir is not None:
+        try:
+            logger = RunLogger(run_dir / "run.mcap", flush_interval_s=_flush_interval(log_cfg),
+                               **live)
+        except LiveViewError as err:  # still log the run's failure to its file
+            live_error = ConfigError(f"config key 'log.live_port': {err}; choose a free port, "
+                                     "or 0 for any")
+            logger = RunLogger(run_dir / "run.mcap", flush_interval_s=_flush_interval(log_cfg))
     handler = None
     if logger is not None:
         handler = MCAPLogHandler(logger)
         logging.getLogger("emds_lab").addHandler(handler)
     try:
+        if live_error is not None:
+            raise live_error
         validate(cfg)
         if logger is not None:
             logger.add_metadata("config", {"yaml": resolved_yaml(cfg)})
@@ -140,7 +181,8 @@ def run_task(
         task.run_dir = run_dir
         task.logger = logger
         loggers = (
-            [LoopLogger(logger, cfg.log.state_every, cfg.log.scene_every)]
+            [LoopLogger(logger, cfg.log.state_every, cfg.log.scene_every,
+                        float(log_cfg.get("live_wait_s", 0.0)) if live else 0.0)]
             if logger is not None
             else []
         )

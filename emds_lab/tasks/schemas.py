@@ -285,9 +285,15 @@ class LogConf:
     flush_interval_s: float = 1.0
     state_every: int = 1  # log the loop state every N steps
     scene_every: int = 20  # log frames and scene every N steps
+    live: bool = False  # also serve the run to Foxglove on a WebSocket (Foxglove SDK)
+    live_host: str = "127.0.0.1"
+    live_port: int = 8765  # 0: any free port (the run logs which)
+    live_wait_s: float = 0.0  # after the first step, wait up to this long for Foxglove
     _checks_: ClassVar[dict[str, Check]] = {
         "flush_interval_s": Check(lambda v: v > 0, "a number of seconds > 0"),
-        "state_every": COUNT, "scene_every": COUNT}
+        "state_every": COUNT, "scene_every": COUNT,
+        "live_port": Check(lambda v: 0 <= v <= 65535, "a TCP port in 0..65535 (0: any free)"),
+        "live_wait_s": Check(lambda v: v >= 0, "a number of seconds >= 0")}
 
 
 @dataclass
@@ -306,7 +312,6 @@ class Config:
     plant: Any = MISSING
     estimator: Any = None
     object: Any = None  # the object of the robot tasks (emds_lab.sim.world.ObjectConfig keys)
-    teacher: Any = None
     log: LogConf = field(default_factory=LogConf)
     sweep: SweepConf = field(default_factory=SweepConf)
     _checks_: ClassVar[dict[str, Check]] = {"seed": int_ge(0)}
