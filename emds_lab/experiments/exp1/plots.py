@@ -35,7 +35,8 @@ def plot_fig7(traj: Trajectory, path: str | Path, title: str = "search_grasp") -
     axes[2].plot(traj.t, 100.0 * traj.extra["altitude"], color="tab:green")
     axes[2].set_ylabel("altitude (cm)")
     axes[2].set_xlabel("t (s)")
-    marks = (("estimate_error", "estimated", "tab:purple"), ("reach_distance", "reached", "k"))
+    reach_key = "reach_distance_3d" if "reach_distance_3d" in traj.extra else "reach_distance"
+    marks = (("estimate_error", "estimated", "tab:purple"), (reach_key, "reached", "k"))
     for key, label, color in marks:
         if key in traj.extra:
             t_mark = first_time(traj.t, traj.extra[key] <= 0.015)

@@ -10,8 +10,10 @@ EMDS blends them with the learned ``h_s(s)``; LMDS keeps ``h = 1``.
 Per step the task records in ``Step.extra`` (so metrics and Fig. 7 come from the
 Trajectory alone): ``altitude`` (grasp point above the table, m), ``estimate_error``
 (filter mean to true position, m, horizontal), ``reach_distance`` (grasp point to the
-object's position, m, horizontal), ``contact_links``, ``finger_contacts`` (fingers with a
-sensed contact), ``finger_closure``, ``filter_updated`` and ``filter_update_s``.
+object's position, m, horizontal), ``reach_distance_3d`` (grasp point to the object's
+grasp point: its position at the grasp height, m), ``contact_links``, ``finger_contacts``
+(fingers with a sensed contact), ``finger_closure``, ``filter_updated`` and
+``filter_update_s``.
 """
 
 from __future__ import annotations
@@ -34,9 +36,11 @@ log = logging.getLogger(__name__)
 
 FINGERS = ("thumb", "index", "middle")
 #: Keys of metrics.json written by :meth:`SearchGraspTask.metrics`.
-METRIC_KEYS = ("time_to_estimate", "time_to_reach", "grasped", "n_contacts",
-               "n_filter_updates", "final_estimate_error", "final_reach_distance",
-               "duration", "path_length")
+METRIC_KEYS = ("time_to_estimate", "time_to_estimate_first", "estimated_at_start",
+               "time_to_reach", "grasped", "failure", "n_contacts", "n_filter_updates",
+               "final_estimate_error", "final_reach_distance", "duration", "path_length")
+#: Why a trial did not end grasped (``failure`` metric; None when grasped).
+FAILURES = ("slipped", "estimate_lost", "blocked", "timed_out")
 
 
 def particle_filter(plant: Any, rng: np.random.Generator, clone: dict | None = None,
@@ -132,8 +136,9 @@ class SearchGraspTask(RobotTask):
     grasp_depth : float
         How far below the object's top the hand grasps (m) when ``grasp_height`` is None.
     tolerance : float
-        The 1.5 cm of the paper: estimated when the filter mean is this close to the true
-        position, reached when the grasp point is (both horizontal distances, m).
+        The 1.5 cm of the paper (m): estimated when the filter mean stays this close to
+        the true position (horizontally), reached when the grasp point is this close to
+        the object's grasp point (3-D); see :func:`trial_metrics`.
     finger_gate : float
         The fingers close towards the attractor only while h >= this (0, the default:
         always, the arm-hand coupling of the sim; an object that slid into the open hand
@@ -234,6 +239,8 @@ class SearchGraspTask(RobotTask):
             "altitude": float(obs.x[2] - self._table),
             "estimate_error": float(np.linalg.norm(belief.mean[:2] - true_xy)),
             "reach_distance": float(np.linalg.norm(obs.x[:2] - true_xy)),
+            "reach_distance_3d": float(np.linalg.norm(
+                obs.x[:3] - np.array([true_xy[0], true_xy[1], self._grasp_z]))),
             "contact_links": float(len(links)),
             "finger_contacts": float(fingers),
             "finger_closure": float(obs.extra.get("finger_closure", 0.0)),
@@ -259,8 +266,7 @@ class SearchGraspTask(RobotTask):
                          self.mode_bandwidth)
 
     def _grasped(self, extra: dict[str, float]) -> bool:
-        return extra["finger_contacts"] >= 2 and extra["finger_closure"] >= 0.3 \
-            and extra["reach_distance"] <= 2 * self.tolerance
+        return bool(grasp_holds(extra, self.tolerance))
 
     def should_stop(self, step: Step) -> bool:
         return (self.stop_after_grasp is not None and self._grasp_since is not None
@@ -296,26 +302,81 @@ class SearchGraspTask(RobotTask):
         return [plot_fig7(traj, Path(out_dir) / "fig7_s_h_altitude.png", self.name)]
 
 
+def grasp_holds(extra: dict[str, np.ndarray], tolerance: float = 0.015) -> np.ndarray:
+    """Per step: contacts on >= 2 fingers, fingers closed (closure >= 0.3) and the grasp
+    point within 2 ``tolerance`` of the object (horizontally). Shape (T,) of bool."""
+    return ((extra["finger_contacts"] >= 2) & (extra["finger_closure"] >= 0.3)
+            & (extra["reach_distance"] <= 2 * tolerance))
+
+
+def time_within_to_end(t: np.ndarray, within: np.ndarray) -> float | None:
+    """The first time from which ``within`` holds at every later step, or None.
+
+    Parameters
+    ----------
+    t : array, shape (T,)
+    within : array of bool, shape (T,)
+    """
+    if within.size == 0 or not within[-1]:
+        return None
+    outside = np.flatnonzero(~within)
+    return float(t[0] if outside.size == 0 else t[outside[-1] + 1])
+
+
+def failure_reason(traj: Trajectory, tolerance: float = 0.015, window_s: float = 3.0,
+                   still_m: float = 0.01) -> str | None:
+    """Why a trial did not end grasped, or None if it did.
+
+    In this order: ``slipped`` (the grasp held at some step but not at the end);
+    ``estimate_lost`` (the estimate came within ``tolerance`` and is outside it at the
+    end); ``blocked`` (over the last ``window_s`` the grasp point moved less than
+    ``still_m`` while touching, without having reached); ``timed_out`` (still going).
+    """
+    ex = traj.extra
+    holds = grasp_holds(ex, tolerance)
+    if holds[-1]:
+        return None
+    if holds.any():
+        return "slipped"
+    err = ex["estimate_error"]
+    if np.any(err <= tolerance) and err[-1] > tolerance:
+        return "estimate_lost"
+    last = traj.t >= traj.t[-1] - window_s
+    moved = float(np.ptp(traj.x[last, :3], axis=0).max()) if last.any() else np.inf
+    touching = float(np.mean(ex["contact_links"][last] > 0)) if last.any() else 0.0
+    reached = np.any(ex.get("reach_distance_3d", ex["reach_distance"]) <= tolerance)
+    if moved < still_m and touching > 0.5 and not reached:
+        return "blocked"
+    return "timed_out"
+
+
 def trial_metrics(traj: Trajectory, tolerance: float = 0.015) -> dict[str, Any]:
     """The Experiment 1 metrics of a trial, from its Trajectory alone.
 
-    ``time_to_estimate``: first time the filter mean is within ``tolerance`` of the true
-    position (horizontal); ``time_to_reach``: first time the grasp point is within
-    ``tolerance`` of the object's position (horizontal distance); both None if never.
-    ``grasped``: at the end, contacts on >= 2 fingers with the fingers closed (closure
-    >= 0.3) and the grasp point within 2 ``tolerance``. ``n_contacts``: contact onsets
-    (steps where the set of touching links grows from empty). ``n_filter_updates``.
+    ``time_to_estimate``: the first time from which the filter mean stays within
+    ``tolerance`` of the true position (horizontal) to the end of the trial;
+    ``time_to_estimate_first``: the first time it comes within; ``estimated_at_start``:
+    the prior's mean already was (such trials say nothing about the search and are
+    reported apart). ``time_to_reach``: first time the grasp point is within ``tolerance``
+    of the object's grasp point in 3-D (its position at the grasp height). All times None
+    if never. ``grasped``: at the end, :func:`grasp_holds`. ``failure``:
+    :func:`failure_reason`. ``n_contacts``: contact onsets (steps where the set of
+    touching links grows from empty). ``n_filter_updates``.
     """
     ex = traj.extra
     touching = ex["contact_links"] > 0
     onsets = int(touching[0]) + int(np.count_nonzero(touching[1:] & ~touching[:-1]))
     end = {k: v[-1] for k, v in ex.items()}
-    grasped = bool(end["finger_contacts"] >= 2 and end["finger_closure"] >= 0.3
-                   and end["reach_distance"] <= 2 * tolerance)
+    estimated = ex["estimate_error"] <= tolerance
+    reach = ex["reach_distance_3d"] if "reach_distance_3d" in ex else ex["reach_distance"]
+    failure = failure_reason(traj, tolerance)
     return {
-        "time_to_estimate": first_time(traj.t, ex["estimate_error"] <= tolerance),
-        "time_to_reach": first_time(traj.t, ex["reach_distance"] <= tolerance),
-        "grasped": grasped,
+        "time_to_estimate": time_within_to_end(traj.t, estimated),
+        "time_to_estimate_first": first_time(traj.t, estimated),
+        "estimated_at_start": bool(estimated[0]),
+        "time_to_reach": first_time(traj.t, reach <= tolerance),
+        "grasped": failure is None,
+        "failure": failure,
         "n_contacts": onsets,
         "n_filter_updates": int(np.nansum(ex["filter_updated"])),
         "final_estimate_error": float(end["estimate_error"]),

@@ -42,7 +42,10 @@ def obstacle_metrics(traj: Trajectory, target: np.ndarray, tolerance: float) -> 
     dict with ``reached`` (within ``tolerance`` of the target at some step), ``time_to_reach``
     (s, None if not reached), ``final_distance`` (m), ``n_collisions`` (onsets),
     ``displacement`` (final total obstacle displacement, m), ``max_displacement``,
-    ``max_force`` (N), ``path_length`` (m), ``duration`` (s).
+    ``max_force`` (N), ``path_length`` (m), ``duration`` (s), ``max_lateral_deviation``
+    (largest horizontal distance from the straight start-target line, m: the Exp. 2b
+    detour) and ``max_altitude_gain`` (largest climb above the start, m: the Exp. 2a
+    "over").
     """
     dist = np.linalg.norm(traj.x - np.asarray(target, dtype=float), axis=1)
     hit = np.flatnonzero(dist < tolerance)
@@ -51,6 +54,11 @@ def obstacle_metrics(traj: Trajectory, target: np.ndarray, tolerance: float) -> 
     onsets = int(np.sum(coll[1:] & ~coll[:-1]) + (1 if coll.size and coll[0] else 0))
     disp = np.nan_to_num(extra.get("displacement", np.zeros(len(traj.t))))
     force = np.nan_to_num(extra.get("force", np.zeros(len(traj.t))))
+    start, goal = traj.x[0, :2], np.asarray(target, dtype=float)[:2]
+    axis = goal - start
+    axis = axis / max(float(np.linalg.norm(axis)), 1e-12)
+    rel = traj.x[:, :2] - start
+    lateral = np.abs(rel[:, 0] * axis[1] - rel[:, 1] * axis[0])
     return {
         "reached": bool(hit.size > 0),
         "time_to_reach": float(traj.t[hit[0]]) if hit.size else None,
@@ -61,6 +69,8 @@ def obstacle_metrics(traj: Trajectory, target: np.ndarray, tolerance: float) -> 
         "max_force": float(force.max()),
         "path_length": float(np.linalg.norm(np.diff(traj.x, axis=0), axis=1).sum()),
         "duration": float(traj.t[-1]),
+        "max_lateral_deviation": float(lateral.max()),
+        "max_altitude_gain": float(np.max(traj.x[:, 2] - traj.x[0, 2])),
     }
 
 
@@ -75,7 +85,8 @@ class ObstacleTask(RobotTask):
     z_safe : float
         Altitude of the "over" flight (world z, m); normalises ``altitude``.
     reach_tolerance : float
-        Reached when within this distance of the target (m); the paper's 2 cm.
+        Reached when within this distance of the target (m). The paper gives no
+        tolerance for Exp. 2; 2 cm is this project's choice.
     stop_after_reach : float or None
         End the run this long (s) after reaching; None runs the whole duration.
     fixed_h : float

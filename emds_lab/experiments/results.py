@@ -1,0 +1,341 @@
+"""The results page (``docs/results.md``): the paper's experiments as shipped evidence.
+
+:func:`run_study` runs a study sweep (``emds-lab -m experiment=...``, resumable) into a
+fixed directory; the ``section_*`` functions read its runs and write one Markdown section
+with its figures into ``docs/``; :func:`assemble` joins the sections that exist into
+``docs/results.md``. ``emds-lab-results`` (:mod:`emds_lab.cli.results`) does all three.
+
+Exp. 1 statistics, per object and condition: trials whose prior mean already lay within
+the tolerance (``estimated_at_start``) are left out of the time columns and counted apart;
+a time is averaged over the trials that got there (n says how many); the Mann-Whitney U
+test (two-sided) compares the times with a trial that never got there counted at the
+trial's duration (right-censored: the test then is conservative for the faster
+condition); success is ``grasped`` with Fisher's exact test.
+"""
+
+from __future__ import annotations
+
+import logging
+import subprocess
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from emds_lab.sweep.runs import Run, find_runs
+
+log = logging.getLogger(__name__)
+
+#: The paper's Exp. 1 numbers (section IV-C, pooled over the objects): mean, std (s).
+PAPER_EXP1 = {("lmds", "time_to_estimate"): (14.7, 6.2), ("emds", "time_to_estimate"): (9.6, 5.6),
+              ("lmds", "time_to_reach"): (15.7, 5.0), ("emds", "time_to_reach"): (11.0, 4.9)}
+OBJECTS = ("cylinder", "cross", "drill")
+SECTIONS = ("exp1_mode", "exp1_mean", "exp2a", "exp2b", "fig1")
+TRIAL_DURATION = 30.0
+
+
+@dataclass
+class Seeds:
+    """A half-open seed range ``start:stop``."""
+
+    start: int
+    stop: int
+
+    @classmethod
+    def parse(cls, text: str) -> Seeds:
+        head, sep, tail = str(text).partition(":")
+        try:
+            start, stop = int(head), int(tail)
+        except ValueError:
+            raise ValueError(f"--seeds {text!r}: expected START:STOP (e.g. 1000:1050)") from None
+        if not sep or stop <= start or start < 0:
+            raise ValueError(f"--seeds {text!r}: expected 0 <= START < STOP")
+        return cls(start, stop)
+
+    def __str__(self) -> str:
+        return f"{self.start}:{self.stop}"
+
+    @property
+    def hydra(self) -> str:
+        return f"range({self.start},{self.stop})"
+
+
+def git_commit(repo: Path) -> str:
+    """``HEAD``'s hash (with ``+dirty`` for uncommitted changes), or ``unknown``."""
+    try:
+        head = subprocess.run(["git", "rev-parse", "--short=12", "HEAD"], cwd=repo,
+                              capture_output=True, text=True, check=True).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"],
+                               cwd=repo, capture_output=True, text=True, check=True).stdout
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+    return head + ("+dirty" if dirty.strip() else "")
+
+
+def run_study(overrides: list[str], sweep_dir: Path, jobs: int) -> int:
+    """Run (or resume) ``emds-lab -m OVERRIDES`` into ``sweep_dir``; its exit code."""
+    cmd = [sys.executable, "-m", "emds_lab.cli.main", "-m", *overrides,
+           f"hydra.sweep.dir={sweep_dir}", f"hydra.launcher.n_jobs={jobs}"]
+    log.info("running %s", " ".join(cmd))
+    return subprocess.run(cmd, check=False).returncode
+
+
+# --- statistics ---------------------------------------------------------------------------
+def _values(runs: list[Run], metric: str) -> np.ndarray:
+    return np.array([float(r.metrics[metric]) for r in runs
+                     if r.metrics.get(metric) is not None], dtype=float)
+
+
+def _censored(runs: list[Run], metric: str) -> np.ndarray:
+    return np.array([float(r.metrics[metric]) if r.metrics.get(metric) is not None
+                     else float(r.metrics.get("duration", TRIAL_DURATION)) for r in runs])
+
+
+def _mean_std(x: np.ndarray) -> str:
+    if x.size == 0:
+        return "-"
+    std = float(x.std(ddof=1)) if x.size > 1 else 0.0
+    return f"{x.mean():.2f} +- {std:.2f}"
+
+
+def mann_whitney(a: np.ndarray, b: np.ndarray) -> float | None:
+    from scipy import stats
+
+    if a.size == 0 or b.size == 0:
+        return None
+    if np.ptp(np.concatenate([a, b])) == 0.0:
+        return 1.0
+    return float(stats.mannwhitneyu(a, b, alternative="two-sided").pvalue)
+
+
+def fisher(ka: int, na: int, kb: int, nb: int) -> float:
+    from scipy import stats
+
+    return float(stats.fisher_exact([[ka, na - ka], [kb, nb - kb]])[1])
+
+
+def _p(p: float | None) -> str:
+    return "-" if p is None else (f"{p:.1e}" if p < 1e-3 else f"{p:.3f}")
+
+
+def _completed(sweep_dir: Path) -> list[Run]:
+    return [r for r in find_runs(sweep_dir) if r.status == "completed"]
+
+
+def _by(runs: list[Run], **match: str) -> list[Run]:
+    return [r for r in runs if all(r.overrides.get(k) == v for k, v in match.items())]
+
+
+def _header(title: str, command: str, seeds: Seeds, runs: list[Run], commit: str,
+            role: str) -> list[str]:
+    return [f"## {title}", "", f"Command: `{command}`  ", f"Seeds {seeds} ({role}); "
+            f"{len(runs)} completed trials; produced from commit `{commit}`.", ""]
+
+
+# --- Experiment 1 ---------------------------------------------------------------------------
+def exp1_table(runs: list[Run]) -> tuple[list[str], dict[str, Any]]:
+    """Markdown rows of the Exp. 1 table and the numbers behind them (for tests, ratios)."""
+    rows = ["| object | condition | n | flagged | time to estimate (s) | first crossing (s) "
+            "| time to reach (s) | grasped | failures |",
+            "|---|---|---|---|---|---|---|---|---|"]
+    numbers: dict[str, Any] = {}
+    for obj in OBJECTS:
+        per: dict[str, dict[str, Any]] = {}
+        for cond in ("lmds", "emds"):
+            group = _by(runs, object=obj, condition=cond)
+            if not group:
+                continue
+            flagged = [r for r in group if r.metrics.get("estimated_at_start")]
+            kept = [r for r in group if not r.metrics.get("estimated_at_start")]
+            fails: dict[str, int] = {}
+            for r in group:
+                if r.metrics.get("failure"):
+                    fails[r.metrics["failure"]] = fails.get(r.metrics["failure"], 0) + 1
+            est, first, reach = (_values(kept, m) for m in
+                                 ("time_to_estimate", "time_to_estimate_first", "time_to_reach"))
+            grasped = sum(bool(r.metrics.get("grasped")) for r in group)
+            per[cond] = {"n": len(group), "kept": kept, "grasped": grasped,
+                         "est": est, "reach": reach, "flagged": len(flagged)}
+            rows.append(
+                f"| {obj} | {cond.upper()} | {len(group)} | {len(flagged)} | {_mean_std(est)} "
+                f"(n {est.size}) | {_mean_std(first)} (n {first.size}) | {_mean_std(reach)} "
+                f"(n {reach.size}) | {grasped}/{len(group)} | "
+                f"{', '.join(f'{k} {v}' for k, v in sorted(fails.items())) or '-'} |")
+        if len(per) == 2:
+            e, lm = per["emds"], per["lmds"]
+            res = {"success_emds": e["grasped"] / e["n"], "success_lmds": lm["grasped"] / lm["n"],
+                   "p_grasped": fisher(e["grasped"], e["n"], lm["grasped"], lm["n"])}
+            for metric, key in (("time_to_estimate", "est"), ("time_to_reach", "reach")):
+                ratio = (float(e[key].mean() / lm[key].mean())
+                         if e[key].size and lm[key].size else None)
+                p = mann_whitney(_censored(e["kept"], metric), _censored(lm["kept"], metric))
+                res[f"ratio_{metric}"], res[f"p_{metric}"] = ratio, p
+            numbers[obj] = res
+    return rows, numbers
+
+
+def exp1_tests_rows(numbers: dict[str, Any]) -> list[str]:
+    rows = ["| object | EMDS/LMDS estimate | p (MW) | EMDS/LMDS reach | p (MW) "
+            "| success EMDS / LMDS | p (Fisher) |", "|---|---|---|---|---|---|---|"]
+    for obj, r in numbers.items():
+        def ratio(key: str) -> str:
+            return "-" if r[key] is None else f"{r[key]:.2f}"
+        rows.append(f"| {obj} | {ratio('ratio_time_to_estimate')} | {_p(r['p_time_to_estimate'])}"
+                    f" | {ratio('ratio_time_to_reach')} | {_p(r['p_time_to_reach'])} | "
+                    f"{100 * r['success_emds']:.0f} % / {100 * r['success_lmds']:.0f} % | "
+                    f"{_p(r['p_grasped'])} |")
+    return rows
+
+
+def exp1_box_plot(runs: list[Run], path: Path, title: str) -> Path:
+    """Fig.-5-style box plots: time to estimate and to reach, LMDS vs EMDS, per object."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4), sharey=True)
+    for ax, metric, label in zip(axes, ("time_to_estimate", "time_to_reach"),
+                                 ("time to estimate (s)", "time to reach (s)")):
+        data, ticks, colors = [], [], []
+        for obj in OBJECTS:
+            for cond, color in (("lmds", "tab:red"), ("emds", "tab:blue")):
+                kept = [r for r in _by(runs, object=obj, condition=cond)
+                        if not r.metrics.get("estimated_at_start")]
+                data.append(_values(kept, metric))
+                ticks.append(f"{obj}\n{cond.upper()}")
+                colors.append(color)
+        box = ax.boxplot(data, patch_artist=True)
+        for patch, color in zip(box["boxes"], colors):
+            patch.set_facecolor(color)
+            patch.set_alpha(0.5)
+        ax.set_xticks(range(1, len(ticks) + 1), ticks, fontsize=8)
+        ax.set_title(label)
+        ax.grid(axis="y", alpha=0.3)
+    axes[0].set_ylabel("s")
+    fig.suptitle(title)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
+def section_exp1(sweep_dir: Path, docs: Path, seeds: Seeds, estimate: str, command: str,
+                 commit: str, role: str) -> tuple[Path, dict[str, Any]]:
+    runs = _completed(sweep_dir)
+    rows, numbers = exp1_table(runs)
+    fig = exp1_box_plot(runs, docs / f"exp1_{estimate}_box.png",
+                        f"Experiment 1 (attractor: particles' {estimate}), seeds {seeds}")
+    paper = (f"Paper (pooled over objects): estimate LMDS {PAPER_EXP1[('lmds', 'time_to_estimate')][0]}"
+             f" +- {PAPER_EXP1[('lmds', 'time_to_estimate')][1]} s, EMDS "
+             f"{PAPER_EXP1[('emds', 'time_to_estimate')][0]} +- "
+             f"{PAPER_EXP1[('emds', 'time_to_estimate')][1]} s (ratio 0.65); reach LMDS "
+             f"{PAPER_EXP1[('lmds', 'time_to_reach')][0]} +- {PAPER_EXP1[('lmds', 'time_to_reach')][1]}"
+             f" s, EMDS {PAPER_EXP1[('emds', 'time_to_reach')][0]} +- "
+             f"{PAPER_EXP1[('emds', 'time_to_reach')][1]} s (ratio 0.70); n = 50 per object "
+             "and condition.")
+    lines = _header(f"Experiment 1: search and grasp by touch (attractor = particles' {estimate})",
+                    command, seeds, runs, commit, role)
+    lines += rows + ["", *exp1_tests_rows(numbers), "", paper, "",
+                     f"![Experiment 1 box plots]({fig.name})", ""]
+    out = docs / "results" / f"exp1_{estimate}.md"
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text("\n".join(lines))
+    return out, numbers
+
+
+# --- Experiment 2 ---------------------------------------------------------------------------
+EXP2_METRICS = (("reached", "reached"), ("time_to_reach", "time to reach (s)"),
+                ("n_collisions", "collisions"), ("displacement", "obstacle displacement (m)"),
+                ("max_force", "largest force (N)"), ("max_lateral_deviation",
+                                                     "largest lateral deviation (m)"),
+                ("max_altitude_gain", "largest climb (m)"))
+
+
+def exp2_rows(runs: list[Run], conditions: tuple[str, ...], baseline: str) -> list[str]:
+    metrics = [(m, label) for m, label in EXP2_METRICS if any(m in r.metrics for r in runs)]
+    rows = ["| condition | n | " + " | ".join(label for _, label in metrics) + " |",
+            "|---|---|" + "---|" * len(metrics)]
+    base = _by(runs, condition=baseline)
+    for cond in conditions:
+        group = _by(runs, condition=cond)
+        if not group:
+            continue
+        cells = []
+        for m, _ in metrics:
+            if m == "reached":
+                k = sum(bool(r.metrics.get(m)) for r in group)
+                kb = sum(bool(r.metrics.get(m)) for r in base)
+                p = "" if cond == baseline else f" (p {_p(fisher(k, len(group), kb, len(base)))})"
+                cells.append(f"{k}/{len(group)}{p}")
+            else:
+                x = _values(group, m)
+                p = "" if cond == baseline else f" (p {_p(mann_whitney(x, _values(base, m)))})"
+                cells.append(f"{_mean_std(x)}{p}")
+        rows.append(f"| {cond} | {len(group)} | " + " | ".join(cells) + " |")
+    return rows
+
+
+def section_exp2(name: str, sweep_dir: Path, docs: Path, seeds: Seeds, command: str,
+                 commit: str, role: str) -> Path:
+    runs = _completed(sweep_dir)
+    if name == "exp2a":
+        title = "Experiment 2a: reaching over obstacles (s = time since contact)"
+        rows = exp2_rows(runs, ("emds", "exp2a_demo", "ignore"), "ignore")
+        paper = ("Paper: no numbers (Figs. 10-12 show single runs: with the learned h_s the "
+                 "hand climbs over the obstacles after each collision). Tolerance to the "
+                 "target here: 2 cm (this project's; the paper gives none). p: against "
+                 "`ignore`.")
+    else:
+        title = "Experiment 2b: navigating between obstacles (s = time since contact, angle)"
+        rows = exp2_rows(runs, ("emds", "ignore"), "ignore")
+        paper = ("Paper: no numbers (Fig. 16: with h_s the robot detours round the obstacles "
+                 "by the contact angle; with h = 0.5 it pushes them). p: against `ignore`.")
+    lines = _header(title, command, seeds, runs, commit, role) + rows + ["", paper, ""]
+    out = docs / "results" / f"{name}.md"
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text("\n".join(lines))
+    return out
+
+
+def section_fig1(docs: Path, command: str, commit: str, root: Path) -> Path:
+    """Run the four Fig. 1 tasks and copy their figures into ``docs/``."""
+    import shutil
+
+    lines = ["## Fig. 1: EMDS in 2-D (kinematic)", "", f"Command: `{command}`  ",
+             f"Produced from commit `{commit}`. The paper's Fig. 1 (a)-(d): same settings "
+             "(A = 10 I, phi_c = 81 deg; (c) phi_c = 90 deg; (d) the rotating A, 160 deg, speed x3).",
+             ""]
+    for name in ("fig1a", "fig1b", "fig1c", "fig1d"):
+        run_dir = root / name
+        code = subprocess.run([sys.executable, "-m", "emds_lab.cli.main", f"task={name}",
+                               f"hydra.run.dir={run_dir}"], capture_output=True,
+                              text=True, check=False).returncode
+        pngs = sorted(run_dir.glob("*.png"))
+        if code != 0 or not pngs:
+            raise RuntimeError(f"task={name} failed (exit {code}); see {run_dir}")
+        for png in pngs:
+            target = docs / f"{name}_{png.name}" if not png.name.startswith(name) \
+                else docs / png.name
+            shutil.copyfile(png, target)
+            lines.append(f"![{name}]({target.name})")
+        lines.append("")
+    out = docs / "results" / "fig1.md"
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text("\n".join(lines))
+    return out
+
+
+def assemble(docs: Path, intro: str) -> Path:
+    """Join the sections present under ``docs/results/`` into ``docs/results.md``."""
+    parts = [intro.rstrip(), ""]
+    for name in SECTIONS:
+        path = docs / "results" / f"{name}.md"
+        if path.is_file():
+            parts += [path.read_text().rstrip(), ""]
+    out = docs / "results.md"
+    out.write_text("\n".join(parts) + "\n")
+    return out
