@@ -32,7 +32,7 @@ log = logging.getLogger(__name__)
 PAPER_EXP1 = {("lmds", "time_to_estimate"): (14.7, 6.2), ("emds", "time_to_estimate"): (9.6, 5.6),
               ("lmds", "time_to_reach"): (15.7, 5.0), ("emds", "time_to_reach"): (11.0, 4.9)}
 OBJECTS = ("cylinder", "cross", "drill")
-SECTIONS = ("exp1_mode", "exp1_mean", "exp2a", "exp2b", "fig1")
+SECTIONS = ("exp1_mode", "exp1_mean", "exp2a", "exp2b", "eq6", "fig1")
 TRIAL_DURATION = 30.0
 
 
@@ -338,4 +338,47 @@ def assemble(docs: Path, intro: str) -> Path:
             parts += [path.read_text().rstrip(), ""]
     out = docs / "results.md"
     out.write_text("\n".join(parts) + "\n")
+    return out
+
+
+def section_eq6(docs: Path, command: str, commit: str, seeds: Seeds) -> Path:
+    """Eq. 6 on kinesthetic-style demonstrations (Exp. 2b field), one per seed."""
+    from hydra import compose, initialize_config_dir
+
+    from emds_lab.experiments.exp2.kinesthetic import eq6_on_demonstration
+    from emds_lab.paths import CONF_DIR
+    from emds_lab.tasks.base import build_component, build_ds
+
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        cfg = compose("config", overrides=["task=navigate_angle", "plant.world.objects=[]",
+                                           "log.enabled=false"])
+    ds, plant = build_ds(cfg), build_component(cfg, "plant", rng=np.random.default_rng(0))
+    rows = ["| seed | detour heading (rad) | points | usable | median error | mean error "
+            "| 90 % error | skipped |", "|---|---|---|---|---|---|---|---|"]
+    try:
+        for seed in range(seeds.start, seeds.stop):
+            rng = np.random.default_rng(seed)
+            heading = float(rng.uniform(0.15, 0.45) * rng.choice([-1.0, 1.0]))
+            r = eq6_on_demonstration(plant, ds, np.array(cfg.task.x0), np.array(cfg.task.target),
+                                     np.array(cfg.od.region.center),
+                                     float(cfg.od.region.inner_radius),
+                                     np.deg2rad(cfg.od.alpha_deg), heading, rng)
+            skipped = ", ".join(f"{k[8:]} {v}" for k, v in r.items()
+                                if k.startswith("skipped_") and v) or "-"
+            rows.append(f"| {seed} | {heading:+.2f} | {r['n_points']} | "
+                        f"{100 * r['usable_fraction']:.0f} % | {r['median_error']:.3f} | "
+                        f"{r['mean_error']:.3f} | {r['p90_error']:.3f} | {skipped} |")
+    finally:
+        plant.close()
+    lines = ["## Eq. 6 on kinesthetic-style demonstrations", "", f"Command: `{command}`  ",
+             f"Seeds {seeds}; produced from commit `{commit}`. A scripted person guides the "
+             "PyBullet arm along a detour path (minimum-jerk segments at jittered speeds, "
+             "tremor, drift correction; `emds_lab.experiments.exp2.kinesthetic`), not the "
+             "EMDS; eq. 6 recovers h from the measured velocity inside the Exp. 2b region and "
+             "is scored against the h the planned heading means. `unexplained`: no h brings "
+             "G_x(h) within half the measured speed (the person's speed differs from the "
+             "field's, e.g. at the stops between segments).", "", *rows, ""]
+    out = docs / "results" / "eq6.md"
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text("\n".join(lines))
     return out
