@@ -229,14 +229,12 @@ def section_exp1(sweep_dir: Path, docs: Path, seeds: Seeds, estimate: str, comma
     rows, numbers = exp1_table(runs)
     fig = exp1_box_plot(runs, docs / f"exp1_{estimate}_box.png",
                         f"Experiment 1 (attractor: particles' {estimate}), seeds {seeds}")
-    paper = (f"Paper (pooled over objects): estimate LMDS {PAPER_EXP1[('lmds', 'time_to_estimate')][0]}"
-             f" +- {PAPER_EXP1[('lmds', 'time_to_estimate')][1]} s, EMDS "
-             f"{PAPER_EXP1[('emds', 'time_to_estimate')][0]} +- "
-             f"{PAPER_EXP1[('emds', 'time_to_estimate')][1]} s (ratio 0.65); reach LMDS "
-             f"{PAPER_EXP1[('lmds', 'time_to_reach')][0]} +- {PAPER_EXP1[('lmds', 'time_to_reach')][1]}"
-             f" s, EMDS {PAPER_EXP1[('emds', 'time_to_reach')][0]} +- "
-             f"{PAPER_EXP1[('emds', 'time_to_reach')][1]} s (ratio 0.70); n = 50 per object "
-             "and condition.")
+    ref = {k: f"{m} +- {sd} s" for k, (m, sd) in
+           ((f"{c}_{t}", v) for (c, t), v in PAPER_EXP1.items())}
+    paper = (f"Paper (pooled over objects, n = 50 per object and condition): estimate LMDS "
+             f"{ref['lmds_time_to_estimate']}, EMDS {ref['emds_time_to_estimate']} (ratio "
+             f"0.65); reach LMDS {ref['lmds_time_to_reach']}, EMDS {ref['emds_time_to_reach']}"
+             " (ratio 0.70).")
     lines = _header(f"Experiment 1: search and grasp by touch (attractor = particles' {estimate})",
                     command, seeds, runs, commit, role)
     lines += rows + ["", *exp1_tests_rows(numbers), "", paper, "",
@@ -307,7 +305,8 @@ def section_fig1(docs: Path, command: str, commit: str, root: Path) -> Path:
 
     lines = ["## Fig. 1: EMDS in 2-D (kinematic)", "", f"Command: `{command}`  ",
              f"Produced from commit `{commit}`. The paper's Fig. 1 (a)-(d): same settings "
-             "(A = 10 I, phi_c = 81 deg; (c) phi_c = 90 deg; (d) the rotating A, 160 deg, speed x3).",
+             "(A = 10 I, phi_c = 81 deg; (c) phi_c = 90 deg; (d) the rotating A, 160 deg, "
+             "speed x3).",
              ""]
     for name in ("fig1a", "fig1b", "fig1c", "fig1d"):
         run_dir = root / name
