@@ -1,5 +1,5 @@
 # Experiment 1 h_s(s): GP regression of the scripted teacher's slider samples, shipped in
-# emds_lab/data (regenerate with task=teach_hs_exp1, see the README).
+# emds_lab/data (regenerate: python -m emds_lab.experiments.teachers exp1, see the README).
 defaults:
   - gp_schema
   - _self_

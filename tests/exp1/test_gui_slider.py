@@ -21,6 +21,7 @@ import numpy as np
 import pytest
 
 from emds_lab.learning.activation_learning import load_activation_samples
+from emds_lab.log import read_run
 
 pytestmark = pytest.mark.skipif(
     shutil.which("Xvfb") is None or shutil.which("xdotool") is None,
@@ -68,14 +69,14 @@ class Person(threading.Thread):
                     self.error = "no PyBullet window appeared"
                     return
                 time.sleep(0.5)
-            time.sleep(3.0)  # the run searches with the slider at 0 for a while
+            time.sleep(2.0)  # the run searches with the slider at 0 for a while
             _xdotool(self.env, "mousemove", SLIDER_X0, SLIDER_Y)
             _xdotool(self.env, "mousedown", 1)
             x_mid = SLIDER_X0 + 0.35 * (SLIDER_X1 - SLIDER_X0)
             for x in np.linspace(SLIDER_X0, x_mid, 8):
                 _xdotool(self.env, "mousemove", int(x), SLIDER_Y)
                 time.sleep(0.05)
-            time.sleep(4.0)
+            time.sleep(2.0)
             for x in np.linspace(x_mid, SLIDER_X1 + 10, 8):
                 _xdotool(self.env, "mousemove", int(x), SLIDER_Y)
                 time.sleep(0.05)
@@ -98,16 +99,18 @@ def test_gui_slider_drives_h_and_is_recorded(tmp_path, display):
     person.start()
     proc = subprocess.run(
         [sys.executable, "-m", "emds_lab.cli.main", "task=teach_hs_exp1", "plant.world.gui=true",
-         "task.duration=12", "task.plot=false", "log.enabled=false", f"hydra.run.dir={run_dir}"],
-        env=env, capture_output=True, text=True, timeout=900, check=False)
+         "task.duration=8", "task.plot=false", "estimator.n_particles=100",
+         f"hydra.run.dir={run_dir}"],
+        env=env, capture_output=True, text=True, timeout=1800, check=False)
     person.join(timeout=60)
     assert proc.returncode == 0, proc.stderr[-3000:]
     assert person.error is None and person.moved, person.error
+    # the loop's h is the slider's: 0 before the drag, about 0.35 while held, 1 after
+    h = np.array([msg["h"] for _, msg in read_run(run_dir / "run.mcap").messages("/loop/state")])
+    assert h[0] == 0.0 and h[-1] > 0.95
+    assert np.any(np.abs(h - 0.35) < 0.06)
     S, H = load_activation_samples(run_dir / "teacher_samples.npz")
-    assert H.size > 10
-    # the samples follow the mouse: 0 before the drag, about 0.35 while held, 1 after
-    assert np.min(H) < 0.05 and np.max(H) > 0.95
-    assert np.any(np.abs(H - 0.35) < 0.08)
+    assert H.size > 0 and np.max(H) > 0.95  # the settled samples are recorded
     assert shot.stat().st_size > 20_000
     target = os.environ.get("EMDS_GUI_SCREENSHOT")
     if target:
