@@ -76,3 +76,30 @@ def test_demonstration_recovers_h_and_writes_samples(tmp_path, cli):
     assert S[:, 1] == pytest.approx(np.full(H.size, 0.37 + 0.4), abs=0.15)
     assert np.median(H[S[:, 0] < 1.5]) < 0.15
     assert (tmp_path / "d" / "demo_navigate_angle_hs.png").is_file()
+
+
+def test_navigate_angle_detours_after_contact_and_ignore_does_not(tmp_path, cli):
+    """Exp. 2b's claim: with h_s(time, angle) the hand leaves the straight line after a
+    collision (a detour round the obstacle); with h = 0.5 it stays on it and pushes."""
+    common = ["task=navigate_angle", "task.duration=14", "seed=1", "task.plot=false"]
+    m_e = run(cli, tmp_path / "e", *common)
+    m_i = run(cli, tmp_path / "i", *common, "condition=ignore")
+    assert m_e["n_collisions"] >= 1
+    assert m_e["max_lateral_deviation"] > m_i["max_lateral_deviation"] + 0.02, (m_e, m_i)
+    assert m_i["max_lateral_deviation"] < 0.03
+
+
+def test_exp2a_teaching_demo_and_demo_condition_run(tmp_path, cli):
+    """teach_avoid_over, demo_avoid_over and condition=exp2a_demo end to end."""
+    common = ["task.duration=8", "seed=0"]
+    m_t = run(cli, tmp_path / "t", "task=teach_avoid_over", *common)
+    S, H = load_activation_samples(tmp_path / "t" / "teach_avoid_over_samples.npz")
+    assert m_t["n_collisions"] >= 1 and H.size == m_t["n_samples"] > 10
+    assert H.max() > 0.8  # the teacher pushed the slider up after the collision
+    m_d = run(cli, tmp_path / "d", "task=demo_avoid_over", *common)
+    S, H = load_activation_samples(tmp_path / "d" / "demo_avoid_over_samples.npz")
+    assert H.size == m_d["n_samples"] > 10
+    assert m_d["eq6_valid_fraction"] >= 0.3 and m_d["eq6_mean_abs_error"] < 0.2, m_d
+    m_c = run(cli, tmp_path / "c", "task=avoid_over", "condition=exp2a_demo", *common)
+    h = [msg["h"] for _, msg in read_run(tmp_path / "c" / "run.mcap").messages("/loop/state")]
+    assert m_c["n_collisions"] >= 1 and max(h) > 0.5  # the demo-learned h_s avoids
