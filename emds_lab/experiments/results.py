@@ -74,6 +74,17 @@ def git_commit(repo: Path) -> str:
     return head + ("+dirty" if dirty.strip() else "")
 
 
+def record_commit(sweep_dir: Path, commit: str) -> None:
+    """Note in the sweep directory the commit its trials ran on (``COMMIT``)."""
+    sweep_dir.mkdir(parents=True, exist_ok=True)
+    (sweep_dir / "COMMIT").write_text(commit + "\n")
+
+
+def recorded_commit(sweep_dir: Path, default: str) -> str:
+    path = sweep_dir / "COMMIT"
+    return path.read_text().strip() if path.is_file() else default
+
+
 def run_study(overrides: list[str], sweep_dir: Path, jobs: int) -> int:
     """Run (or resume) ``emds-lab -m OVERRIDES`` into ``sweep_dir``; its exit code."""
     cmd = [sys.executable, "-m", "emds_lab.cli.main", "-m", *overrides,
