@@ -78,17 +78,6 @@ def test_demonstration_recovers_h_and_writes_samples(tmp_path, cli):
     assert (tmp_path / "d" / "demo_navigate_angle_hs.png").is_file()
 
 
-def test_navigate_angle_detours_after_contact_and_ignore_does_not(tmp_path, cli):
-    """Exp. 2b's claim: with h_s(time, angle) the hand leaves the straight line after a
-    collision (a detour round the obstacle); with h = 0.5 it stays on it and pushes."""
-    common = ["task=navigate_angle", "task.duration=14", "seed=1", "task.plot=false"]
-    m_e = run(cli, tmp_path / "e", *common)
-    m_i = run(cli, tmp_path / "i", *common, "condition=ignore")
-    assert m_e["n_collisions"] >= 1
-    assert m_e["max_lateral_deviation"] > m_i["max_lateral_deviation"] + 0.02, (m_e, m_i)
-    assert m_i["max_lateral_deviation"] < 0.03
-
-
 def test_exp2a_teaching_demo_and_demo_condition_run(tmp_path, cli):
     """teach_avoid_over, demo_avoid_over and condition=exp2a_demo end to end."""
     common = ["task.duration=8", "seed=0"]

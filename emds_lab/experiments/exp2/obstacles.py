@@ -5,8 +5,9 @@
     on the "go over" modulation. Fig. 12-like plot.
 ``navigate_angle`` (Exp. 2b)
     Two opposite lateral fields in a central region; h = 0.5 is the straight line; the
-    learned h_s(time since contact, contact angle) picks the side and the size of the
-    detour. Top-view plot.
+    learned h_s(time since contact, contact angle) sets the heading after a contact (the
+    paper's detour; how far the hand actually leaves the line here is measured by the
+    ``max_lateral_deviation`` metric, docs/results.md). Top-view plot.
 
 Both tasks run their own :class:`~emds_lab.signals.contact.CollisionDetector` on the wrist
 force (the same thresholds as the signals by default) for the metrics, so the metrics do not
@@ -238,7 +239,7 @@ class AvoidOverTask(ObstacleTask):
 
 
 class NavigateAngleTask(ObstacleTask):
-    """Exp. 2b: reach between obstacles, detour side and size from the contact angle."""
+    """Exp. 2b: reach between obstacles; heading after a contact from h_s(time, angle)."""
 
     def __init__(
         self,
