@@ -32,7 +32,7 @@ log = logging.getLogger(__name__)
 PAPER_EXP1 = {("lmds", "time_to_estimate"): (14.7, 6.2), ("emds", "time_to_estimate"): (9.6, 5.6),
               ("lmds", "time_to_reach"): (15.7, 5.0), ("emds", "time_to_reach"): (11.0, 4.9)}
 OBJECTS = ("cylinder", "cross", "drill")
-SECTIONS = ("exp1_mode", "exp1_mean", "exp2a", "exp2b", "eq6", "fig1")
+SECTIONS = ("exp1_mode", "exp1_mean", "exp2a", "exp2b", "eq6", "fig1", "notes")
 TRIAL_DURATION = 30.0
 
 
@@ -340,7 +340,8 @@ def section_fig1(docs: Path, command: str, commit: str, root: Path) -> Path:
 
 
 def assemble(docs: Path, intro: str) -> Path:
-    """Join the sections present under ``docs/results/`` into ``docs/results.md``."""
+    """Join the sections present under ``docs/results/`` into ``docs/results.md``
+    (``notes.md`` is written by hand: what limits the results, with measurements)."""
     parts = [intro.rstrip(), ""]
     for name in SECTIONS:
         path = docs / "results" / f"{name}.md"
