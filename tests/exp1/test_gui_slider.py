@@ -69,6 +69,16 @@ class Person(threading.Thread):
                     self.error = "no PyBullet window appeared"
                     return
                 time.sleep(0.5)
+            from PIL import ImageGrab
+
+            # the slider exists once the task has built its world (slow under load): wait
+            # until the Params panel shows it (the panel is flat grey without)
+            box = (SLIDER_X0 - 10, SLIDER_Y - 35, SLIDER_X1, SLIDER_Y + 8)
+            while np.asarray(ImageGrab.grab(bbox=box, xdisplay=self.env["DISPLAY"])).std() < 8:
+                if time.monotonic() > deadline + 600:
+                    self.error = "the slider never appeared"
+                    return
+                time.sleep(1.0)
             time.sleep(2.0)  # the run searches with the slider at 0 for a while
             _xdotool(self.env, "mousemove", SLIDER_X0, SLIDER_Y)
             _xdotool(self.env, "mousedown", 1)
@@ -83,8 +93,6 @@ class Person(threading.Thread):
             _xdotool(self.env, "mouseup", 1)
             self.moved = True
             time.sleep(1.0)
-            from PIL import ImageGrab
-
             ImageGrab.grab(xdisplay=self.env["DISPLAY"]).save(self.screenshot)
         except Exception as err:  # reported by the test
             self.error = repr(err)
@@ -99,7 +107,7 @@ def test_gui_slider_drives_h_and_is_recorded(tmp_path, display):
     person.start()
     proc = subprocess.run(
         [sys.executable, "-m", "emds_lab.cli.main", "task=teach_hs_exp1", "plant.world.gui=true",
-         "task.duration=8", "task.plot=false", "estimator.n_particles=100",
+         "task.duration=5", "task.plot=false", "estimator.n_particles=100",
          f"hydra.run.dir={run_dir}"],
         env=env, capture_output=True, text=True, timeout=1800, check=False)
     person.join(timeout=60)
