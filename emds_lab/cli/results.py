@@ -10,8 +10,10 @@
     emds-lab-results fig1
     emds-lab-results all --seeds 1000:1050
 
-The sweeps go to ``runs/results/<study>_<start>_<stop>`` (resumable: rerun the command and
-completed trials are skipped); the section (``docs/results/<study>.md``), its figures
+The sweeps go to ``runs/results/<study>_<start>_<stop>``; sweeps already there inside the
+range are reused and only the seeds none covers are run (and a rerun resumes an
+interrupted sweep, skipping its completed trials); the section
+(``docs/results/<study>.md``), its figures
 (``docs/*.png``) and the assembled ``docs/results.md`` are rewritten from them.
 """
 
@@ -81,26 +83,34 @@ def main(argv: list[str] | None = None) -> int:
         if study == "fig1":
             R.section_fig1(docs, "emds-lab-results fig1", commit, runs_root / "fig1")
             continue
-        if study == "exp1":
-            for estimate in estimates:
-                sweep = runs_root / f"exp1_{estimate}_{seeds.start}_{seeds.stop}"
-                if not args.no_run:
-                    R.record_commit(sweep, commit)
-                    failed |= R.run_study(["experiment=exp1", f"seed={seeds.hydra}",
-                                           f"task.estimate={estimate}"], sweep, args.jobs) != 0
+        variants = ([(f"exp1_{e}", ["experiment=exp1", f"task.estimate={e}"], e)
+                     for e in estimates] if study == "exp1" else
+                    [(study, [f"experiment={study}"], None)])
+        for prefix, overrides, estimate in variants:
+            if not args.no_run:
+                kept, missing = R.chunks(runs_root, prefix, seeds)
+                todo = [(d, R.Seeds(*map(int, d.name.rsplit("_", 2)[1:])))
+                        for d in kept if not R.sweep_finished(d)]
+                todo += [(runs_root / f"{prefix}_{m.start}_{m.stop}", m) for m in missing]
+                for sweep, part in todo:
+                    if not (sweep / "COMMIT").is_file():
+                        R.record_commit(sweep, commit)
+                    failed |= R.run_study([*overrides, f"seed={part.hydra}"], sweep,
+                                          args.jobs) != 0
+            dirs = R.chunks(runs_root, prefix, seeds)[0]
+            if not dirs:
+                print(f"emds-lab-results: no sweep of {prefix} for seeds {seeds} under "
+                      f"{runs_root} (run without --no-run)", file=sys.stderr)
+                return 2
+            commits = sorted({R.recorded_commit(d, commit) for d in dirs})
+            if estimate is not None:
                 command = f"emds-lab-results exp1 --seeds {seeds} --estimate {estimate}"
-                out, _ = R.section_exp1(sweep, docs, seeds, estimate, command,
-                                        R.recorded_commit(sweep, commit), role)
-                print(f"emds-lab-results: {out}")
-            continue
-        sweep = runs_root / f"{study}_{seeds.start}_{seeds.stop}"
-        if not args.no_run:
-            R.record_commit(sweep, commit)
-            failed |= R.run_study([f"experiment={study}", f"seed={seeds.hydra}"], sweep,
-                                  args.jobs) != 0
-        out = R.section_exp2(study, sweep, docs, seeds, f"emds-lab-results {study} --seeds "
-                             f"{seeds}", R.recorded_commit(sweep, commit), role)
-        print(f"emds-lab-results: {out}")
+                out, _ = R.section_exp1(dirs, docs, seeds, estimate, command,
+                                        ", ".join(commits), role)
+            else:
+                out = R.section_exp2(study, dirs, docs, seeds, f"emds-lab-results {study} "
+                                     f"--seeds {seeds}", ", ".join(commits), role)
+            print(f"emds-lab-results: {out}")
     page = R.assemble(docs, INTRO)
     print(f"emds-lab-results: {page}")
     return 1 if failed else 0

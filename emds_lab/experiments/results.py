@@ -74,6 +74,38 @@ def git_commit(repo: Path) -> str:
     return head + ("+dirty" if dirty.strip() else "")
 
 
+def chunks(root: Path, prefix: str, seeds: Seeds) -> tuple[list[Path], list[Seeds]]:
+    """The sweep directories ``<prefix>_<a>_<b>`` under ``root`` inside ``seeds`` (already
+    run, reused), and the seed ranges of ``seeds`` none of them covers (to run)."""
+    found: list[tuple[int, int, Path]] = []
+    for path in root.glob(f"{prefix}_*_*") if root.is_dir() else []:
+        head, _, tail = path.name[len(prefix) + 1:].partition("_")
+        if head.isdigit() and tail.isdigit():
+            a, b = int(head), int(tail)
+            if seeds.start <= a < b <= seeds.stop:
+                found.append((a, b, path))
+    found.sort()
+    kept, missing, at = [], [], seeds.start
+    for a, b, path in found:
+        if a < at:
+            continue  # overlaps one already kept
+        if a > at:
+            missing.append(Seeds(at, a))
+        kept.append(path)
+        at = b
+    if at < seeds.stop:
+        missing.append(Seeds(at, seeds.stop))
+    return kept, missing
+
+
+def sweep_finished(sweep_dir: Path) -> bool:
+    """Every trial the sweep launched completed."""
+    from emds_lab.sweep.runs import expected_trials
+
+    expected = expected_trials(sweep_dir)
+    return expected is not None and len(_completed(sweep_dir)) >= expected
+
+
 def record_commit(sweep_dir: Path, commit: str) -> None:
     """Note in the sweep directory the commit its trials ran on (``COMMIT``)."""
     sweep_dir.mkdir(parents=True, exist_ok=True)
@@ -131,8 +163,9 @@ def _p(p: float | None) -> str:
     return "-" if p is None else (f"{p:.1e}" if p < 1e-3 else f"{p:.3f}")
 
 
-def _completed(sweep_dir: Path) -> list[Run]:
-    return [r for r in find_runs(sweep_dir) if r.status == "completed"]
+def _completed(sweep_dirs: Path | list[Path]) -> list[Run]:
+    dirs = sweep_dirs if isinstance(sweep_dirs, list) else [sweep_dirs]
+    return [r for d in dirs for r in find_runs(d) if r.status == "completed"]
 
 
 def _by(runs: list[Run], **match: str) -> list[Run]:
@@ -234,7 +267,8 @@ def exp1_box_plot(runs: list[Run], path: Path, title: str) -> Path:
     return path
 
 
-def section_exp1(sweep_dir: Path, docs: Path, seeds: Seeds, estimate: str, command: str,
+def section_exp1(sweep_dir: Path | list[Path], docs: Path, seeds: Seeds, estimate: str,
+                 command: str,
                  commit: str, role: str) -> tuple[Path, dict[str, Any]]:
     runs = _completed(sweep_dir)
     rows, numbers = exp1_table(runs)
@@ -288,7 +322,7 @@ def exp2_rows(runs: list[Run], conditions: tuple[str, ...], baseline: str) -> li
     return rows
 
 
-def section_exp2(name: str, sweep_dir: Path, docs: Path, seeds: Seeds, command: str,
+def section_exp2(name: str, sweep_dir: Path | list[Path], docs: Path, seeds: Seeds, command: str,
                  commit: str, role: str) -> Path:
     runs = _completed(sweep_dir)
     if name == "exp2a":
