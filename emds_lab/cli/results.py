@@ -51,7 +51,8 @@ def _parser() -> argparse.ArgumentParser:
                    help="where the sweeps go (default runs/results)")
     p.add_argument("--docs", type=Path, default=Path("docs"), help="output (default docs)")
     p.add_argument("--no-run", action="store_true",
-                   help="only rewrite the page from the sweeps already there")
+                   help="only rewrite the page from the sweeps already there (eq6 and fig1 "
+                        "keep their sections)")
     return p
 
 
@@ -76,6 +77,8 @@ def main(argv: list[str] | None = None) -> int:
     studies = ("exp1", "exp2a", "exp2b", "eq6", "fig1") if args.study == "all" else (args.study,)
     failed = 0
     for study in studies:
+        if args.no_run and study in ("eq6", "fig1"):
+            continue  # nothing to reread: their sections stay as they are
         if study == "eq6":
             eq6_seeds = seeds if args.study == "eq6" else R.Seeds(0, 8)
             R.section_eq6(docs, f"emds-lab-results eq6 --seeds {eq6_seeds}", commit, eq6_seeds)
