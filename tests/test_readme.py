@@ -110,7 +110,7 @@ class SetUp:
 SMALL_SWEEP = "task=fig1a task.plot=false seed=0,1"
 SPECIAL: dict[str, object] = {
     "pip install -e '.[test]' && emds-lab": SetUp(),
-    "pip install -e '.[test]' && pytest": SetUp(),
+    "pip install -e '.[test,ray]' && pytest": SetUp(),
     "emds-lab -m experiment=exp1": Reduced(
         ["object=cylinder", "seed=0"], full_trials=300, trials=2,
         why="300 trials of 30 s; the same study with one object and one seed"),
