@@ -5,6 +5,8 @@
     python -m emds_lab.experiments.teachers all            # rewrite emds_lab/data/*.npz
     python -m emds_lab.experiments.teachers exp1 --check   # regenerate into a temporary
                                                            # directory, compare bit for bit
+    python -m emds_lab.experiments.teachers all --check --first 1   # the first run of each
+                                                           # file against the file's head
 
 Each file is made by running its teaching task (``emds-lab task=...``) once per recorded
 run, then concatenating the runs' ``(s, h)`` samples in that order. The runs are listed in
@@ -75,9 +77,13 @@ def command_of(name: str) -> str:
     return f"python -m emds_lab.experiments.teachers {name}"
 
 
-def run_recipe(name: str, work: Path, out: Path) -> Path:
-    """Run the teaching runs of ``RECIPES[name]`` under ``work`` and write ``out``."""
+def run_recipe(name: str, work: Path, out: Path, first: int | None = None) -> Path:
+    """Run the teaching runs of ``RECIPES[name]`` (only the ``first`` ones if given) under
+    ``work`` and write ``out``."""
     _, recipe = RECIPES[name]
+    if first is not None:
+        recipe = Recipe(recipe.task, recipe.seeds[:first], recipe.samples_file,
+                        recipe.offsets[:first], recipe.every, recipe.overrides)
     S, H = [], []
     offsets = recipe.offsets or (None,) * len(recipe.seeds)
     for k, (seed, offset) in enumerate(zip(recipe.seeds, offsets)):
@@ -105,6 +111,13 @@ def digest(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
+def same_head(new: Path, shipped: Path) -> bool:
+    """The samples of ``new`` are the first rows of ``shipped``, byte for byte."""
+    with np.load(new, allow_pickle=False) as a, np.load(shipped, allow_pickle=False) as b:
+        n = a["h"].size
+        return n > 0 and all(a[k].tobytes() == b[k][:n].tobytes() for k in ("s", "h"))
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m emds_lab.experiments.teachers",
                                      description=__doc__.splitlines()[0])
@@ -113,7 +126,12 @@ def main(argv: list[str] | None = None) -> int:
                         "package's emds_lab/data)")
     parser.add_argument("--check", action="store_true", help="regenerate into a temporary "
                         "directory and compare with the shipped file byte for byte")
+    parser.add_argument("--first", type=int, default=None, metavar="N",
+                        help="with --check: only the first N runs of each file, compared with "
+                             "the head of the shipped samples (s and h bytes)")
     args = parser.parse_args(argv)
+    if args.first is not None and args.first < 1:
+        parser.error(f"--first {args.first}: expected >= 1")
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
     names = list(RECIPES) if args.name == "all" else [args.name]
     code = 0
@@ -121,8 +139,13 @@ def main(argv: list[str] | None = None) -> int:
         for name in names:
             file_name, _ = RECIPES[name]
             target = (Path(tmp) / "out" / file_name) if args.check else args.out / file_name
-            path = run_recipe(name, Path(tmp), target)
-            if args.check:
+            path = run_recipe(name, Path(tmp), target, args.first if args.check else None)
+            if args.check and args.first is not None:
+                same = same_head(path, DATA / file_name)
+                print(f"{file_name}: first {args.first} run(s) "
+                      f"{'identical' if same else 'DIFFER'} to the head of the shipped file")
+                code |= 0 if same else 1
+            elif args.check:
                 same = digest(path) == digest(DATA / file_name)
                 print(f"{file_name}: {'identical' if same else 'DIFFERS'} "
                       f"(sha256 {digest(path)[:16]})")
