@@ -5,7 +5,7 @@ Runs ``task=search_grasp`` (EMDS, cylinder, seed 0; 30 s of plant time, quick: 1
 the real-time factor (plant seconds per wall second) and the split: physics (the plant's
 ``step``), filter (the estimator's ``update``), logging (``RunLogger.write`` and the task's
 scene), and the rest (observe, DS, signal, metrics). Fig. 7 is not drawn (``task.plot=false``):
-plotting is not part of the loop. The physics step is compared at ``world.dt`` = 2 ms (the
+plotting is not part of the loop. The physics step is compared at ``world.dt`` = 2.5 ms (the
 task's default) and 1 ms.
 
 Logging overhead: the same trial with the Foxglove SDK writer (``default``), with the legacy
@@ -91,19 +91,24 @@ def _instrumented(timer: _Timer):
             cls.write = write
 
 
+def compose_trial(overrides: list[str], log: bool = True):
+    """The config of one ``task=search_grasp`` trial (no plot) with ``overrides``."""
+    from hydra import compose, initialize_config_dir
+
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        return compose("config", overrides=["task=search_grasp", "task.plot=false",
+                                            f"log.enabled={str(log).lower()}"] + overrides)
+
+
 def one_trial(overrides: list[str], log: bool = True, legacy: bool = False) -> dict[str, float]:
     """Wall time and split of one trial composed with ``overrides``.
 
     ``legacy``: log with the legacy JSON writer and builders instead of the Foxglove SDK.
     """
-    from hydra import compose, initialize_config_dir
-
     from emds_lab.bench.log import legacy_logging
     from emds_lab.tasks.runner import run_task
 
-    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        cfg = compose("config", overrides=["task=search_grasp", "task.plot=false",
-                                           f"log.enabled={str(log).lower()}"] + overrides)
+    cfg = compose_trial(overrides, log)
     timer = _Timer()
     with tempfile.TemporaryDirectory() as tmp, _instrumented(timer), \
             (legacy_logging() if legacy else nullcontext()):
@@ -130,12 +135,41 @@ def _median(trials: list[dict[str, float]]) -> dict[str, float]:
             else trials[0][k] for k in trials[0]}
 
 
+#: The previous implementation, still selectable by config: live clone queries, 500 Hz physics.
+OLD = ["estimator.measurement=live", "plant.world.dt=0.002"]
+#: The distance-field measurement model.
+FIELD = ["estimator.measurement=field"]
+
+
+def filter_and_physics(base: list[str], repeats: int) -> dict[str, Any]:
+    """The shipped trial (live, 400 Hz) against ``field`` and ``old`` (live, 500 Hz).
+
+    A 1-s warm-up of each first (imports, numba kernel, distance field), then the three
+    alternate ``repeats`` times; medians.
+    """
+    variants = {"default": [], "field": FIELD, "old": OLD}
+    for extra in variants.values():
+        one_trial(["task.duration=1.0"] + extra, log=False)
+    runs: dict[str, list[dict[str, float]]] = {name: [] for name in variants}
+    for _ in range(repeats):
+        for name, extra in variants.items():
+            runs[name].append(one_trial(base + extra))
+    out: dict[str, Any] = {name: _median(got) for name, got in runs.items()}
+    for new in ("default", "field"):
+        for figure in ("wall_s", "physics_s", "filter_s"):
+            out[f"speedup_{figure[:-2]}_{new}"] = round(
+                out["old"][figure] / max(out[new][figure], 1e-9), 2)
+    return out
+
+
 def run(quick: bool = False) -> dict:
     """The ``trial`` benchmark of ``emds-lab-bench`` (JSON figures).
 
-    ``default``: the shipped config (500 Hz physics, logging on, Foxglove SDK writer);
+    ``default``: the shipped config (400 Hz physics, logging on, Foxglove SDK writer);
     ``legacy_log``: the legacy JSON writer and builders; ``no_log``: logging off; the three
-    alternate ``repeats`` times (medians). ``dt_1ms``: 1 kHz physics, once.
+    alternate ``repeats`` times (medians). ``filter_and_physics``: the shipped filter and
+    physics rate against ``estimator.measurement=field`` and the previous implementation
+    (:func:`filter_and_physics`). ``dt_1ms``: 1 kHz physics, once.
     ``quick``: 10-s trials, one repeat, no ``dt_1ms``.
     """
     duration, repeats = (10.0, 1) if quick else (30.0, 5)
@@ -152,6 +186,7 @@ def run(quick: bool = False) -> dict:
         f"{mode}_{clock}": round((out[mode][f"{clock}_s"] - out["no_log"][f"{clock}_s"])
                                  / out["no_log"][f"{clock}_s"], 3)
         for mode in ("default", "legacy_log") for clock in ("wall", "cpu")}
+    out["filter_and_physics"] = filter_and_physics(base, 1 if quick else 2)
     if not quick:
         out["dt_1ms"] = one_trial(base + ["plant.world.dt=0.001"])
     return out

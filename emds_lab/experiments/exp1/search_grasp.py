@@ -28,6 +28,7 @@ from omegaconf import DictConfig
 from emds_lab.estimation import ParticleFilter, ParticleFilterConfig
 from emds_lab.log import foxglove as fg
 from emds_lab.sim.clone import CloneConfig, CloneWorld
+from emds_lab.sim.clone_field import measurement_model
 from emds_lab.tasks.base import build_component
 from emds_lab.tasks.loop import LoopParts, Step, Trajectory, first_time
 from emds_lab.tasks.robot import RobotTask
@@ -47,7 +48,8 @@ FAILURES = ("slipped", "estimate_lost", "blocked", "timed_out")
 
 
 def particle_filter(plant: Any, rng: np.random.Generator, clone: dict | None = None,
-                    table_margin: float | None = TABLE_MARGIN, **config: Any) -> ParticleFilter:
+                    table_margin: float | None = TABLE_MARGIN, measurement: str = "live",
+                    **config: Any) -> ParticleFilter:
     """The particle filter over the first object's (x, y, yaw), with a cloned world.
 
     Parameters
@@ -60,6 +62,9 @@ def particle_filter(plant: Any, rng: np.random.Generator, clone: dict | None = N
     table_margin : float, optional
         Contacts lower than this above the table top (m) are ignored (the table, not the
         object); None keeps them. Sets ``ignore_contacts_below_z``.
+    measurement : {"field", "live"}
+        ``live``: one ``getClosestPoints`` query of the clone per particle;
+        ``field``: the clone's distance field (:mod:`emds_lab.sim.clone_field`).
     **config
         :class:`~emds_lab.estimation.ParticleFilterConfig` keys (lists become tuples).
     """
@@ -72,7 +77,7 @@ def particle_filter(plant: Any, rng: np.random.Generator, clone: dict | None = N
                              end_effector=wcfg.end_effector,
                              base_position=(*wcfg.robot_base, wcfg.table_height),
                              base_yaw=wcfg.robot_base_yaw, config=CloneConfig(**(clone or {})))
-    return ParticleFilter(pf_config, clone_world, rng)
+    return ParticleFilter(pf_config, measurement_model(clone_world, measurement), rng)
 
 
 def seek_mode(points: np.ndarray, weights: np.ndarray, start: np.ndarray, bandwidth: float,
