@@ -110,7 +110,7 @@ class SetUp:
 SMALL_SWEEP = "task=fig1a task.plot=false seed=0,1"
 SPECIAL: dict[str, object] = {
     "pip install -e '.[test]' && emds-lab": SetUp(),
-    "pip install -e '.[test]' && pytest": SetUp(),
+    "pip install -e '.[test,ray]' && pytest": SetUp(),
     "emds-lab -m experiment=exp1": Reduced(
         ["object=cylinder", "seed=0"], full_trials=300, trials=2,
         why="300 trials of 30 s; the same study with one object and one seed"),
@@ -146,6 +146,20 @@ SPECIAL: dict[str, object] = {
     "emds-lab-bench": Smaller(["--quick"], why="every benchmark at full size takes minutes; "
                                                "--quick runs the same ones at smaller sizes"),
     "emds-lab-bench ds log pf trial": SubsetOf("emds-lab-bench"),
+    "emds-lab-results exp1 --seeds 1000:1050": Smaller(
+        ["--seeds", "1000:1001", "--estimate", "mode"],
+        why="300 trials per attractor; the same study, one seed per object and condition"),
+    "emds-lab-results exp2a --seeds 1000:1050": Smaller(
+        ["--seeds", "1000:1001"], why="150 trials; one layout"),
+    "emds-lab-results exp2b --seeds 1000:1050": Smaller(
+        ["--seeds", "1000:1001"], why="100 trials; one layout"),
+    "emds-lab-results eq6 --seeds 0:8": Smaller(["--seeds", "0:1"], why="one demonstration"),
+    "emds-lab-results all --seeds 1000:1050": Smaller(
+        ["--seeds", "1000:1001", "--no-run"],
+        why="all the studies: the page rewritten from the one-seed sweeps just run"),
+    "python -m emds_lab.experiments.teachers all --check": Smaller(
+        ["--first", "1"], why="22 teaching runs; the first run of each file, compared with "
+                              "the head of the shipped file byte for byte"),
 }
 
 

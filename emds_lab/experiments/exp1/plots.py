@@ -37,7 +37,8 @@ def plot_fig7(traj: Trajectory, path: str | Path, title: str = "search_grasp",
     axes[2].set_xlabel("t [s]")
     # the first times within tolerance: vertical lines named in the legends (no text
     # annotations, which overlap when the two times are close)
-    marks = (("estimate_error", "estimated", "tab:purple"), ("reach_distance", "reached", "k"))
+    reach_key = "reach_distance_3d" if "reach_distance_3d" in traj.extra else "reach_distance"
+    marks = (("estimate_error", "estimated", "tab:purple"), (reach_key, "reached", "k"))
     for key, label, color in marks:
         if key in traj.extra:
             t_mark = first_time(traj.t, traj.extra[key] <= tolerance)
