@@ -128,6 +128,8 @@ SPECIAL: dict[str, object] = {
         "SlurmLauncher", why="needs a SLURM cluster (slurm_local runs the same code path)"),
     "emds-lab -m hydra/launcher=ray_cluster ...": ComposeOnly(
         "RayLauncher", why="starts a Ray cluster on 2 shared cores", rules={"...": "task=fig1a"}),
+    "emds-lab -m hydra/launcher=ray_cluster hydra.launcher.ray.init.address=auto ...": ComposeOnly(
+        "RayLauncher", why="starts a Ray cluster on 2 shared cores", rules={"...": "task=fig1a"}),
     "emds-lab task=learn_gpmds task.learn.od_artifact=runs/<...>_learn_od/od.json": Substitute(
         {"runs/<...>_learn_od/od.json": "file:*_learn_od/od.json"}),
     "emds-lab task=rollout od=learned od.path=<od.json> modulation=gp_mds "
@@ -147,7 +149,7 @@ SPECIAL: dict[str, object] = {
                                                "--quick runs the same ones at smaller sizes"),
     "emds-lab-bench ds log pf trial": SubsetOf("emds-lab-bench"),
     "emds-lab-results exp1 --seeds 1000:1050": Smaller(
-        ["--seeds", "1000:1001", "--estimate", "mode"],
+        ["--seeds", "1000:1001"],
         why="300 trials per attractor; the same study, one seed per object and condition"),
     "emds-lab-results exp2a --seeds 1000:1050": Smaller(
         ["--seeds", "1000:1001"], why="150 trials; one layout"),
@@ -278,6 +280,15 @@ def composed_trials(overrides: list[str]) -> int:
     return total
 
 
+def _installs_at_least(ci_line: str, install: str) -> bool:
+    """``pip install -e '.[a,b]'`` in .ci/run covers the README's ``pip install -e '.[a]'``."""
+    pattern = re.compile(r"^pip install -e '\.\[([a-z0-9_,]*)\]'")
+    ci, readme = pattern.match(ci_line), pattern.match(install)
+    if not (ci and readme):
+        return ci_line.startswith(install)
+    return set(readme.group(1).split(",")) <= set(ci.group(1).split(","))
+
+
 def run_command(command: str, ws: Workspace) -> None:
     if command in ws.done:  # the same example twice in the README: it ran already
         return
@@ -290,8 +301,9 @@ def run_command(command: str, ws: Workspace) -> None:
     elif isinstance(special, SetUp):
         install, _, then = command.partition(" && ")
         ci = (REPO / ".ci" / "run").read_text()
-        assert any(line.strip().startswith(install) for line in ci.splitlines()), (
-            f"README's {install!r} is not what .ci/run runs")
+        # .ci/run installs what the README's install installs (the same extras or more)
+        assert any(_installs_at_least(line.strip(), install) for line in ci.splitlines()), (
+            f"README's {install!r} installs something .ci/run does not")
         if then.strip() != "pytest":
             ws.run(then, DEFAULT_TIMEOUT)
         else:
