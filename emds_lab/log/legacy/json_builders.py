@@ -18,6 +18,8 @@ from collections.abc import Iterable, Sequence
 
 import numpy as np
 
+from emds_lab.log.foxglove import _quaternion_x_to, _xyz  # the same geometry as the SDK path
+
 ArrayLike = Sequence[float] | np.ndarray
 
 #: Foxglove LineType values.
@@ -53,12 +55,6 @@ def duration(d: float) -> dict:
         raise ValueError(f"a duration must be finite, got {d!r}")
     sec, nsec = divmod(int(round(d * 1e9)), 1_000_000_000)
     return {"sec": sec, "nsec": nsec}
-
-
-def _xyz(v: ArrayLike, what: str) -> tuple[float, float, float]:
-    if len(v) != 3:
-        raise ValueError(f"{what} must have 3 components (x, y, z), got {len(v)}")
-    return float(v[0]), float(v[1]), float(v[2])
 
 
 def vector3(v: ArrayLike) -> dict:
@@ -154,16 +150,6 @@ def spheres(centers: ArrayLike, diameter: float | ArrayLike = 0.01,
     col = color(rgba)
     return [{"pose": pose(p), "size": {"x": float(di), "y": float(di), "z": float(di)},
              "color": dict(col)} for p, di in zip(c, d)]
-
-
-def _quaternion_x_to(direction: np.ndarray) -> tuple[float, float, float, float]:
-    """Shortest rotation (x, y, z, w) taking the +x axis onto a unit vector."""
-    vx, vy, vz = direction
-    if vx < -1.0 + 1e-9:  # antiparallel: half a turn about z
-        return 0.0, 0.0, 1.0, 0.0
-    q = np.array([0.0, -vz, vy, 1.0 + vx])
-    q /= np.linalg.norm(q)
-    return float(q[0]), float(q[1]), float(q[2]), float(q[3])
 
 
 def arrow(start: ArrayLike, vector: ArrayLike, rgba: ArrayLike = _WHITE,

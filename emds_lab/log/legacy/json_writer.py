@@ -23,7 +23,6 @@ salvages the rest.
 from __future__ import annotations
 
 import logging
-import math
 import threading
 import time
 from collections.abc import Callable
@@ -36,25 +35,12 @@ from emds_lab import __version__
 from emds_lab.log.encoding import encode_message_stdlib as encode_message
 from emds_lab.log.legacy.json_builders import log_message
 from emds_lab.log.schemas import MESSAGE_ENCODING, SCHEMA_ENCODING, schema_bytes
+from emds_lab.log.writer import seconds_to_ns
 
 _log = logging.getLogger(__name__)
 
 LIBRARY = f"emds_lab/{__version__}"
 LOG_TOPIC = "/log"
-
-
-def seconds_to_ns(t: float) -> int:
-    """Run time in seconds -> integer nanoseconds (MCAP log time).
-
-    Raises
-    ------
-    ValueError
-        If ``t`` is negative or not finite.
-    """
-    t = float(t)
-    if not math.isfinite(t) or t < 0.0:
-        raise ValueError(f"message time t must be a finite number of seconds >= 0, got {t!r}")
-    return int(round(t * 1e9))
 
 
 class RunLogger:
