@@ -235,12 +235,10 @@ def exp1_tests_rows(numbers: dict[str, Any]) -> list[str]:
 
 def exp1_box_plot(runs: list[Run], path: Path, title: str) -> Path:
     """Fig.-5-style box plots: time to estimate and to reach, LMDS vs EMDS, per object."""
-    import matplotlib
+    from matplotlib.figure import Figure  # no pyplot: no global backend or figure registry
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(1, 2, figsize=(10, 4), sharey=True)
+    fig = Figure(figsize=(10, 4))
+    axes = fig.subplots(1, 2, sharey=True)
     for ax, metric, label in zip(axes, ("time_to_estimate", "time_to_reach"),
                                  ("time to estimate (s)", "time to reach (s)")):
         data, ticks, colors = [], [], []
@@ -263,7 +261,6 @@ def exp1_box_plot(runs: list[Run], path: Path, title: str) -> Path:
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=100)
-    plt.close(fig)
     return path
 
 

@@ -9,9 +9,21 @@ the SDK's WebSocket server. Logs written before the SDK (all JSON, see
 :mod:`emds_lab.log.legacy`) are read the same way.
 """
 
-from emds_lab.log.reader import LogReadError, RunLog, read_run
-from emds_lab.log.schemas import load_schema, schema_names
-from emds_lab.log.writer import LiveViewError, MCAPLogHandler, RunLogger
+from importlib import import_module
+from typing import Any
+
+_EXPORTS = {"LogReadError": "reader", "RunLog": "reader", "read_run": "reader",
+            "load_schema": "schemas", "schema_names": "schemas",
+            "LiveViewError": "writer", "MCAPLogHandler": "writer", "RunLogger": "writer"}
+
+
+def __getattr__(name: str) -> Any:
+    """Load the reader, writer and schemas on first use (PEP 562), so that importing a
+    light submodule (:mod:`emds_lab.log.interrupts`) loads neither mcap nor the SDK."""
+    if name in _EXPORTS:
+        return getattr(import_module(f"emds_lab.log.{_EXPORTS[name]}"), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
 
 __all__ = ["LiveViewError", "LogReadError", "MCAPLogHandler", "RunLog", "RunLogger", "load_schema",
            "read_run", "schema_names"]

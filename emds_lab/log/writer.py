@@ -44,6 +44,7 @@ from foxglove.mcap import MCAPCompression, MCAPWriteOptions
 
 from emds_lab.log.encoding import encode_message
 from emds_lab.log.foxglove import log_message
+from emds_lab.log.interrupts import _Section, hold_interrupt  # noqa: F401  (re-exported)
 from emds_lab.log.schemas import MESSAGE_ENCODING, SCHEMA_ENCODING, schema_bytes
 
 _log = logging.getLogger(__name__)
@@ -55,41 +56,6 @@ _COMPRESSION = {"zstd": MCAPCompression.Zstd, "lz4": MCAPCompression.Lz4, "none"
 
 class LiveViewError(RuntimeError):
     """The live view's WebSocket server could not start (e.g. its port is taken)."""
-
-
-class _Held:
-    busy = 0  # main-thread RunLogger calls under way
-    signum: int | None = None
-
-
-_MAIN = threading.main_thread().ident
-
-
-def hold_interrupt(signum: int) -> bool:
-    """For a signal handler: True (and the interrupt is held) if the main thread is inside
-    a RunLogger call; it is raised as KeyboardInterrupt when that call is complete."""
-    if _Held.busy and threading.get_ident() == _MAIN:
-        _Held.signum = signum
-        return True
-    return False
-
-
-class _Section:
-    """Counts a main-thread RunLogger call; raises a held interrupt at its end."""
-
-    __slots__ = ("main",)
-
-    def __enter__(self) -> None:
-        self.main = threading.get_ident() == _MAIN
-        if self.main:
-            _Held.busy += 1
-
-    def __exit__(self, *exc: object) -> None:
-        if self.main:
-            _Held.busy -= 1
-            if exc[0] is None and _Held.signum is not None and not _Held.busy:
-                signum, _Held.signum = _Held.signum, None
-                raise KeyboardInterrupt(f"signal {signum}, held until the log call was done")
 
 
 def seconds_to_ns(t: float) -> int:

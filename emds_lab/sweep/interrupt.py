@@ -30,7 +30,7 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
-from emds_lab.log.writer import hold_interrupt
+from emds_lab.log.interrupts import hold_interrupt
 
 from .trial import COMPLETE_FILE, STATUS_FILE, read_status, write_status
 

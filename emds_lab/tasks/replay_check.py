@@ -63,16 +63,20 @@ def compare_states(logged: Trajectory, rerun: Trajectory, every: int, tol: float
     n = min(n_log, n_rerun)
     first: tuple[int, str, Any, Any] | None = None
     by_field: dict[str, float] = {}
-    for name in sorted(set(mine) | set(other), key=lambda k: (k.startswith("extra."), k)):
-        if name not in mine or name not in other:
-            where = "the rerun" if name not in mine else "the log"
-            only = _difference(topic, name, None, None, None, f"field only in {where}")
-            return _result(False, n_log, n_rerun, n, by_field, only, tol, sorted(mine))
+    # A field the rerun adds (newer code logs more) is listed, not a failure: the verdict is
+    # about what the log holds. A logged field the rerun lacks fails.
+    new_fields = sorted(set(other) - set(mine))
+    for name in sorted(mine, key=lambda k: (k.startswith("extra."), k)):
+        if name not in other:
+            only = _difference(topic, name, None, None, None, "field only in the log")
+            return _result(False, n_log, n_rerun, n, by_field, only, tol, sorted(mine),
+                           new_fields)
         a, b = mine[name][:n], other[name][:n]
         if a.shape != b.shape:
             bad = _difference(topic, name, None, list(a.shape), list(b.shape),
                               "shapes differ")
-            return _result(False, n_log, n_rerun, n, by_field, bad, tol, sorted(mine))
+            return _result(False, n_log, n_rerun, n, by_field, bad, tol, sorted(mine),
+                           new_fields)
         if n:
             with np.errstate(invalid="ignore"):
                 diff = np.nan_to_num(np.abs(a - b), nan=0.0, posinf=np.inf)
@@ -92,7 +96,7 @@ def compare_states(logged: Trajectory, rerun: Trajectory, every: int, tol: float
         difference = _difference(topic, "rows", t_missing, n_log, n_rerun,
                                  f"the log has {n_log} rows, the rerun {n_rerun}")
     return _result(difference is None, n_log, n_rerun, n, by_field, difference, tol,
-                   sorted(mine))
+                   sorted(mine), new_fields)
 
 
 def _value(a: np.ndarray) -> Any:
@@ -103,13 +107,15 @@ def _value(a: np.ndarray) -> Any:
 
 
 def _result(ok: bool, n_log: int, n_rerun: int, n: int, by_field: dict[str, float],
-            difference: dict | None, tol: float, fields: list[str]) -> dict[str, Any]:
+            difference: dict | None, tol: float, fields: list[str],
+            new_fields: list[str]) -> dict[str, Any]:
     """``max_abs_diff`` is the largest difference of the state ``x`` (as it always was);
     ``max_abs_diff_by_field`` has every compared field's."""
     return {"ok": ok, "rows_logged": n_log, "rows_rerun": n_rerun, "rows_compared": n,
             "max_abs_diff": by_field.get("x", float("nan")) if n else float("nan"),
             "max_abs_diff_by_field": by_field, "fields_compared": fields,
-            "first_difference": difference, "tolerance": tol}
+            "fields_only_in_rerun": new_fields, "first_difference": difference,
+            "tolerance": tol}
 
 
 def compare_metrics(logged: dict[str, Any] | None, rerun: dict[str, Any],
@@ -120,10 +126,11 @@ def compare_metrics(logged: dict[str, Any] | None, rerun: dict[str, Any],
         return {"ok": False, "metrics_compared": 0, "metrics_max_abs_diff": float("nan"),
                 "first_difference": _difference(topic, "", None, None, None,
                                                 "the log has no metrics message")}
-    keys = sorted(k for k in set(logged) | set(rerun)
-                  if not is_wall_clock(k) and k not in OUTPUT_METRICS)
+    keys = sorted(k for k in logged if not is_wall_clock(k) and k not in OUTPUT_METRICS)
+    new_metrics = sorted(k for k in set(rerun) - set(logged)
+                         if not is_wall_clock(k) and k not in OUTPUT_METRICS)
     max_diff, first = 0.0, None
-    for key in keys:
+    for key in keys:  # every logged metric; one only the rerun has is listed, not compared
         a, b = logged.get(key, "<missing>"), rerun.get(key, "<missing>")
         numeric = all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in (a, b))
         if numeric:
@@ -135,7 +142,7 @@ def compare_metrics(logged: dict[str, Any] | None, rerun: dict[str, Any],
             first = _difference(topic, key, None, a, b, "metric differs")
     return {"ok": first is None, "metrics_compared": len(keys),
             "metrics_max_abs_diff": max_diff if keys else float("nan"),
-            "first_difference": first}
+            "metrics_only_in_rerun": new_metrics, "first_difference": first}
 
 
 TOLERANCE_RULE = "|logged - rerun| <= tol * max(1, |rerun|)"

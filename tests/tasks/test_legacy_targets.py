@@ -47,6 +47,7 @@ def test_a_log_naming_the_old_targets_replays_identically(name, cli, tmp_path):
     proc = cli("emds_lab.cli.replay", "--check", "--json", "--plot", str(tmp_path), str(log))
     assert proc.returncode == 0, proc.stderr
     check = json.loads(proc.stdout)["check"]
+    assert check["ok"] is True
     assert check["max_abs_diff"] == 0.0
     assert check["rows_compared"] == check["rows_logged"] == 41
     assert list(tmp_path.glob("*.png"))
