@@ -107,9 +107,11 @@ def test_gui_slider_drives_h_and_is_recorded(tmp_path, display):
     person.start()
     proc = subprocess.run(
         [sys.executable, "-m", "emds_lab.cli.main", "task=teach_hs_exp1", "plant.world.gui=true",
-         "task.duration=5", "task.plot=false", "estimator.n_particles=100",
+         "task.duration=40", "task.plot=false", "estimator.n_particles=100",
          f"hydra.run.dir={run_dir}"],
         env=env, capture_output=True, text=True, timeout=1800, check=False)
+    # 40 s of simulated time: the run must outlast the person's two drags (about 6 s of
+    # wall time after the slider appears) even when the machine is fast
     person.join(timeout=60)
     assert proc.returncode == 0, proc.stderr[-3000:]
     assert person.error is None and person.moved, person.error
