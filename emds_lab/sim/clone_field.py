@@ -269,15 +269,55 @@ def link_frame(client_id: int, body: int, link: int) -> tuple[np.ndarray, np.nda
     return np.asarray(pos), np.asarray(p.getMatrixFromQuaternion(orn)).reshape(3, 3)
 
 
+_SAMPLES: dict[tuple, LinkSamples] = {}
+
+
+def _samples_key(client_id: int, body: int, links: list[int], spacing: float,
+                 patch_size: float) -> tuple:
+    """What the ray-cast samples depend on: the body's name and pose, every link's collision
+    shapes (type, sizes, mesh file, local frame; a mesh loaded from a URDF may report no
+    file name, so the links' AABBs too), the joint positions (other links may occlude a
+    link) and the spacings. Equal keys give equal samples."""
+    cid = client_id
+    all_links = range(-1, p.getNumJoints(body, physicsClientId=cid))
+    shapes = tuple(tuple(_rounded(item[2:]) for item in
+                         p.getCollisionShapeData(body, link, physicsClientId=cid))
+                   for link in all_links)
+    boxes = tuple(_rounded(p.getAABB(body, link, physicsClientId=cid)) for link in all_links)
+    joints = tuple(round(p.getJointState(body, j, physicsClientId=cid)[0], 9)
+                   for j in range(p.getNumJoints(body, physicsClientId=cid)))
+    return (p.getBodyInfo(body, physicsClientId=cid),
+            _rounded(p.getBasePositionAndOrientation(body, physicsClientId=cid)), shapes, boxes,
+            joints, tuple(links), round(spacing, 9), round(patch_size, 9))
+
+
+def _rounded(value):
+    if isinstance(value, float):
+        return round(value, 9)
+    if isinstance(value, (tuple, list)):
+        return tuple(_rounded(v) for v in value)
+    return value
+
+
 def link_samples(client_id: int, body: int, links: list[int], spacing: float,
                  patch_size: float) -> LinkSamples:
-    """Sample the surfaces of ``links`` of ``body`` by ray casting in the clone.
+    """Sample the surfaces of ``links`` of ``body`` by ray casting in the clone (memoised).
 
     For each link, a cube around its AABB is swept by parallel rays along the
     link frame's +-x, +-y, +-z (one ray per ``spacing`` on the cube's face);
     the hits on that link (not on other links in front of it) are the samples,
-    deduplicated to one per ``spacing / 2`` cell.
+    deduplicated to one per ``spacing / 2`` cell. The result is kept in memory
+    for this process, keyed by the links' collision geometry and the joint
+    positions (:func:`_samples_key`): each trial's clone asks for the same hand.
     """
+    key = _samples_key(client_id, body, links, spacing, patch_size)
+    if key not in _SAMPLES:
+        _SAMPLES[key] = _cast_link_samples(client_id, body, links, spacing, patch_size)
+    return _SAMPLES[key]
+
+
+def _cast_link_samples(client_id: int, body: int, links: list[int], spacing: float,
+                       patch_size: float) -> LinkSamples:
     # Alone in empty space: other bodies of the clone (the robot's own hand under the
     # hand copy after a sync) would stop the rays first. Samples are stored in link frames.
     pose = p.getBasePositionAndOrientation(body, physicsClientId=client_id)

@@ -127,3 +127,24 @@ def test_four_dof_filter_estimates_height_and_is_deterministic(make_worlds):
     assert np.linalg.norm(a.mean[:2] - np.array(true_pose[:2])) < 0.03
     with pytest.raises(ValueError, match="pose_dof"):
         ParticleFilterConfig(pose_dof=6)
+
+
+def test_link_samples_are_memoised_per_hand_and_equal_a_fresh_cast(make_worlds):
+    from emds_lab.sim import clone_field
+    from emds_lab.sim.clone import CloneConfig
+
+    clone_field._SAMPLES.clear()
+    _, first = make_worlds("cylinder", TRUE_POSES["cylinder"])
+    _, second = make_worlds("drill", TRUE_POSES["drill"])
+    a, b = FieldMeasurement(first), FieldMeasurement(second)
+    assert b.samples is a.samples  # same hand, fresh clone: one ray cast per process
+    fresh = clone_field._cast_link_samples(second.client_id, second._query_body,
+                                           list(second._query_links), 0.004, 0.012)
+    assert np.array_equal(fresh.local, b.samples.local)
+    assert np.array_equal(fresh.fine.start, b.samples.fine.start)
+    # another sample spacing, or the whole robot as the query body, is another entry
+    coarse = FieldMeasurement(second, sample_spacing=0.006)
+    assert len(coarse.samples.local) < len(a.samples.local)
+    _, robot = make_worlds("cylinder", TRUE_POSES["cylinder"], CloneConfig(query="robot_body"))
+    FieldMeasurement(robot)
+    assert len(clone_field._SAMPLES) == 3
