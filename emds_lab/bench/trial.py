@@ -30,16 +30,21 @@ from emds_lab.paths import CONF_DIR
 
 
 class _Timer:
+    """Wall and thread-CPU seconds per label (the CPU split is steadier on a loaded machine)."""
+
     def __init__(self) -> None:
         self.seconds: dict[str, float] = {}
+        self.cpu_seconds: dict[str, float] = {}
 
     def wrap(self, label: str, fn: Callable) -> Callable:
         def timed(*args: Any, **kwargs: Any) -> Any:
-            start = time.perf_counter()
+            start, cpu_start = time.perf_counter(), time.thread_time()
             try:
                 return fn(*args, **kwargs)
             finally:
                 self.seconds[label] = self.seconds.get(label, 0.0) + time.perf_counter() - start
+                self.cpu_seconds[label] = (self.cpu_seconds.get(label, 0.0)
+                                           + time.thread_time() - cpu_start)
         return timed
 
 
@@ -113,12 +118,22 @@ def one_trial(overrides: list[str], log: bool = True, legacy: bool = False) -> d
     with tempfile.TemporaryDirectory() as tmp, _instrumented(timer), \
             (legacy_logging() if legacy else nullcontext()):
         start, cpu_start = time.perf_counter(), time.process_time()
+        thread_start = time.thread_time()
         result = run_task(cfg, Path(tmp))
         wall, cpu = time.perf_counter() - start, time.process_time() - cpu_start
+        thread_cpu = time.thread_time() - thread_start
         mcap_bytes = (Path(tmp) / "run.mcap").stat().st_size if log else 0
     plant_s = float(result.trajectory.t[-1])
     split = {k: round(v, 3) for k, v in timer.seconds.items()}
     logging_s = split.get("log_state", 0.0) + split.get("log_scene", 0.0)
+    cpu_split = {k: round(v, 3) for k, v in timer.cpu_seconds.items()}
+    cpu_logging = cpu_split.get("log_state", 0.0) + cpu_split.get("log_scene", 0.0)
+    cpu_figures = {"main_thread_cpu_s": round(thread_cpu, 3),
+                   "physics_cpu_s": cpu_split.get("physics", 0.0),
+                   "filter_cpu_s": cpu_split.get("filter", 0.0),
+                   "logging_cpu_s": round(cpu_logging, 3),
+                   "other_cpu_s": round(thread_cpu - cpu_split.get("physics", 0.0)
+                                        - cpu_split.get("filter", 0.0) - cpu_logging, 3)}
     return {"wall_s": round(wall, 3), "cpu_s": round(cpu, 3), "plant_s": round(plant_s, 2),
             "real_time_factor": round(plant_s / wall, 2),
             "physics_s": split.get("physics", 0.0), "filter_s": split.get("filter", 0.0),
@@ -126,7 +141,8 @@ def one_trial(overrides: list[str], log: bool = True, legacy: bool = False) -> d
             "log_scene_s": split.get("log_scene", 0.0),
             "other_s": round(wall - split.get("physics", 0.0) - split.get("filter", 0.0)
                              - logging_s, 3),
-            "mcap_kb": round(mcap_bytes / 1024), "time_to_reach": result.metrics["time_to_reach"]}
+            "mcap_kb": round(mcap_bytes / 1024), "time_to_reach": result.metrics["time_to_reach"],
+            **cpu_figures}
 
 
 def _median(trials: list[dict[str, float]]) -> dict[str, float]:

@@ -8,6 +8,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import json
+import os
 import platform
 import sys
 
@@ -15,7 +16,12 @@ import numpy as np
 
 from emds_lab.tasks.errors import strict_json
 
-BENCHMARKS = ["ds", "log", "learning", "sim", "pf", "trial", "rate", "sweep", "startup"]
+BENCHMARKS = ["ds", "log", "learning", "sim", "pf", "field", "trial", "rate", "sweep", "startup"]
+
+
+def _load() -> list[float]:
+    """The 1-, 5- and 15-minute load averages (the machine is shared: figures move with it)."""
+    return [round(x, 2) for x in os.getloadavg()]
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -29,7 +35,8 @@ def main(argv: list[str] | None = None) -> int:
     if unknown:
         parser.error(f"unknown benchmark(s) {unknown}; choose from {BENCHMARKS}")
     out = {"machine": {"python": platform.python_version(), "cpu": platform.processor() or
-                       platform.machine(), "numpy": np.__version__}}
+                       platform.machine(), "numpy": np.__version__,
+                       "cpus": os.cpu_count(), "load_average_start": _load()}}
     for name in names:
         try:
             module = importlib.import_module(f"emds_lab.bench.{name}")
@@ -37,6 +44,7 @@ def main(argv: list[str] | None = None) -> int:
             out[name] = {"error": f"not available: {err}"}
             continue
         out[name] = module.run(quick=args.quick)
+    out["machine"]["load_average_end"] = _load()
     # strict JSON: a figure that is not finite (NaN, inf) is written as null
     plain = json.loads(json.dumps(out, default=float))
     json.dump(strict_json(plain), sys.stdout, indent=2, allow_nan=False)
