@@ -111,6 +111,15 @@ def _bench_object(name: str, sizes: tuple[int, ...], repeats: int) -> dict:
             start = time.perf_counter()
             field = FieldMeasurement(clone)
             out["field_setup_s"] = round(time.perf_counter() - start, 3)
+            # a later trial's clone in the same process: same hand, samples memoised
+            again = CloneWorld(spec, config.table_height, base_position=base,
+                               base_yaw=config.robot_base_yaw)
+            try:
+                start = time.perf_counter()
+                FieldMeasurement(again)
+                out["field_setup_next_trial_s"] = round(time.perf_counter() - start, 4)
+            finally:
+                again.close()
             out["field_samples"] = len(field.samples.local)
             out["field_nodes"] = int(field.field.distance.size)
             models = {"live": clone, "field": field}

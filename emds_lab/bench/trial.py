@@ -155,15 +155,17 @@ def _median(trials: list[dict[str, float]]) -> dict[str, float]:
 OLD = ["estimator.measurement=live", "plant.world.dt=0.002"]
 #: The distance-field measurement model.
 FIELD = ["estimator.measurement=field"]
+#: Live clone queries at the shipped physics rate.
+LIVE = ["estimator.measurement=live"]
 
 
 def filter_and_physics(base: list[str], repeats: int) -> dict[str, Any]:
-    """The shipped trial (live, 400 Hz) against ``field`` and ``old`` (live, 500 Hz).
+    """The shipped trial against ``field``, ``live`` (both 400 Hz) and ``old`` (live, 500 Hz).
 
-    A 1-s warm-up of each first (imports, numba kernel, distance field), then the three
+    A 1-s warm-up of each first (imports, numba kernel, distance field), then the four
     alternate ``repeats`` times; medians.
     """
-    variants = {"default": [], "field": FIELD, "old": OLD}
+    variants = {"default": [], "field": FIELD, "live": LIVE, "old": OLD}
     for extra in variants.values():
         one_trial(["task.duration=1.0"] + extra, log=False)
     runs: dict[str, list[dict[str, float]]] = {name: [] for name in variants}
@@ -171,8 +173,8 @@ def filter_and_physics(base: list[str], repeats: int) -> dict[str, Any]:
         for name, extra in variants.items():
             runs[name].append(one_trial(base + extra))
     out: dict[str, Any] = {name: _median(got) for name, got in runs.items()}
-    for new in ("default", "field"):
-        for figure in ("wall_s", "physics_s", "filter_s"):
+    for new in ("default", "field", "live"):
+        for figure in ("wall_s", "physics_s", "filter_s", "main_thread_cpu_s", "filter_cpu_s"):
             out[f"speedup_{figure[:-2]}_{new}"] = round(
                 out["old"][figure] / max(out[new][figure], 1e-9), 2)
     return out

@@ -81,6 +81,8 @@ class PFCovarianceSignal:
             raise ValueError(f"signal.scale must be > 0 (metres), got {scale!r}")
         self.norm = norm
         self.scale = float(scale)
+        self._last_key: tuple[float, ...] | None = None
+        self._last_s = 0.0
 
     def reset(self) -> None:
         """Nothing to reset: s is a function of the current belief only."""
@@ -108,5 +110,9 @@ class PFCovarianceSignal:
                 "signal pf_covariance needs the estimator's belief, got None; configure an "
                 "estimator (e.g. estimator=particle_filter) for this task"
             )
-        length = covariance_length(np.asarray(belief.covariance)[:2, :2], self.norm)
-        return np.array([length / self.scale])
+        cov = np.asarray(belief.covariance)
+        key = (float(cov[0, 0]), float(cov[0, 1]), float(cov[1, 0]), float(cov[1, 1]))
+        if key != self._last_key:  # the belief changes only at a filter update
+            self._last_key = key
+            self._last_s = covariance_length(cov[:2, :2], self.norm) / self.scale
+        return np.array([self._last_s])
