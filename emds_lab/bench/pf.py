@@ -36,8 +36,8 @@ from scipy.spatial.transform import Rotation
 from emds_lab.estimation.likelihood import log_likelihood, needed_range
 from emds_lab.estimation.measurement import aggregate_contacts
 from emds_lab.estimation.particle_filter import ParticleFilter, ParticleFilterConfig
-from emds_lab.sim.clone import QUERY_MODES, CloneConfig, CloneWorld
 from emds_lab.sim import clone_field
+from emds_lab.sim.clone import QUERY_MODES, CloneConfig, CloneWorld
 from emds_lab.sim.clone_field import FieldMeasurement
 from emds_lab.sim.robot import joint_positions
 from emds_lab.sim.tactile import TactileSensor
