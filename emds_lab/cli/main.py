@@ -123,6 +123,7 @@ def run_app() -> None:
 
     user_wants_traces = os.environ.get("HYDRA_FULL_ERROR") == "1"
     os.environ["HYDRA_FULL_ERROR"] = "1"
+    _sigterm_as_interrupt()
     try:
         _app()
     except KeyboardInterrupt:  # Ctrl-C or SIGTERM: the trials are closed and marked
@@ -138,6 +139,24 @@ def run_app() -> None:
             raise
         print(f"emds-lab: run failed: {type(err).__name__}: {err}", file=sys.stderr)
         raise SystemExit(1) from None
+
+
+def _sigterm_as_interrupt() -> None:
+    """Make SIGTERM of a single run behave like Ctrl-C: ``run.mcap`` closed, exit 130.
+
+    A sweep replaces this handler with its own (:mod:`emds_lab.sweep.interrupt`). A signal
+    that arrives inside a log write is held until the record is complete.
+    """
+    import signal
+
+    from emds_lab.log.interrupts import hold_interrupt
+
+    def interrupt(signum: int, frame: object) -> None:
+        if not hold_interrupt(signum):
+            raise KeyboardInterrupt(f"signal {signal.Signals(signum).name}")
+
+    if signal.getsignal(signal.SIGTERM) is signal.SIG_DFL:
+        signal.signal(signal.SIGTERM, interrupt)
 
 
 def _report_interrupt() -> None:

@@ -91,3 +91,33 @@ def test_interrupted_sweep_leaves_no_orphans_and_marks_its_trials(how, tmp_path)
             run_log = read_run(trial)
             assert not run_log.salvaged, f"{trial}: run.mcap was not closed"
             assert run_log.n_messages > 0
+
+
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+def test_interrupted_single_run_closes_its_log(signum, tmp_path):
+    """A single (non-sweep) run stopped by Ctrl-C or SIGTERM exits 130 with no traceback
+    and leaves a closed, readable run.mcap (SIGTERM used to kill it the default way)."""
+    run_dir = tmp_path / "run"
+    env = {**os.environ, "MPLBACKEND": "Agg", "HYDRA_FULL_ERROR": "0"}
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "emds_lab.cli.main", "task=fig1a", "task.duration=3000",
+         "task.plot=false", f"hydra.run.dir={run_dir}"],
+        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, cwd=REPO, env=env)
+    try:
+        deadline = time.monotonic() + 120
+        mcap = run_dir / "run.mcap"
+        while not (mcap.exists() and mcap.stat().st_size > 0) and time.monotonic() < deadline:
+            assert proc.poll() is None, proc.stderr.read()[-2000:]
+            time.sleep(0.2)
+        time.sleep(1.0)
+        proc.send_signal(signum)
+        _, stderr = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 130, stderr[-2000:]
+    assert "Traceback" not in stderr and "interrupted" in stderr
+    run_log = read_run(run_dir)
+    assert not run_log.salvaged, "run.mcap was not closed"
+    assert run_log.n_messages > 0
