@@ -150,11 +150,14 @@ def summarise(trials: list[dict[str, Any]]) -> dict[str, Any]:
     return out
 
 
-def run(quick: bool = False, seeds: int = 20,
-        objects: tuple[str, ...] = OBJECTS) -> dict[str, Any]:
-    """The ``field`` benchmark of ``emds-lab-bench``: dev seeds ``0 .. seeds - 1``."""
+def run(quick: bool = False, seeds: int = 20, objects: tuple[str, ...] = OBJECTS,
+        first_seed: int = 0) -> dict[str, Any]:
+    """The ``field`` benchmark of ``emds-lab-bench``: dev seeds ``first_seed`` onwards."""
     objects, seeds = (("cylinder",), 2) if quick else (tuple(objects), seeds)
-    trials = [_trial(obj, seed, drive) for obj in objects for seed in range(seeds)
+    seed_range = range(first_seed, first_seed + seeds)
+    if seed_range.stop > 1000:
+        raise ValueError("the field benchmark runs dev seeds only (< 1000)")
+    trials = [_trial(obj, seed, drive) for obj in objects for seed in seed_range
               for drive in MODELS]
-    return {"objects": list(objects), "seeds": seeds, "per_object": summarise(trials),
-            "trials": trials}
+    return {"objects": list(objects), "seeds": [seed_range.start, seed_range.stop - 1],
+            "per_object": summarise(trials), "trials": trials}
