@@ -108,9 +108,6 @@ def test_gui_slider_drives_h_and_is_recorded(tmp_path, display):
     proc = subprocess.run(
         [sys.executable, "-m", "emds_lab.cli.main", "task=teach_hs_exp1", "plant.world.gui=true",
          "task.duration=40", "task.plot=false", "estimator.n_particles=100",
-         # live clone queries: the field's set-up (ray casts, kernel load) comes between the
-         # slider's appearance and the first step, and under load outlasted the 2-s wait
-         "estimator.measurement=live",
          f"hydra.run.dir={run_dir}"],
         env=env, capture_output=True, text=True, timeout=1800, check=False)
     # 40 s of simulated time: the run must outlast the person's two drags (about 6 s of
