@@ -6,7 +6,9 @@ user would (a subprocess, ``CI=true``), and reports what :mod:`emds_lab.bench.sw
 for one machinery (sweep wall time, the trials' own times, overhead, time to the first
 trial's end, resume) plus ``study_300_wall_s_extrapolated``: the 300-trial study's wall time
 scaled from this one by the number of trials (the per-worker start-up is paid once either
-way, so this slightly overestimates). Quick: 2 seeds (12 trials). Dev seeds only.
+way, so this slightly overestimates); then the same with the previous measurement model
+(``previous``: live clone queries). Quick: 2 seeds (12 trials), no ``previous``. Dev seeds
+only.
 """
 
 from __future__ import annotations
@@ -19,15 +21,29 @@ from emds_lab.bench.sweep import _one
 N_STUDY = 300
 
 
-def run(quick: bool = False, seeds: int = 10, n_jobs: int | None = None) -> dict:
-    seeds = 2 if quick else int(seeds)
-    overrides = ["experiment=exp1", "task.stop_after_grasp=null", f"seed=range({seeds})"]
+#: The previous implementation of the filter's measurements, run after the shipped one.
+PREVIOUS = ["estimator.measurement=live"]
+
+
+def _study(overrides: list[str], n_jobs: int | None) -> dict:
     with tempfile.TemporaryDirectory(prefix="emds_bench_study_") as tmp:
         out = _one(overrides, n_jobs, "emds", Path(tmp))
     out["overrides"] = " ".join(overrides)
     if out["n_trials"]:
         out["study_300_wall_s_extrapolated"] = round(
             out["sweep_wall_s"] * N_STUDY / out["n_trials"], 1)
+    return out
+
+
+def run(quick: bool = False, seeds: int = 10, n_jobs: int | None = None) -> dict:
+    """The shipped config (``default``), then (not quick) ``previous``: live clone queries."""
+    seeds = 2 if quick else int(seeds)
+    overrides = ["experiment=exp1", "task.stop_after_grasp=null", f"seed=range({seeds})"]
+    out = {"default": _study(overrides, n_jobs)}
+    if not quick:
+        out["previous"] = _study(overrides + PREVIOUS, n_jobs)
+        out["speedup_sweep_wall"] = round(out["previous"]["sweep_wall_s"]
+                                          / out["default"]["sweep_wall_s"], 2)
     return out
 
 
