@@ -6,27 +6,36 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any, ClassVar, Optional
 
-from hydra_zen import builds
 from omegaconf import MISSING
 
-from emds_lab.signals.contact import ContactAngleSignal, ContactTimerSignal
 from emds_lab.tasks.checks import COUNT, NONNEG, NUMBER, POSITIVE, UNIT, Check, each, within
 from emds_lab.tasks.schemas import register
 
 
 # --- s-sources ---------------------------------------------------------------------------
-# The contact signals' parameters are read from their constructors' signatures (hydra-zen),
-# so a default changed in emds_lab.signals.contact is the schema's default too.
+# Written out, not derived with hydra-zen from the signal classes: deriving them would import
+# numpy (emds_lab.signals.contact) on every start-up, --help included. That they agree with
+# the constructors' signatures is tested (tests/tasks/test_schema_signatures.py).
 @dataclass
-class ContactTimerSignalConf(builds(ContactTimerSignal, populate_full_signature=True)):
+class ContactTimerSignalConf:
+    _target_: str = "emds_lab.signals.contact.ContactTimerSignal"
+    before_first: float = 100.0  # s before the first collision
+    on_threshold: float = 1.0  # N
+    off_threshold: float = 0.4  # N
+    debounce: int = 2  # samples
+    smoothing: float = 0.0
+    horizontal_only: bool = False
     _checks_: ClassVar[dict[str, Check]] = {
         "before_first": NONNEG, "on_threshold": POSITIVE, "off_threshold": NONNEG,
         "debounce": COUNT, "smoothing": within(0.0, 1.0, hi_open=True)}
 
 
 @dataclass
-class ContactAngleSignalConf(builds(ContactAngleSignal, populate_full_signature=True)):
-    _checks_: ClassVar[dict[str, Check]] = ContactTimerSignalConf._checks_
+class ContactAngleSignalConf(ContactTimerSignalConf):
+    _target_: str = "emds_lab.signals.contact.ContactAngleSignal"
+    offset: float = 0.0  # rad added to the measured angle (the paper's sensor: ~0.4)
+    no_contact_angle: float = 0.0
+    horizontal_only: bool = True
 
 
 # --- dynamics ----------------------------------------------------------------------------
