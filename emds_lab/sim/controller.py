@@ -24,7 +24,9 @@ dt = 1 ms with the hand (and the URDF inertias), rotational damping
 2 N m s/rad is stable and 5 is not; null-space damping 10 is still stable.
 The defaults (0.5 and 1) leave a wide margin.
 The stiffness terms (palm orientation, rest posture) are springs, so the
-controller stays passive with them.
+controller stays passive with them. The held palm orientation is the
+configured one turned about the world vertical by a wrist yaw the task may
+set (:meth:`PassiveDSController.set_wrist_yaw`; 0 after a reset).
 """
 
 from __future__ import annotations
@@ -173,6 +175,22 @@ def orientation_error(current: tuple, target: tuple) -> np.ndarray:
     return np.array([s * x, s * y, s * z])
 
 
+def yaw_turned(orientation: tuple, yaw: float) -> tuple[float, float, float, float]:
+    """``orientation`` (quaternion x, y, z, w) turned by ``yaw`` about the world z axis."""
+    x, y, z, w = orientation
+    hz, hw = math.sin(0.5 * yaw), math.cos(0.5 * yaw)
+    # (0, 0, hz, hw) * (x, y, z, w)
+    return (hw * x - hz * y, hw * y + hz * x, hw * z + hz * w, hw * w - hz * z)
+
+
+def horizontal_angle(reference: tuple, orientation: tuple) -> float:
+    """Angle about world z from ``reference``'s x axis to ``orientation``'s (quaternions
+    x, y, z, w), both projected on the horizontal plane (rad, in [-pi, pi])."""
+    ax = np.array(p.getMatrixFromQuaternion(reference)).reshape(3, 3)[:, 0]
+    bx = np.array(p.getMatrixFromQuaternion(orientation)).reshape(3, 3)[:, 0]
+    return math.atan2(ax[0] * bx[1] - ax[1] * bx[0], ax[0] * bx[0] + ax[1] * bx[1])
+
+
 class PassiveDSController:
     """Torque controller of the iiwa tracking a desired grasp-point velocity.
 
@@ -211,7 +229,8 @@ class PassiveDSController:
         self.robot = robot
         self.config = config or ControllerConfig()
         norm = math.sqrt(sum(v * v for v in self.config.orientation))
-        self._target = tuple(v / norm for v in self.config.orientation)
+        self._orientation = tuple(v / norm for v in self.config.orientation)
+        self._target = self._orientation
         self._zeros = [0.0] * robot.n_dof
         self._arm = list(robot.arm_joints)
         self._offset = list(robot.grasp_offset)
@@ -227,8 +246,11 @@ class PassiveDSController:
         self.reset()
 
     def reset(self) -> None:
-        """Zero the command and forget the damping basis and the model."""
+        """Zero the command, forget the damping basis and the model, and hold the palm at
+        the configured orientation again (wrist yaw 0)."""
         self.desired_velocity = np.zeros(3)
+        self.wrist_yaw = 0.0
+        self._target = self._orientation
         self.torques = np.zeros(7)
         self.gravity = np.zeros(self.robot.n_dof)
         self._direction = np.array([1.0, 0.0, 0.0])
@@ -292,6 +314,30 @@ class PassiveDSController:
         wrench[3:] = cfg.rot_stiffness * orientation_error(palm, self._target)
         self._b = jac.T @ wrench + null @ (cfg.null_stiffness * (self._rest - q[:7]))
         self._b += self.gravity[:7]
+
+    def set_wrist_yaw(self, yaw: float) -> None:
+        """Hold the palm at the configured orientation turned by ``yaw`` (rad) about the
+        world's vertical (the approach axis of a palm pointing down).
+
+        Takes effect at the next :meth:`update_model`.
+        """
+        yaw = float(yaw)
+        if not math.isfinite(yaw):
+            raise ValueError(f"wrist yaw must be finite, got {yaw}")
+        self.wrist_yaw = yaw
+        self._target = yaw_turned(self._orientation, yaw)
+
+    def palm_yaw(self, palm: tuple) -> float:
+        """The wrist yaw (rad, as :meth:`set_wrist_yaw` takes it) of a measured palm
+        orientation (quaternion x, y, z, w): the angle about the world's vertical from the
+        configured palm's x axis to this palm's, both projected on the horizontal plane."""
+        return horizontal_angle(self._orientation, palm)
+
+    @property
+    def reference_yaw(self) -> float:
+        """World yaw (rad) of the configured palm's x axis (thumb towards the fingers)
+        projected on the horizontal plane: the hand's closing line at wrist yaw 0."""
+        return horizontal_angle((0.0, 0.0, 0.0, 1.0), self._orientation)
 
     @property
     def velocity_gain(self) -> np.ndarray:

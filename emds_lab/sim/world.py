@@ -55,6 +55,13 @@ class ObjectConfig:
         Half-widths of the uniform draw (x, y in m, yaw in rad).
     fixed : bool
         Fixed to the table (static) or movable.
+    grasp_yaw : float or None
+        For the grasping task, not the world: the direction (rad, in the object frame,
+        about its z) of the line the hand's fingers should close along; None: any (a
+        round object).
+    grasp_period : float
+        The angle (rad, in (0, pi]) after which that line repeats by the object's symmetry
+        (pi: a line).
     """
 
     name: str = "cylinder"
@@ -63,6 +70,16 @@ class ObjectConfig:
     nominal_xy: tuple[float, float] = (0.6, 0.0)
     pose_box: tuple[float, float, float] = DEFAULT_POSE_BOX
     fixed: bool = True
+    grasp_yaw: float | None = None
+    grasp_period: float = math.pi
+
+    def __post_init__(self) -> None:
+        if self.grasp_yaw is not None and not math.isfinite(float(self.grasp_yaw)):
+            raise ValueError(f"object.grasp_yaw must be a finite angle (rad) or null, "
+                             f"got {self.grasp_yaw!r}")
+        if not 0.0 < float(self.grasp_period) <= math.pi + 1e-9:
+            raise ValueError(f"object.grasp_period must be in (0, pi] rad, "
+                             f"got {self.grasp_period!r}")
 
     def object_spec(self) -> ObjectSpec:
         """The :class:`ObjectSpec` this entry describes."""

@@ -66,6 +66,26 @@ class ParticleFilterConf(builds(ParticleFilterConfig, populate_full_signature=Tr
 
 
 @dataclass
+class UnblockConf:
+    """``task.unblock``: :class:`~emds_lab.experiments.exp1.unblock.LiftWhenBlocked`.
+
+    Where the values come from (README, Experiment 1): a hand moving freely near its
+    attractor moves at A d = 2 x 1.5 cm/s = 3 cm/s or more, so less than 5 mm in 1 s while
+    farther than 1.5 cm from the attractor is standing still; 8 cm is the approach's
+    clearance (the fingertips 5 cm below the grasp point then clear the object's top,
+    3 cm above the grasp height); 2 s is twice the time of an 8-cm climb at the 7 cm/s cap.
+    """
+
+    enabled: bool = True
+    window_s: float = 1.0
+    still_m: float = 0.005
+    lift_m: float = 0.08
+    max_lift_s: float = 2.0
+    _checks_: ClassVar[dict[str, Check]] = {
+        "window_s": POSITIVE, "still_m": POSITIVE, "lift_m": POSITIVE, "max_lift_s": POSITIVE}
+
+
+@dataclass
 class SearchGraspTaskConf:
     _target_: str = "emds_lab.experiments.exp1.search_grasp.SearchGraspTask"
     name: str = "search_grasp"
@@ -81,11 +101,14 @@ class SearchGraspTaskConf:
     plot: bool = True
     estimate: str = "mode"
     mode_bandwidth: float = 0.03
+    wrist_near: float = 0.05  # the hand's half span (fingers 5.2 cm from its axis)
+    wrist_far: float = 0.15  # 10 cm more: 1.4 s at 7 cm/s, >> the wrist's 0.1 s
+    unblock: UnblockConf = field(default_factory=UnblockConf)
     _checks_: ClassVar[dict[str, Check]] = {
         "duration": POSITIVE, "x0": each(NUMBER, length=3), "path_every": COUNT,
         "grasp_depth": NONNEG, "tolerance": POSITIVE, "finger_gate": NONNEG,
         "stop_after_grasp": NONNEG, "particles_every": COUNT, "estimate": one_of("mode", "mean"),
-        "mode_bandwidth": POSITIVE}
+        "mode_bandwidth": POSITIVE, "wrist_near": NONNEG, "wrist_far": POSITIVE}
 
 
 @dataclass

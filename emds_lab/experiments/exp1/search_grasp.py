@@ -12,8 +12,15 @@ Trajectory alone): ``altitude`` (grasp point above the table, m), ``estimate_err
 (filter mean to true position, m, horizontal), ``reach_distance`` (grasp point to the
 object's position, m, horizontal), ``reach_distance_3d`` (grasp point to the object's
 grasp point: its position at the grasp height, m), ``contact_links``, ``finger_contacts``
-(fingers with a sensed contact), ``finger_closure``, ``filter_updated`` and
-``filter_update_s``.
+(fingers with a sensed contact), ``finger_closure``, ``filter_updated``,
+``filter_update_s``, ``wrist_yaw`` (the commanded turn of the wrist, rad) and ``lifting``
+(1 while the un-blocking rule has the attractor raised).
+
+Two behaviours of the hand serve the grasp. The wrist turns the hand so that its fingers
+close across the object's grasp line (:mod:`.wrist`; objects declare the line in
+``conf/object/*.yaml``, ``grasp_yaw`` and ``grasp_period``; round ones declare none and
+the wrist never turns): by ``h * concentration * ramp(distance)``, so not while searching.
+A hand blocked against the object is lifted and comes down again (:mod:`.unblock`).
 """
 
 from __future__ import annotations
@@ -35,6 +42,8 @@ from emds_lab.tasks.robot import RobotTask
 from emds_lab.types import GroundTruth
 
 from .schemas import TABLE_MARGIN
+from .unblock import LiftWhenBlocked
+from .wrist import axial_mean, nearest_wrist_yaw, turn_weight
 
 log = logging.getLogger(__name__)
 
@@ -42,7 +51,8 @@ FINGERS = ("thumb", "index", "middle")
 #: Keys of metrics.json written by :meth:`SearchGraspTask.metrics`.
 METRIC_KEYS = ("time_to_estimate", "time_to_estimate_first", "estimated_at_start",
                "time_to_reach", "grasped", "failure", "n_contacts", "n_filter_updates",
-               "final_estimate_error", "final_reach_distance", "duration", "path_length")
+               "final_estimate_error", "final_reach_distance", "n_lifts", "duration",
+               "path_length")
 #: Why a trial did not end grasped (``failure`` metric; None when grasped).
 FAILURES = ("slipped", "estimate_lost", "blocked", "timed_out")
 
@@ -165,6 +175,14 @@ class SearchGraspTask(RobotTask):
         density, so the search goes on. Both equal once the filter has converged.
     mode_bandwidth : float
         Kernel std of the mean shift (m).
+    wrist_near, wrist_far : float
+        The wrist turns fully to the estimated grasp line within ``wrist_near`` of the
+        attractor (horizontally, m) and not at all beyond ``wrist_far``
+        (:func:`~emds_lab.experiments.exp1.wrist.turn_weight`).
+    unblock : dict, optional
+        ``enabled`` (bool) and the keys of
+        :class:`~emds_lab.experiments.exp1.unblock.LiftWhenBlocked` but ``tolerance``
+        (``tolerance`` above is used).
     """
 
     def __init__(self, name: str, duration: float, x0: list[float] | None = None,
@@ -172,7 +190,9 @@ class SearchGraspTask(RobotTask):
                  grasp_depth: float = 0.03, tolerance: float = 0.015,
                  finger_gate: float = 0.0, stop_after_grasp: float | None = None,
                  particles_every: int = 1, plot: bool = True, estimate: str = "mode",
-                 mode_bandwidth: float = 0.03, **options: Any) -> None:
+                 mode_bandwidth: float = 0.03, wrist_near: float = 0.05,
+                 wrist_far: float = 0.15, unblock: dict[str, Any] | None = None,
+                 **options: Any) -> None:
         super().__init__(name, duration, x0=x0, path_every=path_every, **options)
         self.grasp_height = grasp_height
         self.grasp_depth = float(grasp_depth)
@@ -187,6 +207,16 @@ class SearchGraspTask(RobotTask):
             raise ValueError(f"task.mode_bandwidth must be > 0 (m), got {mode_bandwidth!r}")
         self.estimate = estimate
         self.mode_bandwidth = float(mode_bandwidth)
+        if not 0.0 <= wrist_near < wrist_far:
+            raise ValueError(f"task.wrist_near ({wrist_near!r}) must be >= 0 and < "
+                             f"task.wrist_far ({wrist_far!r}) (m)")
+        self.wrist_near, self.wrist_far = float(wrist_near), float(wrist_far)
+        options_unblock = dict(unblock or {})
+        enabled = bool(options_unblock.pop("enabled", True))
+        self._unblock = LiftWhenBlocked(**options_unblock, tolerance=self.tolerance) \
+            if enabled else None
+        self._grasp_line: tuple[float, float] | None = None  # (grasp_yaw, grasp_period)
+        self._line_estimate = (0.0, 0.0)  # (world yaw of the grasp line, concentration)
         self._target_xy: np.ndarray | None = None
         self._table = 0.0
         self._grasp_z = 0.0
@@ -213,6 +243,12 @@ class SearchGraspTask(RobotTask):
             height = self._object_specs[0].height() - self.grasp_depth
         self._grasp_z = self._table + float(height)
         parts.ds.activation = LastValueActivation(parts.ds.activation)
+        first = wcfg.objects[0]
+        self._grasp_line = None if first.grasp_yaw is None else \
+            (float(first.grasp_yaw), float(first.grasp_period))
+        self._line_estimate = (0.0, 0.0)
+        if self._unblock is not None:
+            self._unblock.reset()
         self._grasp_since = None
         self._target_xy = None
         self._timings = []
@@ -235,12 +271,23 @@ class SearchGraspTask(RobotTask):
         belief, obs, plant = step.belief, step.obs, parts.plant
         if self._target_xy is None or belief.updated:
             self._target_xy = self._target(belief)
-        attractor = np.array([self._target_xy[0], self._target_xy[1], self._grasp_z])
-        parts.ds.od.attractor = attractor
+            if self._grasp_line is not None:
+                self._line_estimate = self._grasp_line_estimate(belief)
+        grasp_point = np.array([self._target_xy[0], self._target_xy[1], self._grasp_z])
         h = float(parts.ds.h(step.s))
-        plant.set_attractor(attractor if h >= self.finger_gate else None)
         links = {c.link for c in obs.contacts}
         fingers = sum(any(link.startswith(f) for link in links) for f in FINGERS)
+        closure = float(obs.extra.get("finger_closure", 0.0))
+        lift = 0.0
+        if self._unblock is not None:
+            # sensed alone (no ground truth): two fingers touching and the hand closed
+            holding = fingers >= 2 and closure >= 0.3
+            lift = self._unblock.update(obs.t, obs.x, grasp_point, bool(links), holding,
+                                        searching=h < 0.5)
+        attractor = grasp_point + np.array([0.0, 0.0, lift])
+        parts.ds.od.attractor = attractor
+        plant.set_attractor(attractor if h >= self.finger_gate else None)
+        wrist = self._turn_wrist(plant, obs, h, grasp_point) if self._grasp_line else 0.0
         upd = bool(belief.updated)
         step.extra.update({
             "altitude": float(obs.x[2] - self._table),
@@ -249,6 +296,8 @@ class SearchGraspTask(RobotTask):
             "finger_closure": float(obs.extra.get("finger_closure", 0.0)),
             "filter_updated": float(upd),
             "filter_update_s": float(belief.extra.get("update_s", 0.0)) if upd else 0.0,
+            "wrist_yaw": wrist,
+            "lifting": float(lift > 0.0),
         })
         if upd:
             self._timings.append({
@@ -275,6 +324,28 @@ class SearchGraspTask(RobotTask):
         start = mean if self._target_xy is None else self._target_xy
         return seek_mode(np.asarray(belief.particles)[:, :2], np.asarray(belief.weights), start,
                          self.mode_bandwidth)
+
+    def _grasp_line_estimate(self, belief: Any) -> tuple[float, float]:
+        """World yaw of the object's grasp line by the particles near the attractor (the
+        mean shift's kernel; all of them for ``estimate=mean``), and its concentration."""
+        grasp_yaw, period = self._grasp_line
+        particles, weights = np.asarray(belief.particles), np.asarray(belief.weights)
+        if self.estimate == "mode":
+            d2 = np.sum((particles[:, :2] - self._target_xy) ** 2, axis=1)
+            weights = weights * np.exp(-0.5 * d2 / self.mode_bandwidth**2)
+        return axial_mean(particles[:, 2] + grasp_yaw, weights, period)
+
+    def _turn_wrist(self, plant: Any, obs: Any, h: float, grasp_point: np.ndarray) -> float:
+        """Command the wrist's yaw towards the estimated grasp line; returns the command."""
+        controller = plant.controller
+        line, concentration = self._line_estimate
+        current = controller.palm_yaw(tuple(obs.extra["palm_orientation"]))
+        wanted = nearest_wrist_yaw(line - controller.reference_yaw, current,
+                                   self._grasp_line[1])
+        distance = float(np.linalg.norm(obs.x[:2] - grasp_point[:2]))
+        yaw = turn_weight(h, distance, concentration, self.wrist_near, self.wrist_far) * wanted
+        controller.set_wrist_yaw(yaw)
+        return yaw
 
     def _grasped(self, extra: dict[str, float]) -> bool:
         return bool(grasp_holds(extra, self.tolerance))
@@ -376,8 +447,7 @@ def trial_metrics(traj: Trajectory, tolerance: float = 0.015) -> dict[str, Any]:
     touching links grows from empty). ``n_filter_updates``.
     """
     ex = traj.extra
-    touching = ex["contact_links"] > 0
-    onsets = int(touching[0]) + int(np.count_nonzero(touching[1:] & ~touching[:-1]))
+    onsets = _onsets(ex["contact_links"])
     end = {k: v[-1] for k, v in ex.items()}
     estimated = ex["estimate_error"] <= tolerance
     reach = ex["reach_distance_3d"] if "reach_distance_3d" in ex else ex["reach_distance"]
@@ -394,4 +464,11 @@ def trial_metrics(traj: Trajectory, tolerance: float = 0.015) -> dict[str, Any]:
         "final_estimate_error": float(end["estimate_error"]),
         "final_reach_distance": float(end["reach_distance"]),
         "filter_time_s": float(np.nansum(ex["filter_update_s"])),
+        "n_lifts": _onsets(ex["lifting"]) if "lifting" in ex else 0,
     }
+
+
+def _onsets(flag: np.ndarray) -> int:
+    """How many times a 0/1 series switches on (a first 1 counts), shape (T,)."""
+    on = np.asarray(flag) > 0
+    return int(on[0]) + int(np.count_nonzero(on[1:] & ~on[:-1])) if on.size else 0
