@@ -6,10 +6,10 @@ not change, so the particle filter learns nothing new (it skips repeated static
 measurements) and ``s`` and ``h`` stay where they are. The paper's contact controller keeps
 the hand moving to gather new contacts; here the task does it with one rule
 (:class:`LiftWhenBlocked`): when, over the last ``window_s``, the grasp point moved less
-than ``still_m`` while touching, and either the dynamics still search (h < 1/2: standing
-still teaches the filter nothing, even at the attractor) or the hand is farther than
-``tolerance`` from the attractor without holding anything between its fingers, the
-attractor is raised by ``lift_m`` until the hand has climbed there (or ``max_lift_s``
+than ``still_m`` while touching without holding anything between its fingers, and either
+the dynamics still search (h < 1/2: standing still teaches the filter nothing, even at the
+attractor) or the hand is farther than ``tolerance`` from the attractor, the attractor is
+raised by ``lift_m`` until the hand has climbed there (or ``max_lift_s``
 passed). The raised attractor stands ``lift_m`` above the
 higher of the attractor and the hand (a hand stuck on top of the object climbs too), over
 the estimate: the hand goes there and then comes down onto the estimate again from above: new contacts (or none where the filter expected some) move the
@@ -78,7 +78,7 @@ class LiftWhenBlocked:
         self._path.append((float(t), np.array(x[:3], dtype=float)))
         while self._path and self._path[0][0] < t - self.window_s - 1e-9:
             self._path.popleft()
-        if not touching or not (searching or (to_attractor > self.tolerance and not holding)):
+        if not touching or holding or not (searching or to_attractor > self.tolerance):
             return False
         if self._path[-1][0] - self._path[0][0] < self.window_s - 1e-9:
             return False
@@ -105,7 +105,8 @@ class LiftWhenBlocked:
         touching : bool
             A tactile link senses a contact.
         holding : bool
-            The hand holds something with its fingers (no lift then, unless searching).
+            The hand holds something with its fingers (no lift then: the grasp may be
+            right even while h is low).
         searching : bool
             The dynamics search (h < 1/2): a hand standing still in contact learns
             nothing, even at its attractor, so it is lifted then too.
