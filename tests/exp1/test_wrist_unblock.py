@@ -59,7 +59,10 @@ def test_turn_weight_leaves_the_search_alone():
     assert turn_weight(1.0, 0.2, 1.0, 0.05, 0.15) == 0.0          # far from the attractor
     assert turn_weight(1.0, 0.03, 1.0, 0.05, 0.15) == 1.0         # close, sure, grasping
     mid = turn_weight(1.0, 0.10, 1.0, 0.05, 0.15)
-    assert 0.0 < mid < 1.0 and turn_weight(0.5, 0.10, 1.0, 0.05, 0.15) == pytest.approx(mid / 2)
+    assert mid == pytest.approx(0.5) and turn_weight(0.5, 0.10, 1.0, 0.05, 0.15) == mid
+    # full once the modulation dominates and the yaw is known, not only at h = 1
+    assert turn_weight(0.5, 0.0, 0.5, 0.05, 0.15) == 1.0
+    assert 0.0 < turn_weight(0.1, 0.0, 1.0, 0.05, 0.15) < 0.2
 
 
 def test_controller_wrist_yaw_turns_the_palm_about_the_vertical():

@@ -13,8 +13,10 @@ Trajectory alone): ``altitude`` (grasp point above the table, m), ``estimate_err
 object's position, m, horizontal), ``reach_distance_3d`` (grasp point to the object's
 grasp point: its position at the grasp height, m), ``contact_links``, ``finger_contacts``
 (fingers with a sensed contact), ``finger_closure``, ``filter_updated``,
-``filter_update_s``, ``wrist_yaw`` (the commanded turn of the wrist, rad) and ``lifting``
-(1 while the un-blocking rule has the attractor raised).
+``filter_update_s``, ``wrist_yaw`` (the commanded turn of the wrist, rad), ``lifting``
+(1 while the un-blocking rule has the attractor raised) and, for an object with a grasp
+line, ``grasp_line_error`` (rad, the angle from the hand's closing line to the object's
+true grasp line, modulo their symmetries).
 
 Two behaviours of the hand serve the grasp. The wrist turns the hand so that its fingers
 close across the object's grasp line (:mod:`.wrist`; objects declare the line in
@@ -43,7 +45,7 @@ from emds_lab.types import GroundTruth
 
 from .schemas import TABLE_MARGIN
 from .unblock import LiftWhenBlocked
-from .wrist import axial_mean, nearest_wrist_yaw, turn_weight
+from .wrist import HAND_PERIOD, axial_mean, nearest_wrist_yaw, turn_weight, wrap
 
 log = logging.getLogger(__name__)
 
@@ -217,6 +219,7 @@ class SearchGraspTask(RobotTask):
             if enabled else None
         self._grasp_line: tuple[float, float] | None = None  # (grasp_yaw, grasp_period)
         self._line_estimate = (0.0, 0.0)  # (world yaw of the grasp line, concentration)
+        self._closing_line = 0.0  # world yaw of the hand's closing line, measured
         self._target_xy: np.ndarray | None = None
         self._table = 0.0
         self._grasp_z = 0.0
@@ -314,6 +317,12 @@ class SearchGraspTask(RobotTask):
         step.extra["reach_distance"] = float(np.linalg.norm(step.obs.x[:2] - true_xy))
         step.extra["reach_distance_3d"] = float(np.linalg.norm(
             step.obs.x[:3] - np.array([true_xy[0], true_xy[1], self._grasp_z])))
+        if self._grasp_line is not None:
+            grasp_yaw, period = self._grasp_line
+            line = float(np.asarray(truth.object_poses)[0, 2]) + grasp_yaw
+            step.extra["grasp_line_error"] = min(
+                abs(wrap(self._closing_line - line - shift, period))
+                for shift in (0.0, HAND_PERIOD))
         if self._grasped(step.extra) and self._grasp_since is None:
             self._grasp_since = float(step.obs.t)
 
@@ -340,6 +349,7 @@ class SearchGraspTask(RobotTask):
         controller = plant.controller
         line, concentration = self._line_estimate
         current = controller.palm_yaw(tuple(obs.extra["palm_orientation"]))
+        self._closing_line = controller.reference_yaw + current
         wanted = nearest_wrist_yaw(line - controller.reference_yaw, current,
                                    self._grasp_line[1])
         distance = float(np.linalg.norm(obs.x[:2] - grasp_point[:2]))

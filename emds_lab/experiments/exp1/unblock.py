@@ -9,11 +9,11 @@ the hand moving to gather new contacts; here the task does it with one rule
 than ``still_m`` while touching without holding anything between its fingers, and either
 the dynamics still search (h < 1/2: standing still teaches the filter nothing, even at the
 attractor) or the hand is farther than ``tolerance`` from the attractor, the attractor is
-raised by ``lift_m`` until the hand has climbed there (or ``max_lift_s``
-passed). The raised attractor stands ``lift_m`` above the
-higher of the attractor and the hand (a hand stuck on top of the object climbs too), over
-the estimate: the hand goes there and then comes down onto the estimate again from above: new contacts (or none where the filter expected some) move the
-estimate, and a wrist that has turned in the meantime (:mod:`.wrist`) straddles the object.
+raised by ``lift_m`` above the higher of itself and the hand (a hand stuck on top of the
+object climbs too) until the hand stands there, over the estimate (or ``max_lift_s``
+passed). The hand then comes down onto the estimate again from above: new contacts (or
+none where the filter expected some) move the estimate, and a wrist that has turned in the
+meantime (:mod:`.wrist`) straddles the object.
 
 Pure Python and numpy; the task feeds it every control step.
 """

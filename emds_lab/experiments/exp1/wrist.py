@@ -93,10 +93,15 @@ def turn_weight(h: float, distance: float, concentration: float, near: float,
                 far: float) -> float:
     """How much of the turn to the estimated grasp line the wrist makes, in [0, 1].
 
-    ``h * concentration * (1 - smoothstep((distance - near) / (far - near)))``: nothing
-    while the hand searches (h = 0) or the filter does not know the yaw (concentration 0)
-    or the hand is farther than ``far`` from the attractor (horizontally, m); all of it
-    within ``near`` of it, the filter sure and h = 1.
+    ``S(2 h) S(2 concentration) (1 - S((distance - near) / (far - near)))`` with ``S`` the
+    smoothstep: nothing while the hand searches (h = 0), or the filter does not know the
+    yaw (concentration 0), or the hand is farther than ``far`` from the attractor
+    (horizontally, m); all of it once the modulation dominates (h >= 1/2), the yaw is
+    known (concentration >= 1/2: a circular std of the yaw of at most
+    ``sqrt(-2 ln 1/2) / 2 = 0.59`` rad for a line) and the hand is within ``near``. A
+    partial weight would leave the fingers at a wrong angle, hence the gates saturate.
     """
-    ramp = 1.0 - float(smoothstep(np.array([(distance - near) / (far - near)]))[0])
-    return float(np.clip(h, 0.0, 1.0) * np.clip(concentration, 0.0, 1.0) * ramp)
+    def s(v: float) -> float:
+        return float(smoothstep(np.array([v]))[0])
+
+    return s(2.0 * h) * s(2.0 * concentration) * (1.0 - s((distance - near) / (far - near)))
