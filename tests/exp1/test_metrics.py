@@ -67,6 +67,9 @@ def test_failure_reasons():
     assert failure_reason(_traj(err, np.full(T, 0.05))) == "estimate_lost"
     blocked = _traj(np.full(T, 0.03), np.full(T, 0.07), contact_links=1.0, x=still)
     assert failure_reason(blocked) == "blocked"
+    # held, but 5 cm from the object's grasp point (round the drill's body, off its centre)
+    elsewhere = _traj(np.full(T, 0.05), np.full(T, 0.05), contact_links=4.0, x=still, **grasp)
+    assert failure_reason(elsewhere) == "held_elsewhere"
     m = trial_metrics(blocked)
     assert not m["grasped"] and m["failure"] == "blocked"
     assert failure_reason(_traj(np.full(T, 0.03), np.full(T, 0.07))) == "timed_out"

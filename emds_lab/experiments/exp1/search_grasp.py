@@ -56,7 +56,7 @@ METRIC_KEYS = ("time_to_estimate", "time_to_estimate_first", "estimated_at_start
                "final_estimate_error", "final_reach_distance", "n_lifts", "duration",
                "path_length")
 #: Why a trial did not end grasped (``failure`` metric; None when grasped).
-FAILURES = ("slipped", "estimate_lost", "blocked", "timed_out")
+FAILURES = ("slipped", "estimate_lost", "held_elsewhere", "blocked", "timed_out")
 
 
 def particle_filter(plant: Any, rng: np.random.Generator, clone: dict | None = None,
@@ -422,7 +422,10 @@ def failure_reason(traj: Trajectory, tolerance: float = 0.015, window_s: float =
 
     In this order: ``slipped`` (the grasp held at some step but not at the end);
     ``estimate_lost`` (the estimate came within ``tolerance`` and is outside it at the
-    end); ``blocked`` (over the last ``window_s`` the grasp point moved less than
+    end); ``held_elsewhere`` (at the end the fingers hold the object, two touching and the
+    hand closed, but the grasp point is farther than 2 ``tolerance`` from the object's:
+    e.g. round the drill's body, whose contacts do not say where along it the hand is);
+    ``blocked`` (over the last ``window_s`` the grasp point moved less than
     ``still_m`` while touching, without having reached); ``timed_out`` (still going).
     """
     ex = traj.extra
@@ -434,6 +437,8 @@ def failure_reason(traj: Trajectory, tolerance: float = 0.015, window_s: float =
     err = ex["estimate_error"]
     if np.any(err <= tolerance) and err[-1] > tolerance:
         return "estimate_lost"
+    if ex["finger_contacts"][-1] >= 2 and ex["finger_closure"][-1] >= 0.3:
+        return "held_elsewhere"
     last = traj.t >= traj.t[-1] - window_s
     moved = float(np.ptp(traj.x[last, :3], axis=0).max()) if last.any() else np.inf
     touching = float(np.mean(ex["contact_links"][last] > 0)) if last.any() else 0.0
