@@ -290,7 +290,8 @@ class SearchGraspTask(RobotTask):
         attractor = grasp_point + np.array([0.0, 0.0, lift])
         parts.ds.od.attractor = attractor
         plant.set_attractor(attractor if h >= self.finger_gate else None)
-        wrist = self._turn_wrist(plant, obs, h, grasp_point) if self._grasp_line else 0.0
+        wrist = self._turn_wrist(plant, obs, h, grasp_point, bool(links)) \
+            if self._grasp_line else 0.0
         upd = bool(belief.updated)
         step.extra.update({
             "altitude": float(obs.x[2] - self._table),
@@ -344,12 +345,18 @@ class SearchGraspTask(RobotTask):
             weights = weights * np.exp(-0.5 * d2 / self.mode_bandwidth**2)
         return axial_mean(particles[:, 2] + grasp_yaw, weights, period)
 
-    def _turn_wrist(self, plant: Any, obs: Any, h: float, grasp_point: np.ndarray) -> float:
-        """Command the wrist's yaw towards the estimated grasp line; returns the command."""
+    def _turn_wrist(self, plant: Any, obs: Any, h: float, grasp_point: np.ndarray,
+                    touching: bool) -> float:
+        """Command the wrist's yaw towards the estimated grasp line; returns the command.
+
+        Only in free space: while a tactile link touches, the wrist holds its yaw (turning
+        would sweep the fingers over the object, or twist it out of a closing hand)."""
         controller = plant.controller
-        line, concentration = self._line_estimate
         current = controller.palm_yaw(tuple(obs.extra["palm_orientation"]))
         self._closing_line = controller.reference_yaw + current
+        if touching:
+            return controller.wrist_yaw
+        line, concentration = self._line_estimate
         wanted = nearest_wrist_yaw(line - controller.reference_yaw, current,
                                    self._grasp_line[1])
         distance = float(np.linalg.norm(obs.x[:2] - grasp_point[:2]))
