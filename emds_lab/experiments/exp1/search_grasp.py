@@ -16,7 +16,9 @@ grasp point: its position at the grasp height, m), ``contact_links``, ``finger_c
 ``filter_update_s``, ``wrist_yaw`` (the commanded turn of the wrist, rad), ``lifting``
 (1 while the un-blocking rule has the attractor raised) and, for an object with a grasp
 line, ``grasp_line_error`` (rad, the angle from the hand's closing line to the object's
-true grasp line, modulo their symmetries).
+true grasp line, modulo their symmetries) and ``estimate_error_on_line`` (m, the part of
+``estimate_error`` along that line: what a grasp's contacts measure; the rest lies across
+it, along the drill's body).
 
 Two behaviours of the hand serve the grasp. The wrist turns the hand so that its fingers
 close across the object's grasp line (:mod:`.wrist`; objects declare the line in
@@ -321,6 +323,9 @@ class SearchGraspTask(RobotTask):
         if self._grasp_line is not None:
             grasp_yaw, period = self._grasp_line
             line = float(np.asarray(truth.object_poses)[0, 2]) + grasp_yaw
+            offset = np.asarray(step.belief.mean[:2], dtype=float) - true_xy
+            step.extra["estimate_error_on_line"] = abs(
+                float(offset @ np.array([np.cos(line), np.sin(line)])))
             step.extra["grasp_line_error"] = min(
                 abs(wrap(self._closing_line - line - shift, period))
                 for shift in (0.0, HAND_PERIOD))
