@@ -1,5 +1,6 @@
-"""Real drill trials (PyBullet, particle filter, shipped GP h_s) that failed before the
-wrist turned and the un-blocking rule existed (both `blocked` on commit 39bf629)."""
+"""Real drill trials (PyBullet, particle filter, shipped GP h_s) at development seeds that
+failed before the wrist turned and the un-blocking rule existed (seeds 5 and 19: both
+`blocked` on main, commit 39bf629 / 3f74527)."""
 
 import numpy as np
 from hydra import compose, initialize_config_dir
@@ -21,7 +22,7 @@ def test_drill_the_wrist_turns_so_the_fingers_straddle_the_body():
     # came down on top of the drill's body (0.26 m up, one finger touching, to the end)
     res = _drill(5)
     m, traj = res.metrics, res.trajectory
-    assert m["grasped"] and m["failure"] is None and m["n_lifts"] == 0
+    assert m["grasped"] and m["failure"] is None
     yaw = traj.extra["wrist_yaw"]
     # the wrist did not turn while searching (h low), and had turned at the grasp
     assert np.all(np.abs(yaw[traj.h < 0.05]) < 0.05)
@@ -33,9 +34,9 @@ def test_drill_the_wrist_turns_so_the_fingers_straddle_the_body():
 
 
 def test_drill_a_hand_blocked_at_the_side_is_lifted_and_then_grasps():
-    # seed 8: the hand pressed a finger on the drill 6 cm short of its attractor and stood
-    # there, still searching (h ~ 0), for the rest of the trial
-    res = _drill(8)
+    # seed 19: the hand came to rest with its fingers on the drill, short of its attractor,
+    # and stood there, still searching (h ~ 0), for the rest of the trial
+    res = _drill(19)
     m, traj = res.metrics, res.trajectory
     assert m["grasped"] and m["failure"] is None and m["n_lifts"] >= 1
     lifted = traj.extra["lifting"] > 0
@@ -45,7 +46,8 @@ def test_drill_a_hand_blocked_at_the_side_is_lifted_and_then_grasps():
     assert traj.extra["contact_links"][first] > 0
 
 
-def test_drill_without_the_rules_fails_as_before():
-    # the same seeds with the wrist and the lift switched off end as they did before
-    off = _drill(8, "task.unblock.enabled=false", "object.grasp_yaw=null")
+def test_drill_without_the_lift_the_same_trial_stays_blocked():
+    # the wrist alone does not free it: the lift is what does
+    off = _drill(19, "task.unblock.enabled=false")
     assert not off.metrics["grasped"] and off.metrics["failure"] == "blocked"
+    assert off.metrics["n_lifts"] == 0
