@@ -172,6 +172,7 @@ class GPMDS(BaseEstimator):
         relative_to_attractor: bool = False,
         identity_radius: float | str = AUTO,
         validate: bool = True,
+        target_form: str = "complex",
     ) -> None:
         self.od = od
         self.length_scale = length_scale
@@ -186,6 +187,7 @@ class GPMDS(BaseEstimator):
         self.relative_to_attractor = relative_to_attractor
         self.identity_radius = identity_radius
         self.validate = validate
+        self.target_form = target_form
 
     @property
     def dim(self) -> int:
@@ -204,6 +206,9 @@ class GPMDS(BaseEstimator):
             raise ValueError(
                 f"need -1 < kappa_min <= 0 <= kappa_max, got {self.kappa_min}, {self.kappa_max}"
             )
+        if self.target_form not in ("complex", "angle"):
+            raise ValueError(f"target_form must be 'complex' or 'angle', got "
+                             f"{self.target_form!r}")
         if self.max_support is not None and not int(self.max_support) >= 0:
             raise ValueError(f"max_support must be >= 0 or None, got {self.max_support}")
 
@@ -246,8 +251,7 @@ class GPMDS(BaseEstimator):
             tg = reshaping_targets(F, V, groups, self.min_speed_)
             # rounded like the inputs (see _od_base.standardise): unit changes cannot flip a
             # support-point decision through the last bits of the targets
-            Y = np.round(np.column_stack([tg.rotation, np.clip(tg.kappa, self.kappa_min,
-                                                               self.kappa_max)]), 9)
+            Y = np.round(self._targets(F, tg), 9)
             hp = self._marginal_likelihood(X, Y, tg.valid, L)
             self.validation_ = {"od_velocity_error": None, "candidates": [], "chosen": None}
             if self.validate and len(set(groups.tolist())) >= 2:
@@ -412,19 +416,26 @@ class GPMDS(BaseEstimator):
         F = self.od(X)
         tg = reshaping_targets(F, V, None, self.min_speed_)
         Xin = self._fit_inputs(X)
-        kappa = np.clip(tg.kappa, self.kappa_min, self.kappa_max)
         rot = tg.rotation
         valid = np.flatnonzero(tg.valid)
-        if self.n_features_in_ == 2 and valid.size:  # put the unwrapped angles on the model's
+        if self.n_features_in_ == 2 and valid.size and not self._complex:  # put the unwrapped angles on the model's
             pred = self.gp_.predict(Xin[valid])[:, 0]  # branch (median difference)
             rot = rot + 2.0 * np.pi * np.round(np.median(pred - rot[valid]) / (2.0 * np.pi))
-        Y = np.round(np.column_stack([rot, kappa]), 9)  # as in fit
+        Y = np.round(self._targets(F, tg, rot), 9)  # as in fit
         Fh = F / np.maximum(np.linalg.norm(F, axis=1, keepdims=True), 1e-300)
         Vh = V / np.maximum(np.linalg.norm(V, axis=1, keepdims=True), 1e-300)
         self._select(Xin, Y, Fh, Vh, tg.valid, self.max_support)
 
     def _mispredicted(self, pred: np.ndarray, y: np.ndarray, f_hat: np.ndarray,
                       v_hat: np.ndarray) -> bool:
+        if self._complex:  # compare speed factors and wrapped angles of 1 + p + i q
+            k_pred = np.clip(np.hypot(1.0 + pred[0], pred[1]) - 1.0, self.kappa_min,
+                             self.kappa_max)
+            k = np.hypot(1.0 + y[0], y[1]) - 1.0
+            if abs(k_pred - k) / (1.0 + k) > self.speed_threshold:
+                return True
+            dphi = np.arctan2(pred[1], 1.0 + pred[0]) - np.arctan2(y[1], 1.0 + y[0])
+            return abs(np.angle(np.exp(1j * dphi))) > self.angle_threshold
         k_pred = np.clip(pred[-1], self.kappa_min, self.kappa_max)
         if abs(k_pred - y[-1]) / (1.0 + y[-1]) > self.speed_threshold:
             return True
@@ -455,9 +466,24 @@ class GPMDS(BaseEstimator):
         self._check_fitted()
         return self.gp_.predict(self._gp_inputs(X))
 
+    @property
+    def _complex(self) -> bool:
+        return self.n_features_in_ == 2 and self.target_form == "complex"
+
+    def _targets(self, F: np.ndarray, tg, rotation: np.ndarray | None = None) -> np.ndarray:
+        """GP targets (n, n_out): ``(p, q)`` (complex form, 2-D) or ``(rotation, kappa)``."""
+        kappa = np.clip(tg.kappa, self.kappa_min, self.kappa_max)
+        rot = tg.rotation if rotation is None else rotation
+        if not self._complex:
+            return np.column_stack([rot, kappa])
+        z = np.where(tg.valid, (1.0 + kappa) * np.exp(1j * rot), 1.0)  # M = z, |z| clamped
+        return np.column_stack([z.real - 1.0, z.imag])
+
     def evaluate(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(rotation(X), speed(X))`` from one GP evaluation (used by the Modulation)."""
         Y = self._outputs(X)
+        if self._complex:
+            return np.arctan2(Y[:, 1], 1.0 + Y[:, 0]), np.hypot(1.0 + Y[:, 0], Y[:, 1]) - 1.0
         return (Y[:, 0] if self.n_features_in_ == 2 else Y[:, :3]), Y[:, -1]
 
     def rotation(self, X: np.ndarray) -> np.ndarray:
@@ -526,6 +552,7 @@ class GPMDS(BaseEstimator):
             "max_support": None if self.max_support is None else int(self.max_support),
             "relative_to_attractor": bool(self.relative_to_attractor),
             "identity_radius": num(self.identity_radius), "validate": bool(self.validate),
+            "target_form": str(self.target_form),
         }
 
     def fitted_values(self) -> dict[str, Any]:
@@ -555,6 +582,7 @@ class GPMDS(BaseEstimator):
         validated: positive hyper-parameters, a consistent support set and factor."""
         where = cls.kind
         hp = {k: params[k] for k in cls().hyperparameters() if k in params}
+        hp.setdefault("target_form", "angle")  # artifacts written before the complex form
         model = cls(od, **hp)
         try:
             model._check_params()
