@@ -131,6 +131,15 @@ class IncrementalGP:
                                         check_finite=False) if n else
                        np.empty((0, self.n_outputs)))
 
+    def predict_one(self, x: np.ndarray) -> np.ndarray:
+        """Posterior mean at one point x (input_dim,), shape (n_outputs,): :meth:`predict`
+        without its batching overhead (the greedy support selection calls this per point)."""
+        if self._n == 0:
+            return np.zeros(self.n_outputs)
+        D = self.X_ - x
+        k = np.exp((-0.5 / self.length_scale**2) * np.einsum("ij,ij->i", D, D))
+        return (self.signal_std**2 * k) @ self.alpha_
+
     def predict(self, X: np.ndarray, return_std: bool = False):
         """Posterior mean (n, n_outputs) (and latent std (n,), shared by the outputs)."""
         X = np.asarray(X, dtype=float)

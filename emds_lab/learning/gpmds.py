@@ -82,6 +82,8 @@ _ML_POINTS = 200
 _IDENTITY_FRACTION = 0.05
 _MIN_SPEED_FRACTION = 0.01
 _GRID = (0.05, 0.1, 0.2)  # validated length scales, in units of L
+_GUARD_STARTS = 100  # random starts of the rollout guard
+_GUARD_TRIES = 1  # candidates (best held-out error first) put through the guards
 
 
 def _is_auto(v: Any) -> bool:
@@ -235,7 +237,6 @@ class GPMDS(BaseEstimator):
             raise ValueError(f"GP-MDS needs d = 2 or 3, got d = {d}")
         groups = np.zeros(len(X), int) if groups is None else groups
         self.n_features_in_ = d
-        self._no_support = False
         L = float(np.sqrt(np.mean(np.sum((X - od.attractor) ** 2, axis=1))))
         speed = float(np.sqrt(np.mean(np.sum(V * V, axis=1))))
         self.data_length_scale_ = L
@@ -254,30 +255,51 @@ class GPMDS(BaseEstimator):
             Y = np.round(self._targets(F, tg), 9)
             hp = self._marginal_likelihood(X, Y, tg.valid, L)
             self.validation_ = {"od_velocity_error": None, "candidates": [], "chosen": None}
+            ranked = [(0, hp)]
             if self.validate and len(set(groups.tolist())) >= 2:
-                hp = self._validated(hp, X, V, F, Y, tg.valid, groups)
-            self.length_scale_, self.signal_std_, self.noise_std_ = hp
-            self._build(X, V, F, Y, tg.valid, groups, hp)
-            if self.validate and self.n_support_:
-                od_err = relative_velocity_error(od, X, V)
-                err = relative_velocity_error(self.predict, X, V)
-                reason = None
-                if not err < od_err:
-                    reason = f"training error {err:.4g} >= the OD's {od_err:.4g}"
-                elif not self._rollouts_converge(X, V, groups):
-                    reason = "rollouts from random starts did not all converge"
-                if reason is not None:
-                    log.info("GP-MDS: %s: no reshaping", reason)
-                    self._build(X, V, F, Y, tg.valid, groups, hp, max_support=0)
-                    self.validation_["chosen"] = "od"
-                    self.validation_["rejected"] = reason
+                ranked = self._validated(hp, X, V, F, Y, tg.valid, groups)
+            self._fit_first_accepted(ranked, hp, X, V, F, Y, tg.valid, groups)
         log.info("GP-MDS: %d support points of %d points (%d skipped), length scale %.4g, "
                  "signal std %.3g, noise std %.3g", self.n_support_, self.n_seen_,
-                 self.n_skipped_, *hp)
+                 self.n_skipped_, self.length_scale_, self.signal_std_, self.noise_std_)
         return self
 
+    def _fit_first_accepted(self, ranked, hp_ml, X, V, F, Y, valid, groups) -> None:
+        """Build the model with the first candidate of ``ranked`` ((index, hp) pairs, best
+        held-out error first) that passes the guards: lower training error than the OD and
+        every rollout converging (see the module docstring); none passes: no support point
+        (with the best candidate's, else the marginal-likelihood ``hp_ml``, hyper-parameters)."""
+        reasons = []
+        for index, hp in ranked[:_GUARD_TRIES]:
+            self.length_scale_, self.signal_std_, self.noise_std_ = hp
+            self._build(X, V, F, Y, valid, groups, hp)
+            if not (self.validate and self.n_support_):
+                self.validation_["chosen"] = index if self.validate else None
+                return
+            od_err = relative_velocity_error(self.od, X, V)
+            err = relative_velocity_error(self.predict, X, V)
+            if not err < od_err:
+                reasons.append(f"candidate {index}: training error {err:.4g} >= the OD's "
+                               f"{od_err:.4g}")
+            elif not self._rollouts_converge(X, V, groups):
+                reasons.append(f"candidate {index}: rollouts from random starts did not all "
+                               "converge")
+            else:
+                self.validation_["chosen"] = index
+                if reasons:
+                    self.validation_["rejected"] = reasons
+                return
+            log.info("GP-MDS: %s", reasons[-1])
+        hp = ranked[0][1] if ranked else hp_ml
+        self.length_scale_, self.signal_std_, self.noise_std_ = hp
+        self._build(X, V, F, Y, valid, groups, hp, max_support=0)
+        self.validation_["chosen"] = "od"
+        if reasons:
+            self.validation_["rejected"] = reasons
+        log.info("GP-MDS: no candidate accepted: no reshaping (the OD itself)")
+
     def _rollouts_converge(self, X: np.ndarray, V: np.ndarray, groups: np.ndarray) -> bool:
-        """Do RK4 rollouts from the demonstrations' starts and 16 seeded random starts (box
+        """Do RK4 rollouts from the demonstrations' starts and ``_GUARD_STARTS`` seeded random starts (box
         around the data, doubled) end within 1 % of the data's extent from the attractor
         after 10 times the longest demonstration's duration? (No groups: True.)"""
         dt = sampling_step(X, V, groups)
@@ -289,7 +311,7 @@ class GPMDS(BaseEstimator):
         extent = float(np.max(hi - lo))
         rng = np.random.default_rng(0)
         starts = np.vstack([X[[np.flatnonzero(groups == g)[0] for g in ids]],
-                            0.5 * (lo + hi) + rng.uniform(-1, 1, (16, X.shape[1])) * (hi - lo)])
+                            0.5 * (lo + hi) + rng.uniform(-1, 1, (_GUARD_STARTS, X.shape[1])) * (hi - lo)])
         step = max(dt, duration / 50.0)
         P, x_star = starts, np.asarray(self.od.attractor, dtype=float)
         for k in range(int(np.ceil(10 * duration / step))):
@@ -333,8 +355,8 @@ class GPMDS(BaseEstimator):
         out = tuple(g if g is not None else v for g, v in zip(given, (ls, sig, noise)))
         return out
 
-    def _validated(self, hp, X, V, F, Y, valid, groups) -> tuple[float, float, float]:
-        """The candidate with the lowest held-out error, if it beats the OD (else 0 support)."""
+    def _validated(self, hp, X, V, F, Y, valid, groups) -> list[tuple[int, tuple]]:
+        """Candidates (index, hp) that beat the OD on held-out demonstrations, best first."""
         ids = list(dict.fromkeys(groups.tolist()))
         folds = [np.isin(groups, [ids[i] for i in c])
                  for c in np.array_split(np.arange(len(ids)), min(len(ids), 3))]
@@ -343,8 +365,6 @@ class GPMDS(BaseEstimator):
         if _is_auto(self.length_scale):  # a small grid in units of L beside the ML choice
             L = self.data_length_scale_
             cands += [(f * L, sig, noise) for f in _GRID]
-            if _is_auto(self.signal_std) and _is_auto(self.noise_std):
-                cands += [(f * L, 1.0, 0.3) for f in _GRID[:2]]
         od_err = float(np.mean([relative_velocity_error(self.od, X[t], V[t]) for t in folds]))
         results = []
         for c in cands:
@@ -353,17 +373,16 @@ class GPMDS(BaseEstimator):
                 self._build(X[~t], V[~t], F[~t], Y[~t], valid[~t], groups[~t], c)
                 errs.append(relative_velocity_error(self.predict, X[t], V[t]))
             results.append(float(np.mean(errs)))
-        best = int(np.argmin(results))
         self.validation_ = {
             "od_velocity_error": od_err,
             "candidates": [{"length_scale": c[0], "signal_std": c[1], "noise_std": c[2],
                             "velocity_error": e} for c, e in zip(cands, results)],
-            "chosen": best if results[best] < od_err else "od",
+            "chosen": "od",
         }
         log.info("GP-MDS validation: OD held-out error %.4g, candidates %s", od_err,
                  [round(e, 4) for e in results])
-        self._no_support = not results[best] < od_err
-        return cands[best]
+        order = sorted(range(len(cands)), key=lambda i: results[i])
+        return [(i, cands[i]) for i in order if results[i] < od_err]
 
     def _build(self, X, V, F, Y, valid, groups, hp, max_support=None) -> None:
         """Sparse GP on the targets Y (n, n_out) with hyper-parameters hp."""
@@ -373,7 +392,7 @@ class GPMDS(BaseEstimator):
         self.n_seen_ = 0
         self.n_skipped_ = 0
         if max_support is None:
-            max_support = 0 if getattr(self, "_no_support", False) else self.max_support
+            max_support = self.max_support
         Xin = self._fit_inputs(X)
         Fh = F / np.maximum(np.linalg.norm(F, axis=1, keepdims=True), 1e-300)
         Vh = V / np.maximum(np.linalg.norm(V, axis=1, keepdims=True), 1e-300)
@@ -387,7 +406,7 @@ class GPMDS(BaseEstimator):
         for i in np.flatnonzero(valid):
             if max_support is not None and self.gp_.n_support >= int(max_support):
                 break
-            pred = self.gp_.predict(Xin[i : i + 1])[0]
+            pred = self.gp_.predict_one(Xin[i])
             if self._mispredicted(pred, Y[i], Fh[i], Vh[i]):
                 self.gp_.add(Xin[i], Y[i], update_alpha=False)
                 self.gp_.update_alpha()

@@ -117,35 +117,40 @@ def _log_resp(Z: np.ndarray, w: np.ndarray, mu: np.ndarray, C: np.ndarray):
     K, d = mu.shape
     logpi = w - _lse(w)
     Cinv = np.linalg.inv(C)
-    U = np.einsum("kij,knj->kni", Cinv, Z[None, :, :] - mu[:, None, :])
+    U = (Z[None, :, :] - mu[:, None, :]) @ Cinv.transpose(0, 2, 1)  # (K, n, d)
     logdet = np.sum(np.log(np.diagonal(C, axis1=1, axis2=2)), axis=1)
     l = (logpi - logdet - 0.5 * d * np.log(2 * np.pi))[None, :] - 0.5 * np.sum(U * U, axis=2).T
     return l, U, Cinv
 
 
 def _objective(theta, Z, Y, lay: _Layout, margin: float, scale: float, rate_cap: float):
-    """Normalised MSE plus the rate-cap penalty, and its gradient with respect to theta."""
+    """Normalised MSE plus the rate-cap penalty, and its gradient with respect to theta.
+
+    Batched matrix products over the K components (``(K, n, d)`` arrays): with d <= 3
+    these are several times faster than the equivalent ``einsum`` calls."""
     d = lay.d
     w, mu, C, L, A = _unpack(theta, lay, margin)
     l, U, Cinv = _log_resp(Z, w, mu, C)
-    g = np.exp(l - _lse(l, axis=1, keepdims=True))  # (n, K)
-    AZ = np.einsum("kij,nj->nki", A, Z)  # (n, K, d)
-    F = np.einsum("nk,nki->ni", g, AZ)
+    g = np.exp(l - _lse(l, axis=1, keepdims=True)).T  # (K, n)
+    AZ = Z @ A.transpose(0, 2, 1)  # (K, n, d): A_k z_n
+    gk = g[:, :, None]
+    F = np.sum(gk * AZ, axis=0)
     R = F - Y
     J = scale * np.sum(R * R)
     norms = np.sqrt(np.sum(A * A, axis=(1, 2)))
     excess = np.maximum(norms - rate_cap, 0.0) / rate_cap
     J += float(np.sum(excess**2))
-    dg = 2.0 * scale * np.einsum("ni,nki->nk", R, AZ)
-    dl = g * (dg - np.sum(g * dg, axis=1, keepdims=True))
-    grad = np.zeros_like(theta)
-    gw = dl.sum(axis=0)
-    gmu = np.einsum("kji,knj,nk->ki", Cinv, U, dl)
-    M = np.einsum("kni,nk,knj->kij", U, dl, U) - dl.sum(axis=0)[:, None, None] * np.eye(d)
-    GC = np.einsum("kji,kjl->kil", Cinv, M)
+    dg = 2.0 * scale * np.sum(AZ * R[None, :, :], axis=2)  # (K, n)
+    dl = g * (dg - np.sum(g * dg, axis=0, keepdims=True))  # (K, n)
+    grad = np.empty_like(theta)
+    gw = dl.sum(axis=1)
+    dlU = dl[:, :, None] * U  # (K, n, d)
+    gmu = np.sum((Cinv.transpose(0, 2, 1) @ dlU.sum(axis=1)[:, :, None]), axis=2)
+    M = dlU.transpose(0, 2, 1) @ U - gw[:, None, None] * np.eye(d)
+    GC = Cinv.transpose(0, 2, 1) @ M
     diag = np.arange(d)
     GC[:, diag, diag] *= C[:, diag, diag]  # log-diagonal chain rule
-    GA = 2.0 * scale * np.einsum("ni,nk,nj->kij", R, g, Z)
+    GA = (2.0 * scale) * ((gk * R[None, :, :]).transpose(0, 2, 1) @ Z)
     GA += (2.0 * excess / (rate_cap * np.maximum(norms, 1e-300)))[:, None, None] * A
     GAs = GA + GA.transpose(0, 2, 1)
     gL = -GAs @ L
@@ -284,7 +289,9 @@ class SEDS(LearnedOD):
             raise ValueError(f"max_components must be >= 1, got {self.max_components}")
         # The products here are tiny (d <= 3): multi-threaded BLAS only adds overhead (10x
         # slower fits were measured on a loaded 2-core machine).
-        with threadpool_limits(limits=1, user_api="blas"):
+        # KMeans (the GaussianMixture initialisation) runs OpenMP threads: limited too
+        # (one thread: 3-30x faster KMeans on the shared machine, same result).
+        with threadpool_limits(limits=1):
             return self._fit(X, Xdot, groups, rng)
 
     def _fit(self, X, Xdot, groups, rng) -> "SEDS":
