@@ -13,6 +13,10 @@ demonstrations 0-3 and test on 4-6, with default hyper-parameters only, for the 
 - ``converged``: fraction of random starts (uniform in the data's bounding box doubled
   about its centre) within 1 % of the data's extent from the attractor after 10 times the
   longest demonstration's duration;
+- ``regression_floor``: held-out velocity RMSE (m/s) of plain GP regression of velocity
+  on position, fitted on the training demonstrations (``gpr_train``) and, in-sample, on
+  all 7 (``gpr_all``): how far any smooth autonomous field can go on these test points
+  (the time warping gives one place different speeds in different demonstrations);
 - ``fit_s``: fit time as process CPU time (the GP-MDS rows include their OD's fit), one
   BLAS thread: CPU time, not wall time, because the shared machine is often loaded many
   times over; ``fit_wall_s`` is the wall time.
@@ -54,6 +58,30 @@ def _fit_models(train) -> dict:
         gp = GPMDS(od).fit(X, V, g)
         out[f"{name}_gpmds"] = (gp, (od_s[0] + time.process_time() - c0,
                                      od_s[1] + time.perf_counter() - w0))
+    return out
+
+
+def _regression_floor(train, demos, test) -> dict:
+    """Held-out velocity RMSE (m/s, before unit conversion) of plain GP regression of
+    velocity on position (scikit-learn, RBF + white noise by marginal likelihood on
+    standardised data, every 2nd point): ``gpr_train`` fitted on the training
+    demonstrations (an unconstrained, not stable, learner: what the data allow), and
+    ``gpr_all`` fitted on all demonstrations including the test ones (in-sample: an
+    optimistic floor of any smooth autonomous field on the test points, set by the time
+    warping and noise that make the speed at one place differ between demonstrations)."""
+    from sklearn.gaussian_process import GaussianProcessRegressor
+    from sklearn.gaussian_process.kernels import RBF, ConstantKernel, WhiteKernel
+
+    Xt, Vt, _ = stack_demonstrations(test)
+    out = {}
+    for name, fit_on in (("gpr_train", train), ("gpr_all", demos)):
+        X, V, _ = stack_demonstrations(fit_on)
+        xs, vs = float(np.std(X)), float(np.std(V))
+        kernel = ConstantKernel() * RBF(0.3, (1e-3, 10.0)) + WhiteKernel(1e-2, (1e-6, 1.0))
+        gpr = GaussianProcessRegressor(kernel).fit(np.round(X[::2] / xs, 9),
+                                                   np.round(V[::2] / vs, 9))
+        P = gpr.predict(Xt / xs) * vs
+        out[name] = float(np.sqrt(np.mean(np.sum((P - Vt) ** 2, axis=1))))
     return out
 
 
@@ -113,6 +141,9 @@ def run(quick: bool = False, blas_threads: int | None = 1) -> dict:
                 per_unit[unit_name] = {
                     name: _evaluate(models[name][0], models[name][1], test, all_pos, starts01,
                                     horizon, dt, unit) for name in MODELS}
+                if unit_name == "m":
+                    floor = _regression_floor(train, demos, test)
+                    per_unit["floor"] = {k: v * 1e-3 / unit for k, v in floor.items()}
                 per_unit[unit_name]["_chosen"] = {
                     "seds_n_components": models["seds"][0].n_components_,
                     "seds_gpmds_n_support": models["seds_gpmds"][0].n_support_,
@@ -125,7 +156,8 @@ def run(quick: bool = False, blas_threads: int | None = 1) -> dict:
             mm, m = per_unit["mm"], per_unit["m"]
             diff = max(_rel(mm[k][f], m[k][f]) for k in MODELS
                        for f in ("velocity_rmse", "direction_error", "dtw", "converged"))
-            out["shapes"][shape] = {"m": m, "mm": mm, "mm_vs_m_max_rel_diff": diff}
+            out["shapes"][shape] = {"m": m, "mm": mm, "mm_vs_m_max_rel_diff": diff,
+                                    "regression_floor": per_unit["floor"]}
         out["targets"] = _targets(out["shapes"])
         out["cost"] = learning_cost.run(quick=True if quick else False, blas_threads=blas_threads)
     return out
@@ -137,14 +169,19 @@ def _targets(shapes: dict) -> dict:
     for shape, r in shapes.items():
         m = r["m"]
         cut = 1.0 - m["seds_gpmds"]["velocity_rmse"] / m["seds"]["velocity_rmse"]
+        floor = r["regression_floor"]
         res[shape] = {
             "seds_gpmds_velocity_cut": cut,
+            # the cut plain GP regression gets (from the training demonstrations / in-sample
+            # on all of them): what any learner could reach on this data
+            "gpr_train_velocity_cut": 1.0 - floor["gpr_train"] / m["seds"]["velocity_rmse"],
+            "gpr_all_velocity_cut": 1.0 - floor["gpr_all"] / m["seds"]["velocity_rmse"],
             "velocity_cut_ge_30pct": cut >= 0.3,
             "dtw_not_worse": m["seds_gpmds"]["dtw"] <= m["seds"]["dtw"] * (1 + 1e-9),
             "all_converge": all(m[k]["converged"] == 1.0 for k in MODELS),
             "mm_m_within_1pct": r["mm_vs_m_max_rel_diff"] <= 0.01,
             "fit_under_2s": all(r[u][k]["fit_s"] < 2.0 for u in UNITS for k in MODELS),
         }
-    keys = [k for k in next(iter(res.values())) if k != "seds_gpmds_velocity_cut"]
+    keys = [k for k in next(iter(res.values())) if not k.endswith("_velocity_cut")]
     res["all"] = {k: all(v[k] for v in res.values()) for k in keys}
     return res

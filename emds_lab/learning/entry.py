@@ -74,6 +74,7 @@ class GPMDSLearnConfig:
     od_artifact: artifact of the original dynamics, unless an ``od`` object is passed.
     length_scale, signal_std, noise_std, min_speed, identity_radius: numbers or "auto"
         (chosen from the data, see :class:`.GPMDS`).
+    target_form: "complex" (2-D default) or "angle" (see :class:`.GPMDS`).
     """
 
     demos: str = "???"
@@ -90,6 +91,7 @@ class GPMDSLearnConfig:
     relative_to_attractor: bool = False
     identity_radius: Any = "auto"
     validate: bool = True
+    target_form: str = "complex"
     velocity_window: int = 7
     holdout: list[int] = field(default_factory=list)
     artifact: str = "gp_mds"

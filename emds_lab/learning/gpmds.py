@@ -57,6 +57,7 @@ decays like a Gaussian of the distance to the data.
 
 from __future__ import annotations
 
+import cmath
 import logging
 from typing import Any
 
@@ -314,11 +315,12 @@ class GPMDS(BaseEstimator):
                             0.5 * (lo + hi) + rng.uniform(-1, 1, (_GUARD_STARTS, X.shape[1])) * (hi - lo)])
         step = max(dt, duration / 50.0)
         P, x_star = starts, np.asarray(self.od.attractor, dtype=float)
+        field = self.as_emds().velocity_at_h  # = predict, without its per-call checks
         for k in range(int(np.ceil(10 * duration / step))):
-            k1 = self.predict(P)
-            k2 = self.predict(P + 0.5 * step * k1)
-            k3 = self.predict(P + 0.5 * step * k2)
-            k4 = self.predict(P + step * k3)
+            k1 = field(P, 1.0)
+            k2 = field(P + 0.5 * step * k1, 1.0)
+            k3 = field(P + 0.5 * step * k2, 1.0)
+            k4 = field(P + step * k3, 1.0)
             P = P + (step / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
             if not np.all(np.isfinite(P)):
                 return False
@@ -448,13 +450,13 @@ class GPMDS(BaseEstimator):
     def _mispredicted(self, pred: np.ndarray, y: np.ndarray, f_hat: np.ndarray,
                       v_hat: np.ndarray) -> bool:
         if self._complex:  # compare speed factors and wrapped angles of 1 + p + i q
-            k_pred = np.clip(np.hypot(1.0 + pred[0], pred[1]) - 1.0, self.kappa_min,
-                             self.kappa_max)
-            k = np.hypot(1.0 + y[0], y[1]) - 1.0
+            zp, z = complex(1.0 + pred[0], pred[1]), complex(1.0 + y[0], y[1])
+            k_pred = min(max(abs(zp) - 1.0, self.kappa_min), self.kappa_max)
+            k = abs(z) - 1.0
             if abs(k_pred - k) / (1.0 + k) > self.speed_threshold:
                 return True
-            dphi = np.arctan2(pred[1], 1.0 + pred[0]) - np.arctan2(y[1], 1.0 + y[0])
-            return abs(np.angle(np.exp(1j * dphi))) > self.angle_threshold
+            # angle of zp / z, in (-pi, pi]; zp = 0 (no direction) counts as mispredicted
+            return zp == 0 or abs(cmath.phase(zp / z)) > self.angle_threshold
         k_pred = np.clip(pred[-1], self.kappa_min, self.kappa_max)
         if abs(k_pred - y[-1]) / (1.0 + y[-1]) > self.speed_threshold:
             return True
@@ -519,7 +521,8 @@ class GPMDS(BaseEstimator):
         return self.gp_.predict(self._gp_inputs(X), return_std=True)[1]
 
     def influence_bound(self, X: np.ndarray) -> np.ndarray:
-        """Upper bound of every |GP output| at X, shape (n,): how active the map still is.
+        """Upper bound of every |GP output| at X, shape (n,): how active the map still is
+        (2-D complex form: ``|M - I| = |p + i q| <= sqrt(2)`` times it, kappa clamp aside).
 
         ``signal_std^2 * sum_i max_j |alpha_ij| exp(-|x - x_i|^2 / (2 length_scale^2))``.
         """

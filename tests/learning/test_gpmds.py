@@ -62,9 +62,12 @@ def test_locally_active_far_from_data(gpmds):
     assert dev[dist >= 4 * ls].max() < 1e-2
     assert dev[dist >= 6 * ls].max() < 1e-6  # Gaussian decay: measured 2.5e-8
     assert dev[dist < ls].max() > 0.1  # and it is active near the data
-    # The analytic bound holds: |outputs| <= influence_bound.
-    out = np.abs(np.column_stack([gpmds.rotation(P), gpmds.speed(P)])).max(axis=1)
-    assert np.all(out <= gpmds.influence_bound(P) + 1e-12)
+    # The analytic bound holds: |GP outputs| <= influence_bound, and in the 2-D complex form
+    # |M - I| = |p + i q| <= sqrt(2) influence_bound (where the kappa clamp is not hit).
+    bound = gpmds.influence_bound(P)
+    assert np.all(np.abs(gpmds.gp_.predict(P / gpmds.input_scale_)).max(axis=1) <= bound + 1e-12)
+    far = bound < 0.5
+    assert np.all(dev[far] <= np.sqrt(2.0) * bound[far] + 1e-12)
 
 
 def test_stays_full_rank_with_extreme_demonstrations():
@@ -89,8 +92,12 @@ def test_gp_posterior_equals_a_batch_gp_on_the_support(gpmds):
          + WhiteKernel(gpmds.noise_std_**2, "fixed"))
     ref = GaussianProcessRegressor(k, optimizer=None).fit(gpmds.support_, gpmds.gp_.Y_)
     P = np.random.default_rng(2).uniform(-1.2, 1.2, (500, 2))
-    np.testing.assert_allclose(np.column_stack([gpmds.rotation(P), gpmds.speed(P)]),
-                               ref.predict(P), atol=1e-8)
+    np.testing.assert_allclose(gpmds.gp_.predict(P / gpmds.input_scale_), ref.predict(P),
+                               atol=1e-8)
+    # the map's rotation and speed are those of 1 + p + i q (2-D complex form)
+    p, q = ref.predict(P).T
+    np.testing.assert_allclose(gpmds.rotation(P), np.arctan2(q, 1.0 + p), atol=1e-8)
+    np.testing.assert_allclose(gpmds.speed(P), np.hypot(1.0 + p, q) - 1.0, atol=1e-8)
 
 
 def test_partial_fit_is_incremental(split_demos):
@@ -169,8 +176,10 @@ def test_input_errors():
         GPMDS(WRONG_OD, kappa_min=-1.0).fit(X3[:, :2], X3[:, :2])
 
 
-def test_partial_fit_puts_new_angles_on_the_model_branch():
-    """A new demonstration rotating by 3.25 rad (raw atan2: -3.03) must not fight the model."""
+@pytest.mark.parametrize("form", ["angle", "complex"])
+def test_partial_fit_puts_new_angles_on_the_model_branch(form):
+    """A new demonstration rotating by 3.25 rad (raw atan2: -3.03) must not fight the model
+    (angle form: put on the model's branch; complex form: no branch at all)."""
     od = LinearDS(np.eye(2), np.zeros(2))
     X1 = np.column_stack([np.linspace(0.5, 1.0, 30), np.zeros(30)])
     X2 = X1 + [0.0, 0.02]
@@ -180,9 +189,11 @@ def test_partial_fit_puts_new_angles_on_the_model_branch():
         F = od(X)
         return np.column_stack([c * F[:, 0] - s * F[:, 1], s * F[:, 0] + c * F[:, 1]])
 
-    m = GPMDS(od, length_scale=0.2).fit(X1, rotated(X1, 3.0))
+    m = GPMDS(od, length_scale=0.2, target_form=form).fit(X1, rotated(X1, 3.0))
     m.partial_fit(X2, rotated(X2, 3.25))
     # The two nearly coincident demonstrations are blended on the same branch (between
     # 3.0 and 3.25); on different branches the GP would average 3.0 and -3.03 to about 0.
     rot = m.rotation(X2[5:-5])
+    if form == "complex":  # atan2 of 1 + p + i q: the angle modulo 2 pi
+        rot = np.mod(rot, 2.0 * np.pi)
     assert np.all((rot > 2.95) & (rot < 3.3)), rot
