@@ -5,27 +5,37 @@ given, fitted original dynamics f. It plugs into :class:`emds_lab.ds.Modulation`
 where the programmed map does; the Modulation clamps kappa to ``[kappa_min, kappa_max]``
 (kappa_min > -1), so ``det M = (1 + h kappa)^d > 0``: M stays full rank.
 
-Learning: for each demonstration point the targets of :mod:`.targets` (signed angle in
-2-D, unwrapped consistently across demonstrations (a common branch for the medians);
-rotation vector in 3-D; speed kappa
-clamped to the Modulation's range) are regressed by independent zero-mean GPs with a
-squared-exponential kernel sharing the support set and the hyper-parameters, so one
-Cholesky factor serves them all.
+Learning: for each demonstration point the targets of :mod:`.targets` are regressed by
+independent zero-mean GPs with a squared-exponential kernel sharing the support set and
+the hyper-parameters, so one Cholesky factor serves them all. In 3-D the outputs are the
+rotation vector and kappa (clamped to the Modulation's range). In 2-D (``target_form=
+"complex"``, the default) they are ``(p, q)`` with ``1 + p + i q = (1 + kappa) e^{i phi}``,
+i.e. ``M = I + [[p, -q], [q, p]]``: the same family ``(1 + kappa) R(phi)``, with
+``phi = atan2(q, 1 + p)`` and ``kappa = |1 + p + i q| - 1`` read back (then clamped). No
+angle is unwrapped, so noisy slow points at a demonstration's ends cannot put whole
+stretches a full turn (2 pi) away from their neighbours: on the handwriting loop the
+unwrapped angle targets spanned -9.6 to 10.8 rad and the ``"angle"`` form (GPs on
+the unwrapped angle and kappa, as in Kronander et al.; 2-D targets unwrapped consistently
+across demonstrations) made the held-out error worse for every hyper-parameter tried.
+At h < 1 the rotation is ``h phi`` with phi in (-pi, pi]: continuous except where the
+demonstrations reverse the OD (|phi| near pi). Where ``1 + p + i q`` passes through 0
+phi is undefined (kappa clamped to kappa_min): around such a point phi can wind by 2 pi,
+which lets the field follow a self-crossing loop but also lets trajectories circulate
+forever; the rollout guard below rejects such maps (it does so on the benchmark's loop).
 
 Hyper-parameters (``"auto"``, the default): the length scale, signal and noise std
 maximise the GP marginal likelihood of the targets (scikit-learn's optimiser, on at most
 200 points, length scale bounded to [0.02, 3] data length scales L, L the RMS distance of
 the demonstrations to the attractor). With ``validate=True`` and at least two
-demonstrations, that choice, the length scales 0.05, 0.1 and 0.2 L with the same signal
-and noise, and 0.05 and 0.1 L with signal std 1 and noise std 0.3 are then compared by
-leave-demonstrations-out velocity error (at most 3 folds) against the OD alone: the
-best is kept only if it beats the OD on held-out demonstrations, else the model keeps no
-support point (M = I, the OD itself). A final guard drops the support set if the fitted
-model is worse than the OD on its own training data, or if RK4 rollouts from the
-demonstrations' starts and 16 seeded random starts in the data's box (doubled) do not all
-reach the attractor (within 1 % of the data's extent, after 10 times the longest
-demonstration). So GP-MDS is never worse than its OD on the data it could check. The
-choice is in ``validation_``.
+demonstrations, that choice and the length scales 0.05, 0.1 and 0.2 L with the same signal
+and noise are compared by leave-demonstrations-out velocity error (at most 3 folds)
+against the OD alone; only candidates that beat the OD on held-out demonstrations are
+kept, best first. The best one is then built on all the data and accepted only if it is
+better than the OD on its own training data and RK4 rollouts from the demonstrations'
+starts and 100 seeded random starts in the data's box (doubled) all reach the attractor
+(within 1 % of the data's extent, after 10 times the longest demonstration); otherwise the
+model keeps no support point (M = I, the OD itself). So GP-MDS is never worse than its OD
+on the data it could check. The choice (and any rejection) is in ``validation_``.
 
 Sparse selection: points are visited in demonstration order and one joins the support
 set only if the current model mispredicts it: relative speed error
@@ -143,6 +153,9 @@ class GPMDS(BaseEstimator):
         M = I within this distance of the attractor (see the module docstring).
     validate : bool
         Check the hyper-parameters on held-out demonstrations (never worse than the OD).
+    target_form : {"complex", "angle"}
+        2-D GP outputs: ``(p, q)`` of ``1 + p + i q = (1 + kappa) e^{i phi}`` or the
+        unwrapped angle and kappa (see the module docstring); 3-D ignores it.
 
     Attributes
     ----------
@@ -300,8 +313,8 @@ class GPMDS(BaseEstimator):
         log.info("GP-MDS: no candidate accepted: no reshaping (the OD itself)")
 
     def _rollouts_converge(self, X: np.ndarray, V: np.ndarray, groups: np.ndarray) -> bool:
-        """Do RK4 rollouts from the demonstrations' starts and ``_GUARD_STARTS`` seeded random starts (box
-        around the data, doubled) end within 1 % of the data's extent from the attractor
+        """Do RK4 rollouts from the demonstrations' starts and ``_GUARD_STARTS`` seeded random
+        starts (box around the data, doubled) end within 1 % of the data's extent from the attractor
         after 10 times the longest demonstration's duration? (No groups: True.)"""
         dt = sampling_step(X, V, groups)
         if not dt:
@@ -311,8 +324,8 @@ class GPMDS(BaseEstimator):
         lo, hi = X.min(axis=0), X.max(axis=0)
         extent = float(np.max(hi - lo))
         rng = np.random.default_rng(0)
-        starts = np.vstack([X[[np.flatnonzero(groups == g)[0] for g in ids]],
-                            0.5 * (lo + hi) + rng.uniform(-1, 1, (_GUARD_STARTS, X.shape[1])) * (hi - lo)])
+        box = 0.5 * (lo + hi) + rng.uniform(-1, 1, (_GUARD_STARTS, X.shape[1])) * (hi - lo)
+        starts = np.vstack([X[[np.flatnonzero(groups == g)[0] for g in ids]], box])
         step = max(dt, duration / 50.0)
         P, x_star = starts, np.asarray(self.od.attractor, dtype=float)
         field = self.as_emds().velocity_at_h  # = predict, without its per-call checks
@@ -439,8 +452,9 @@ class GPMDS(BaseEstimator):
         Xin = self._fit_inputs(X)
         rot = tg.rotation
         valid = np.flatnonzero(tg.valid)
-        if self.n_features_in_ == 2 and valid.size and not self._complex:  # put the unwrapped angles on the model's
-            pred = self.gp_.predict(Xin[valid])[:, 0]  # branch (median difference)
+        if self.n_features_in_ == 2 and valid.size and not self._complex:
+            # angle form: put the unwrapped angles on the model's branch (median difference)
+            pred = self.gp_.predict(Xin[valid])[:, 0]
             rot = rot + 2.0 * np.pi * np.round(np.median(pred - rot[valid]) / (2.0 * np.pi))
         Y = np.round(self._targets(F, tg, rot), 9)  # as in fit
         Fh = F / np.maximum(np.linalg.norm(F, axis=1, keepdims=True), 1e-300)

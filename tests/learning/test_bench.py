@@ -24,6 +24,11 @@ def test_handwriting_benchmark_quick_is_unit_invariant_json(monkeypatch):
     for model in bench.MODELS:
         row = shape["m"][model]
         assert row["converged"] == 1.0 and row["velocity_rmse"] > 0 and row["fit_s"] > 0
+    # the regression floor: plain GP regression in-sample on all 7 demonstrations beats
+    # the one fitted on the 4 training ones, and both beat the stable linear fit
+    floor = shape["regression_floor"]
+    assert 0 < floor["gpr_all"] < floor["gpr_train"] < shape["m"]["linear"]["velocity_rmse"]
+    assert out["targets"]["s_curve"]["gpr_all_velocity_cut"] > 0
     # GP-MDS never worse than its OD on the held-out demonstrations of this shape
     assert shape["m"]["seds_gpmds"]["velocity_rmse"] <= shape["m"]["seds"]["velocity_rmse"]
     assert shape["m"]["linear_gpmds"]["velocity_rmse"] <= shape["m"]["linear"]["velocity_rmse"]

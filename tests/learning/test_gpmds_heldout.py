@@ -1,0 +1,102 @@
+"""GP-MDS on the handwriting-like shapes: the 2-D complex target form, the rollout guard,
+artifacts written before the complex form."""
+
+import json
+
+import numpy as np
+import pytest
+
+from emds_lab.bench.learning import _rollout_batch
+from emds_lab.learning import GPMDS, StableLinearDS, load_model, save_model, stack_demonstrations
+from emds_lab.learning import gpmds as gpmds_module
+from emds_lab.learning.gp import IncrementalGP
+from emds_lab.learning.synthetic import handwriting_demonstrations
+
+
+def _rmse(P, V):
+    return float(np.sqrt(np.mean(np.sum((P - V) ** 2, axis=1))))
+
+
+@pytest.fixture(scope="module")
+def loop():
+    """The loop shape in metres: linear OD fitted on demonstrations 0-3, 4-6 held out."""
+    demos = handwriting_demonstrations("loop", np.random.default_rng(0), unit=1e-3)
+    X, V, g = stack_demonstrations(demos[:4])
+    return demos, (X, V, g), stack_demonstrations(demos[4:]), StableLinearDS().fit(X, V, g)
+
+
+def test_complex_form_learns_the_loop_where_unwrapped_angles_fail(loop):
+    """The loop turns the velocity a full circle against f: the unwrapped angle targets
+    pick up spurious turns (measured -9.6..10.8 rad) and the angle form makes the held-out
+    error worse; the complex form (p, q) has no branch to get wrong. Fixed hyper-parameters,
+    no validation: this checks what the reshaping can represent."""
+    demos, (X, V, g), (Xt, Vt, _), od = loop
+    fixed = dict(length_scale=0.1 * np.sqrt(np.mean(np.sum((X - od.attractor) ** 2, axis=1))),
+                 signal_std=1.0, noise_std=0.3, validate=False)
+    od_err = _rmse(od.predict(Xt), Vt)
+    err = {form: _rmse(GPMDS(od, target_form=form, **fixed).fit(X, V, g).predict(Xt), Vt)
+           for form in ("complex", "angle")}
+    assert err["complex"] < 0.6 * od_err, (err, od_err)  # measured 0.36 x
+    assert err["angle"] > 1.5 * err["complex"], (err, od_err)  # measured 1.2 x od_err
+
+
+def _converged_fraction(model, demos) -> float:
+    """Fraction of 200 random starts (another seed than the guard's) in the doubled box
+    within 1 % of the extent from the attractor after 10 times the longest demonstration."""
+    pos = np.concatenate([d.pos for d in demos])
+    lo, hi = pos.min(axis=0), pos.max(axis=0)
+    X0 = 0.5 * (lo + hi) + np.random.default_rng(7).uniform(-1, 1, (200, 2)) * (hi - lo)
+    dt = float(np.mean(np.diff(demos[0].t)))
+    end = _rollout_batch(model.predict, X0, dt, int(10 * max(d.t[-1] for d in demos) / dt))
+    return float(np.mean(np.linalg.norm(end - model.od.attractor, axis=1)
+                         < 0.01 * np.max(hi - lo)))
+
+
+def test_kept_maps_let_every_random_start_converge(loop):
+    """Default GP-MDS: whatever the validation keeps, every random start converges."""
+    demos, (X, V, g), _, od = loop
+    model = GPMDS(od).fit(X, V, g)
+    assert _converged_fraction(model, demos) == 1.0, model.validation_
+
+
+def test_a_weaker_guard_keeps_a_map_that_traps_starts(loop, monkeypatch):
+    """The previous test can fail: with the former guard (16 random starts, every candidate
+    tried) a loop-following map is kept and some starts circulate forever."""
+    demos, (X, V, g), _, od = loop
+    monkeypatch.setattr(gpmds_module, "_GUARD_STARTS", 16)
+    monkeypatch.setattr(gpmds_module, "_GUARD_TRIES", 4)
+    model = GPMDS(od).fit(X, V, g)
+    assert model.n_support_ > 0, model.validation_
+    assert _converged_fraction(model, demos) < 1.0  # measured 0.98
+
+
+def test_artifact_without_target_form_loads_as_the_angle_form(loop, tmp_path):
+    """Artifacts written before the complex form hold angle-form GPs: read them as such."""
+    _, (X, V, g), (Xt, _, _), od = loop
+    model = GPMDS(od, length_scale=0.01, signal_std=1.0, noise_std=0.3, validate=False,
+                  target_form="angle").fit(X, V, g)
+    path = save_model(tmp_path / "m", model)
+    doc = json.loads(path.read_text())
+
+    def strip(node):
+        if isinstance(node, dict):
+            node.pop("target_form", None)
+            for v in node.values():
+                strip(v)
+
+    strip(doc)
+    assert "target_form" not in json.dumps(doc)
+    path.write_text(json.dumps(doc))
+    back = load_model(path)
+    assert back.target_form == "angle"
+    np.testing.assert_array_equal(back.predict(Xt), model.predict(Xt))
+
+
+def test_predict_one_equals_predict():
+    rng = np.random.default_rng(0)
+    gp = IncrementalGP(0.3, 1.2, 0.1, 2, 2)
+    for _ in range(40):
+        gp.add(rng.normal(size=2), rng.normal(size=2))
+    Q = rng.normal(size=(30, 2))
+    np.testing.assert_allclose(np.array([gp.predict_one(q) for q in Q]), gp.predict(Q),
+                               rtol=0, atol=1e-12)
