@@ -61,6 +61,7 @@ log = logging.getLogger(__name__)
 __all__ = ["SEDS"]
 
 FTOL = 1e-7  # L-BFGS-B: stop when the loss improves by less than this fraction per step
+_SELECT_ITER = 60  # L-BFGS-B iterations of each fit while choosing K
 
 
 @dataclass
@@ -214,6 +215,9 @@ class SEDS(LearnedOD):
         Cap on ``|A_k|_F`` in units of 1/T (soft, by penalty).
     random_state : int, optional
         Seed for the initialisation (or pass ``rng`` to :meth:`fit`).
+    n_init : int
+        Initialisations of the final fit (``GaussianMixture`` starts); each runs a short
+        optimisation and the lowest training loss is continued to ``max_iter``.
 
     Attributes
     ----------
@@ -248,6 +252,7 @@ class SEDS(LearnedOD):
         reg_covar: float = 1e-3,
         max_rate: float = 20.0,
         random_state: int | None = 0,
+        n_init: int = 3,
     ) -> None:
         self.n_components = n_components
         self.max_components = max_components
@@ -257,6 +262,7 @@ class SEDS(LearnedOD):
         self.reg_covar = reg_covar
         self.max_rate = max_rate
         self.random_state = random_state
+        self.n_init = n_init
 
     def fit(
         self,
@@ -285,6 +291,8 @@ class SEDS(LearnedOD):
                 raise ValueError(f"{name} must be a positive number, got {v!r}")
         if self.n_components is not None and not int(self.n_components) >= 1:
             raise ValueError(f"n_components must be >= 1 or None, got {self.n_components}")
+        if isinstance(self.n_init, bool) or not int(self.n_init) >= 1:
+            raise ValueError(f"n_init must be an integer >= 1, got {self.n_init!r}")
         if not int(self.max_components) >= 1:
             raise ValueError(f"max_components must be >= 1, got {self.max_components}")
         # The products here are tiny (d <= 3): multi-threaded BLAS only adds overhead (10x
@@ -311,7 +319,7 @@ class SEDS(LearnedOD):
         else:
             K = int(self.n_components)
         K = max(1, min(K, n // (2 * d + 1)))
-        res, lay = self._optimise(Zs, Ys, K, m_std, cap_std, int(self.max_iter), rng)
+        res, lay = self._optimise_best_of(Zs, Ys, K, m_std, cap_std, rng)
         w, mu, C, _, A = _unpack(res.x, lay, m_std)
         self.priors_ = np.exp(w - _lse(w))
         self.means_ = mu * Ls
@@ -331,10 +339,26 @@ class SEDS(LearnedOD):
                  K, res.fun, res.nit, res.message)
         return self
 
-    def _optimise(self, Zs, Ys, K, m_std, cap_std, max_iter, rng):
+    def _optimise_best_of(self, Zs, Ys, K, m_std, cap_std, rng):
+        """The final fit: ``n_init`` initialisations run for ``_SELECT_ITER`` iterations
+        each, the one with the lowest training loss continued to ``max_iter`` (on the
+        handwriting shapes a lower training loss went with a lower held-out error)."""
+        starts = [self._optimise(Zs, Ys, K, m_std, cap_std, min(int(self.max_iter),
+                                                                 _SELECT_ITER), rng)
+                  for _ in range(max(1, int(self.n_init)))]
+        res, lay = min(starts, key=lambda r: r[0].fun)
+        used = int(res.nit)
+        if used < int(self.max_iter) and res.status == 1:  # stopped by the iteration cap
+            res, lay = self._optimise(Zs, Ys, K, m_std, cap_std, int(self.max_iter) - used,
+                                      rng, theta0=res.x)
+            res.nit = int(res.nit) + used
+        return res, lay
+
+    def _optimise(self, Zs, Ys, K, m_std, cap_std, max_iter, rng, theta0=None):
         lay = _Layout(K, Zs.shape[1])
         bounds = _bounds(lay, Zs, float(self.reg_covar))
-        theta0 = self._initial_theta(Zs, Ys, lay, m_std, rng)
+        if theta0 is None:
+            theta0 = self._initial_theta(Zs, Ys, lay, m_std, rng)
         theta0 = np.clip(theta0, [b[0] if b[0] is not None else -np.inf for b in bounds],
                          [b[1] if b[1] is not None else np.inf for b in bounds])
         scale = 1.0 / (Zs.shape[0] * max(np.mean(np.sum(Ys**2, axis=1)), 1e-300))
@@ -354,7 +378,7 @@ class SEDS(LearnedOD):
                 train = train[:: max(1, len(train) // 150)]  # cap the cost of selection
                 Kf = max(1, min(K, len(train) // (2 * Zs.shape[1] + 1)))
                 res, lay = self._optimise(Zs[train], Ys[train], Kf, m_std, cap_std,
-                                          min(int(self.max_iter), 60), rng)
+                                          min(int(self.max_iter), _SELECT_ITER), rng)
                 w, mu, C, _, A = _unpack(res.x, lay, m_std)
                 l, _, _ = _log_resp(Zs[test], w, mu, C)
                 g = np.exp(l - _lse(l, axis=1, keepdims=True))
@@ -430,6 +454,7 @@ class SEDS(LearnedOD):
             "margin_fitted": float(self.margin_), "rate_cap": float(self.rate_cap_),
             "max_iter": int(self.max_iter), "reg_covar": float(self.reg_covar),
             "max_rate": float(self.max_rate), "loss": self.loss_, "n_iter": self.n_iter_,
+            "n_init": int(self.n_init),
             "cv_errors": self.cv_errors_, "length_scale": float(self.length_scale_),
             "time_scale": float(self.time_scale_),
         }
@@ -469,7 +494,8 @@ class SEDS(LearnedOD):
                     max_components=int(check_param(params, "max_components", where, 6)),
                     max_iter=int(check_param(params, "max_iter", where, 500)),
                     reg_covar=check_param(params, "reg_covar", where, 1e-3),
-                    max_rate=check_param(params, "max_rate", where, 20.0))
+                    max_rate=check_param(params, "max_rate", where, 20.0),
+                    n_init=int(check_param(params, "n_init", where, 1)))
         model.priors_ = np.array(arrays["priors"], dtype=float)
         model.means_ = np.array(arrays["means"], dtype=float)
         model.chol_ = np.array(arrays["chol"], dtype=float)
