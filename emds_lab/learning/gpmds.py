@@ -5,27 +5,37 @@ given, fitted original dynamics f. It plugs into :class:`emds_lab.ds.Modulation`
 where the programmed map does; the Modulation clamps kappa to ``[kappa_min, kappa_max]``
 (kappa_min > -1), so ``det M = (1 + h kappa)^d > 0``: M stays full rank.
 
-Learning: for each demonstration point the targets of :mod:`.targets` (signed angle in
-2-D, unwrapped consistently across demonstrations (a common branch for the medians);
-rotation vector in 3-D; speed kappa
-clamped to the Modulation's range) are regressed by independent zero-mean GPs with a
-squared-exponential kernel sharing the support set and the hyper-parameters, so one
-Cholesky factor serves them all.
+Learning: for each demonstration point the targets of :mod:`.targets` are regressed by
+independent zero-mean GPs with a squared-exponential kernel sharing the support set and
+the hyper-parameters, so one Cholesky factor serves them all. In 3-D the outputs are the
+rotation vector and kappa (clamped to the Modulation's range). In 2-D (``target_form=
+"complex"``, the default) they are ``(p, q)`` with ``1 + p + i q = (1 + kappa) e^{i phi}``,
+i.e. ``M = I + [[p, -q], [q, p]]``: the same family ``(1 + kappa) R(phi)``, with
+``phi = atan2(q, 1 + p)`` and ``kappa = |1 + p + i q| - 1`` read back (then clamped). No
+angle is unwrapped, so noisy slow points at a demonstration's ends cannot put whole
+stretches a full turn (2 pi) away from their neighbours: on the handwriting loop the
+unwrapped angle targets spanned -9.6 to 10.8 rad and the ``"angle"`` form (GPs on
+the unwrapped angle and kappa, as in Kronander et al.; 2-D targets unwrapped consistently
+across demonstrations) made the held-out error worse for every hyper-parameter tried.
+At h < 1 the rotation is ``h phi`` with phi in (-pi, pi]: continuous except where the
+demonstrations reverse the OD (|phi| near pi). Where ``1 + p + i q`` passes through 0
+phi is undefined (kappa clamped to kappa_min): around such a point phi can wind by 2 pi,
+which lets the field follow a self-crossing loop but also lets trajectories circulate
+forever; the rollout guard below rejects such maps (it does so on the benchmark's loop).
 
 Hyper-parameters (``"auto"``, the default): the length scale, signal and noise std
 maximise the GP marginal likelihood of the targets (scikit-learn's optimiser, on at most
 200 points, length scale bounded to [0.02, 3] data length scales L, L the RMS distance of
 the demonstrations to the attractor). With ``validate=True`` and at least two
-demonstrations, that choice, the length scales 0.05, 0.1 and 0.2 L with the same signal
-and noise, and 0.05 and 0.1 L with signal std 1 and noise std 0.3 are then compared by
-leave-demonstrations-out velocity error (at most 3 folds) against the OD alone: the
-best is kept only if it beats the OD on held-out demonstrations, else the model keeps no
-support point (M = I, the OD itself). A final guard drops the support set if the fitted
-model is worse than the OD on its own training data, or if RK4 rollouts from the
-demonstrations' starts and 16 seeded random starts in the data's box (doubled) do not all
-reach the attractor (within 1 % of the data's extent, after 10 times the longest
-demonstration). So GP-MDS is never worse than its OD on the data it could check. The
-choice is in ``validation_``.
+demonstrations, that choice and the length scales 0.05, 0.1 and 0.2 L with the same signal
+and noise are compared by leave-demonstrations-out velocity error (at most 3 folds)
+against the OD alone; only candidates that beat the OD on held-out demonstrations are
+kept, best first. The best one is then built on all the data and accepted only if it is
+better than the OD on its own training data and RK4 rollouts from the demonstrations'
+starts and 100 seeded random starts in the data's box (doubled) all reach the attractor
+(within 1 % of the data's extent, after 10 times the longest demonstration); otherwise the
+model keeps no support point (M = I, the OD itself). So GP-MDS is never worse than its OD
+on the data it could check. The choice (and any rejection) is in ``validation_``.
 
 Sparse selection: points are visited in demonstration order and one joins the support
 set only if the current model mispredicts it: relative speed error
@@ -57,6 +67,7 @@ decays like a Gaussian of the distance to the data.
 
 from __future__ import annotations
 
+import cmath
 import logging
 from typing import Any
 
@@ -82,6 +93,8 @@ _ML_POINTS = 200
 _IDENTITY_FRACTION = 0.05
 _MIN_SPEED_FRACTION = 0.01
 _GRID = (0.05, 0.1, 0.2)  # validated length scales, in units of L
+_GUARD_STARTS = 100  # random starts of the rollout guard
+_GUARD_TRIES = 1  # candidates (best held-out error first) put through the guards
 
 
 def _is_auto(v: Any) -> bool:
@@ -140,6 +153,9 @@ class GPMDS(BaseEstimator):
         M = I within this distance of the attractor (see the module docstring).
     validate : bool
         Check the hyper-parameters on held-out demonstrations (never worse than the OD).
+    target_form : {"complex", "angle"}
+        2-D GP outputs: ``(p, q)`` of ``1 + p + i q = (1 + kappa) e^{i phi}`` or the
+        unwrapped angle and kappa (see the module docstring); 3-D ignores it.
 
     Attributes
     ----------
@@ -172,6 +188,7 @@ class GPMDS(BaseEstimator):
         relative_to_attractor: bool = False,
         identity_radius: float | str = AUTO,
         validate: bool = True,
+        target_form: str = "complex",
     ) -> None:
         self.od = od
         self.length_scale = length_scale
@@ -186,6 +203,7 @@ class GPMDS(BaseEstimator):
         self.relative_to_attractor = relative_to_attractor
         self.identity_radius = identity_radius
         self.validate = validate
+        self.target_form = target_form
 
     @property
     def dim(self) -> int:
@@ -204,6 +222,9 @@ class GPMDS(BaseEstimator):
             raise ValueError(
                 f"need -1 < kappa_min <= 0 <= kappa_max, got {self.kappa_min}, {self.kappa_max}"
             )
+        if self.target_form not in ("complex", "angle"):
+            raise ValueError(f"target_form must be 'complex' or 'angle', got "
+                             f"{self.target_form!r}")
         if self.max_support is not None and not int(self.max_support) >= 0:
             raise ValueError(f"max_support must be >= 0 or None, got {self.max_support}")
 
@@ -230,7 +251,6 @@ class GPMDS(BaseEstimator):
             raise ValueError(f"GP-MDS needs d = 2 or 3, got d = {d}")
         groups = np.zeros(len(X), int) if groups is None else groups
         self.n_features_in_ = d
-        self._no_support = False
         L = float(np.sqrt(np.mean(np.sum((X - od.attractor) ** 2, axis=1))))
         speed = float(np.sqrt(np.mean(np.sum(V * V, axis=1))))
         self.data_length_scale_ = L
@@ -246,35 +266,55 @@ class GPMDS(BaseEstimator):
             tg = reshaping_targets(F, V, groups, self.min_speed_)
             # rounded like the inputs (see _od_base.standardise): unit changes cannot flip a
             # support-point decision through the last bits of the targets
-            Y = np.round(np.column_stack([tg.rotation, np.clip(tg.kappa, self.kappa_min,
-                                                               self.kappa_max)]), 9)
+            Y = np.round(self._targets(F, tg), 9)
             hp = self._marginal_likelihood(X, Y, tg.valid, L)
             self.validation_ = {"od_velocity_error": None, "candidates": [], "chosen": None}
+            ranked = [(0, hp)]
             if self.validate and len(set(groups.tolist())) >= 2:
-                hp = self._validated(hp, X, V, F, Y, tg.valid, groups)
-            self.length_scale_, self.signal_std_, self.noise_std_ = hp
-            self._build(X, V, F, Y, tg.valid, groups, hp)
-            if self.validate and self.n_support_:
-                od_err = relative_velocity_error(od, X, V)
-                err = relative_velocity_error(self.predict, X, V)
-                reason = None
-                if not err < od_err:
-                    reason = f"training error {err:.4g} >= the OD's {od_err:.4g}"
-                elif not self._rollouts_converge(X, V, groups):
-                    reason = "rollouts from random starts did not all converge"
-                if reason is not None:
-                    log.info("GP-MDS: %s: no reshaping", reason)
-                    self._build(X, V, F, Y, tg.valid, groups, hp, max_support=0)
-                    self.validation_["chosen"] = "od"
-                    self.validation_["rejected"] = reason
+                ranked = self._validated(hp, X, V, F, Y, tg.valid, groups)
+            self._fit_first_accepted(ranked, hp, X, V, F, Y, tg.valid, groups)
         log.info("GP-MDS: %d support points of %d points (%d skipped), length scale %.4g, "
                  "signal std %.3g, noise std %.3g", self.n_support_, self.n_seen_,
-                 self.n_skipped_, *hp)
+                 self.n_skipped_, self.length_scale_, self.signal_std_, self.noise_std_)
         return self
 
+    def _fit_first_accepted(self, ranked, hp_ml, X, V, F, Y, valid, groups) -> None:
+        """Build the model with the first candidate of ``ranked`` ((index, hp) pairs, best
+        held-out error first) that passes the guards: lower training error than the OD and
+        every rollout converging (see the module docstring); none passes: no support point
+        (with the best candidate's, else the marginal-likelihood ``hp_ml``, hyper-parameters)."""
+        reasons = []
+        for index, hp in ranked[:_GUARD_TRIES]:
+            self.length_scale_, self.signal_std_, self.noise_std_ = hp
+            self._build(X, V, F, Y, valid, groups, hp)
+            if not (self.validate and self.n_support_):
+                self.validation_["chosen"] = index if self.validate else None
+                return
+            od_err = relative_velocity_error(self.od, X, V)
+            err = relative_velocity_error(self.predict, X, V)
+            if not err < od_err:
+                reasons.append(f"candidate {index}: training error {err:.4g} >= the OD's "
+                               f"{od_err:.4g}")
+            elif not self._rollouts_converge(X, V, groups):
+                reasons.append(f"candidate {index}: rollouts from random starts did not all "
+                               "converge")
+            else:
+                self.validation_["chosen"] = index
+                if reasons:
+                    self.validation_["rejected"] = reasons
+                return
+            log.info("GP-MDS: %s", reasons[-1])
+        hp = ranked[0][1] if ranked else hp_ml
+        self.length_scale_, self.signal_std_, self.noise_std_ = hp
+        self._build(X, V, F, Y, valid, groups, hp, max_support=0)
+        self.validation_["chosen"] = "od"
+        if reasons:
+            self.validation_["rejected"] = reasons
+        log.info("GP-MDS: no candidate accepted: no reshaping (the OD itself)")
+
     def _rollouts_converge(self, X: np.ndarray, V: np.ndarray, groups: np.ndarray) -> bool:
-        """Do RK4 rollouts from the demonstrations' starts and 16 seeded random starts (box
-        around the data, doubled) end within 1 % of the data's extent from the attractor
+        """Do RK4 rollouts from the demonstrations' starts and ``_GUARD_STARTS`` seeded random
+        starts (box around the data, doubled) end within 1 % of the data's extent from the attractor
         after 10 times the longest demonstration's duration? (No groups: True.)"""
         dt = sampling_step(X, V, groups)
         if not dt:
@@ -284,15 +324,16 @@ class GPMDS(BaseEstimator):
         lo, hi = X.min(axis=0), X.max(axis=0)
         extent = float(np.max(hi - lo))
         rng = np.random.default_rng(0)
-        starts = np.vstack([X[[np.flatnonzero(groups == g)[0] for g in ids]],
-                            0.5 * (lo + hi) + rng.uniform(-1, 1, (16, X.shape[1])) * (hi - lo)])
+        box = 0.5 * (lo + hi) + rng.uniform(-1, 1, (_GUARD_STARTS, X.shape[1])) * (hi - lo)
+        starts = np.vstack([X[[np.flatnonzero(groups == g)[0] for g in ids]], box])
         step = max(dt, duration / 50.0)
         P, x_star = starts, np.asarray(self.od.attractor, dtype=float)
+        field = self.as_emds().velocity_at_h  # = predict, without its per-call checks
         for k in range(int(np.ceil(10 * duration / step))):
-            k1 = self.predict(P)
-            k2 = self.predict(P + 0.5 * step * k1)
-            k3 = self.predict(P + 0.5 * step * k2)
-            k4 = self.predict(P + step * k3)
+            k1 = field(P, 1.0)
+            k2 = field(P + 0.5 * step * k1, 1.0)
+            k3 = field(P + 0.5 * step * k2, 1.0)
+            k4 = field(P + step * k3, 1.0)
             P = P + (step / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
             if not np.all(np.isfinite(P)):
                 return False
@@ -329,8 +370,8 @@ class GPMDS(BaseEstimator):
         out = tuple(g if g is not None else v for g, v in zip(given, (ls, sig, noise)))
         return out
 
-    def _validated(self, hp, X, V, F, Y, valid, groups) -> tuple[float, float, float]:
-        """The candidate with the lowest held-out error, if it beats the OD (else 0 support)."""
+    def _validated(self, hp, X, V, F, Y, valid, groups) -> list[tuple[int, tuple]]:
+        """Candidates (index, hp) that beat the OD on held-out demonstrations, best first."""
         ids = list(dict.fromkeys(groups.tolist()))
         folds = [np.isin(groups, [ids[i] for i in c])
                  for c in np.array_split(np.arange(len(ids)), min(len(ids), 3))]
@@ -339,8 +380,6 @@ class GPMDS(BaseEstimator):
         if _is_auto(self.length_scale):  # a small grid in units of L beside the ML choice
             L = self.data_length_scale_
             cands += [(f * L, sig, noise) for f in _GRID]
-            if _is_auto(self.signal_std) and _is_auto(self.noise_std):
-                cands += [(f * L, 1.0, 0.3) for f in _GRID[:2]]
         od_err = float(np.mean([relative_velocity_error(self.od, X[t], V[t]) for t in folds]))
         results = []
         for c in cands:
@@ -349,17 +388,16 @@ class GPMDS(BaseEstimator):
                 self._build(X[~t], V[~t], F[~t], Y[~t], valid[~t], groups[~t], c)
                 errs.append(relative_velocity_error(self.predict, X[t], V[t]))
             results.append(float(np.mean(errs)))
-        best = int(np.argmin(results))
         self.validation_ = {
             "od_velocity_error": od_err,
             "candidates": [{"length_scale": c[0], "signal_std": c[1], "noise_std": c[2],
                             "velocity_error": e} for c, e in zip(cands, results)],
-            "chosen": best if results[best] < od_err else "od",
+            "chosen": "od",
         }
         log.info("GP-MDS validation: OD held-out error %.4g, candidates %s", od_err,
                  [round(e, 4) for e in results])
-        self._no_support = not results[best] < od_err
-        return cands[best]
+        order = sorted(range(len(cands)), key=lambda i: results[i])
+        return [(i, cands[i]) for i in order if results[i] < od_err]
 
     def _build(self, X, V, F, Y, valid, groups, hp, max_support=None) -> None:
         """Sparse GP on the targets Y (n, n_out) with hyper-parameters hp."""
@@ -369,7 +407,7 @@ class GPMDS(BaseEstimator):
         self.n_seen_ = 0
         self.n_skipped_ = 0
         if max_support is None:
-            max_support = 0 if getattr(self, "_no_support", False) else self.max_support
+            max_support = self.max_support
         Xin = self._fit_inputs(X)
         Fh = F / np.maximum(np.linalg.norm(F, axis=1, keepdims=True), 1e-300)
         Vh = V / np.maximum(np.linalg.norm(V, axis=1, keepdims=True), 1e-300)
@@ -383,7 +421,7 @@ class GPMDS(BaseEstimator):
         for i in np.flatnonzero(valid):
             if max_support is not None and self.gp_.n_support >= int(max_support):
                 break
-            pred = self.gp_.predict(Xin[i : i + 1])[0]
+            pred = self.gp_.predict_one(Xin[i])
             if self._mispredicted(pred, Y[i], Fh[i], Vh[i]):
                 self.gp_.add(Xin[i], Y[i], update_alpha=False)
                 self.gp_.update_alpha()
@@ -412,19 +450,27 @@ class GPMDS(BaseEstimator):
         F = self.od(X)
         tg = reshaping_targets(F, V, None, self.min_speed_)
         Xin = self._fit_inputs(X)
-        kappa = np.clip(tg.kappa, self.kappa_min, self.kappa_max)
         rot = tg.rotation
         valid = np.flatnonzero(tg.valid)
-        if self.n_features_in_ == 2 and valid.size:  # put the unwrapped angles on the model's
-            pred = self.gp_.predict(Xin[valid])[:, 0]  # branch (median difference)
+        if self.n_features_in_ == 2 and valid.size and not self._complex:
+            # angle form: put the unwrapped angles on the model's branch (median difference)
+            pred = self.gp_.predict(Xin[valid])[:, 0]
             rot = rot + 2.0 * np.pi * np.round(np.median(pred - rot[valid]) / (2.0 * np.pi))
-        Y = np.round(np.column_stack([rot, kappa]), 9)  # as in fit
+        Y = np.round(self._targets(F, tg, rot), 9)  # as in fit
         Fh = F / np.maximum(np.linalg.norm(F, axis=1, keepdims=True), 1e-300)
         Vh = V / np.maximum(np.linalg.norm(V, axis=1, keepdims=True), 1e-300)
         self._select(Xin, Y, Fh, Vh, tg.valid, self.max_support)
 
     def _mispredicted(self, pred: np.ndarray, y: np.ndarray, f_hat: np.ndarray,
                       v_hat: np.ndarray) -> bool:
+        if self._complex:  # compare speed factors and wrapped angles of 1 + p + i q
+            zp, z = complex(1.0 + pred[0], pred[1]), complex(1.0 + y[0], y[1])
+            k_pred = min(max(abs(zp) - 1.0, self.kappa_min), self.kappa_max)
+            k = abs(z) - 1.0
+            if abs(k_pred - k) / (1.0 + k) > self.speed_threshold:
+                return True
+            # angle of zp / z, in (-pi, pi]; zp = 0 (no direction) counts as mispredicted
+            return zp == 0 or abs(cmath.phase(zp / z)) > self.angle_threshold
         k_pred = np.clip(pred[-1], self.kappa_min, self.kappa_max)
         if abs(k_pred - y[-1]) / (1.0 + y[-1]) > self.speed_threshold:
             return True
@@ -455,9 +501,24 @@ class GPMDS(BaseEstimator):
         self._check_fitted()
         return self.gp_.predict(self._gp_inputs(X))
 
+    @property
+    def _complex(self) -> bool:
+        return self.n_features_in_ == 2 and self.target_form == "complex"
+
+    def _targets(self, F: np.ndarray, tg, rotation: np.ndarray | None = None) -> np.ndarray:
+        """GP targets (n, n_out): ``(p, q)`` (complex form, 2-D) or ``(rotation, kappa)``."""
+        kappa = np.clip(tg.kappa, self.kappa_min, self.kappa_max)
+        rot = tg.rotation if rotation is None else rotation
+        if not self._complex:
+            return np.column_stack([rot, kappa])
+        z = np.where(tg.valid, (1.0 + kappa) * np.exp(1j * rot), 1.0)  # M = z, |z| clamped
+        return np.column_stack([z.real - 1.0, z.imag])
+
     def evaluate(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(rotation(X), speed(X))`` from one GP evaluation (used by the Modulation)."""
         Y = self._outputs(X)
+        if self._complex:
+            return np.arctan2(Y[:, 1], 1.0 + Y[:, 0]), np.hypot(1.0 + Y[:, 0], Y[:, 1]) - 1.0
         return (Y[:, 0] if self.n_features_in_ == 2 else Y[:, :3]), Y[:, -1]
 
     def rotation(self, X: np.ndarray) -> np.ndarray:
@@ -474,7 +535,8 @@ class GPMDS(BaseEstimator):
         return self.gp_.predict(self._gp_inputs(X), return_std=True)[1]
 
     def influence_bound(self, X: np.ndarray) -> np.ndarray:
-        """Upper bound of every |GP output| at X, shape (n,): how active the map still is.
+        """Upper bound of every |GP output| at X, shape (n,): how active the map still is
+        (2-D complex form: ``|M - I| = |p + i q| <= sqrt(2)`` times it, kappa clamp aside).
 
         ``signal_std^2 * sum_i max_j |alpha_ij| exp(-|x - x_i|^2 / (2 length_scale^2))``.
         """
@@ -526,6 +588,7 @@ class GPMDS(BaseEstimator):
             "max_support": None if self.max_support is None else int(self.max_support),
             "relative_to_attractor": bool(self.relative_to_attractor),
             "identity_radius": num(self.identity_radius), "validate": bool(self.validate),
+            "target_form": str(self.target_form),
         }
 
     def fitted_values(self) -> dict[str, Any]:
@@ -555,6 +618,7 @@ class GPMDS(BaseEstimator):
         validated: positive hyper-parameters, a consistent support set and factor."""
         where = cls.kind
         hp = {k: params[k] for k in cls().hyperparameters() if k in params}
+        hp.setdefault("target_form", "angle")  # artifacts written before the complex form
         model = cls(od, **hp)
         try:
             model._check_params()
