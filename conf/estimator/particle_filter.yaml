@@ -11,8 +11,8 @@ prior_half_extent: ${object.pose_box}
 # links sense contact: holding the grasp then costs nothing (at 1e-4 rad the settled grasp's
 # micro-motions kept all 300 particles evaluated 5 times a second: 6 s of a 30-s trial).
 static_joint_tol: 0.002
-# What a particle's pose would make the hand feel, from the cloned PyBullet world: "live" (one
-# getClosestPoints query per particle) or "field" (its distance field searched by a compiled
-# kernel, emds_lab.sim.clone_field: 6-13x faster). `emds-lab-bench pf` reports their agreement;
-# live stays the default until field matches it on the drill (README, Experiment 1).
-measurement: live
+# What a particle's pose would make the hand feel, from the cloned PyBullet world: "field"
+# (its distance field searched by a compiled kernel, emds_lab.sim.clone_field: 10-30x more
+# particle evaluations/s) or "live" (one getClosestPoints query per particle). On dev seeds
+# 0-39 per object the two agree within seed noise (`emds-lab-bench field`, README, Exp. 1).
+measurement: field
