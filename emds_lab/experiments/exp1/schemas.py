@@ -54,7 +54,7 @@ class ParticleFilterConf(builds(ParticleFilterConfig, populate_full_signature=Tr
                                 zen_exclude=("ignore_contacts_below_z", "likelihood"))):
     _target_: str = "emds_lab.experiments.exp1.search_grasp.particle_filter"
     table_margin: Optional[float] = TABLE_MARGIN
-    measurement: str = "live"  # live | field (emds_lab.sim.clone_field.MEASUREMENTS)
+    measurement: str = "field"  # field | live (emds_lab.sim.clone_field.MEASUREMENTS)
     # keys of LikelihoodParams and of emds_lab.sim.clone.CloneConfig, which hold their
     # defaults (frozen dataclasses, so checked by name and type in validate, see _checked_as_)
     likelihood: dict[str, Any] = field(default_factory=dict)

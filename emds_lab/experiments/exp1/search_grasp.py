@@ -62,7 +62,7 @@ FAILURES = ("slipped", "estimate_lost", "held_elsewhere", "blocked", "timed_out"
 
 
 def particle_filter(plant: Any, rng: np.random.Generator, clone: dict | None = None,
-                    table_margin: float | None = TABLE_MARGIN, measurement: str = "live",
+                    table_margin: float | None = TABLE_MARGIN, measurement: str = "field",
                     **config: Any) -> ParticleFilter:
     """The particle filter over the first object's (x, y, yaw), with a cloned world.
 
