@@ -53,12 +53,23 @@ def _xdotool(env: dict, *args: object) -> str:
                           text=True, check=False).stdout
 
 
+def _stepping(mcap: Path) -> bool:
+    """True once the run's (still open, flushed every 0.5 s) log holds a loop step."""
+    if not mcap.exists():
+        return False
+    try:
+        return next(iter(read_run(mcap).messages("/loop/state")), None) is not None
+    except Exception:  # a chunk being written: try again
+        return False
+
+
 class Person(threading.Thread):
     """Waits for the PyBullet window, then drags the slider to 0.35, holds, drags to 1."""
 
-    def __init__(self, env: dict, screenshot: Path) -> None:
+    def __init__(self, env: dict, screenshot: Path, run_dir: Path) -> None:
         super().__init__(daemon=True)
         self.env, self.screenshot, self.moved = env, screenshot, False
+        self.run_dir = run_dir
         self.error: str | None = None
 
     def run(self) -> None:
@@ -79,6 +90,13 @@ class Person(threading.Thread):
                     self.error = "the slider never appeared"
                     return
                 time.sleep(1.0)
+            # the loop may start stepping a while after the slider appears (the filter's
+            # set-up, a loaded machine): wait until the log holds its first steps
+            while not _stepping(self.run_dir / "run.mcap"):
+                if time.monotonic() > deadline + 600:
+                    self.error = "the run never started stepping"
+                    return
+                time.sleep(0.5)
             time.sleep(2.0)  # the run searches with the slider at 0 for a while
             _xdotool(self.env, "mousemove", SLIDER_X0, SLIDER_Y)
             _xdotool(self.env, "mousedown", 1)
@@ -103,11 +121,12 @@ def test_gui_slider_drives_h_and_is_recorded(tmp_path, display):
     env = {**os.environ, "DISPLAY": display}
     run_dir = tmp_path / "teach"
     shot = tmp_path / "gui_slider.png"
-    person = Person(env, shot)
+    person = Person(env, shot, run_dir)
     person.start()
     proc = subprocess.run(
         [sys.executable, "-m", "emds_lab.cli.main", "task=teach_hs_exp1", "plant.world.gui=true",
          "task.duration=40", "task.plot=false", "estimator.n_particles=100",
+         "log.flush_interval_s=0.5",
          f"hydra.run.dir={run_dir}"],
         env=env, capture_output=True, text=True, timeout=1800, check=False)
     # 40 s of simulated time: the run must outlast the person's two drags (about 6 s of
