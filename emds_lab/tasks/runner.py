@@ -13,9 +13,11 @@ from typing import Any
 
 import numpy as np
 from omegaconf import DictConfig
+from threadpoolctl import threadpool_limits
 
 import emds_lab
 from emds_lab.log.writer import LiveViewError, MCAPLogHandler, RunLogger
+from emds_lab.threads import single_thread_env
 
 from .base import Task, build_component, resolved_yaml
 from .errors import ConfigError, strict_json
@@ -186,7 +188,11 @@ def run_task(
             if logger is not None
             else []
         )
-        metrics, traj = task.execute(cfg, rng, loggers + list(observers))
+        # one BLAS/OpenMP thread whoever calls (emds_lab.threads): the libraries loaded
+        # already by threadpoolctl, those a builder loads later by the environment
+        single_thread_env()
+        with threadpool_limits(limits=1):
+            metrics, traj = task.execute(cfg, rng, loggers + list(observers))
         metrics = strict_metrics(metrics)
         if logger is not None:
             t_end = float(traj.t[-1]) if traj is not None else 0.0
