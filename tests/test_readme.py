@@ -148,9 +148,10 @@ SPECIAL: dict[str, object] = {
     "emds-lab-bench": Smaller(["--quick"], why="every benchmark at full size takes minutes; "
                                                "--quick runs the same ones at smaller sizes"),
     "emds-lab-bench ds log pf trial": SubsetOf("emds-lab-bench"),
-    "emds-lab-results exp1 --seeds 1000:1050": Smaller(
+    "emds-lab-results exp1 --seeds 2000:2050": Smaller(
         ["--seeds", "1000:1001"],
-        why="300 trials per attractor; the same study, one seed per object and condition"),
+        why="300 trials per attractor; the same study, one seed per object and condition "
+            "(the range the other studies use, so that `all --no-run` finds its sweeps)"),
     "emds-lab-results exp2a --seeds 1000:1050": Smaller(
         ["--seeds", "1000:1001"], why="150 trials; one layout"),
     "emds-lab-results exp2b --seeds 1000:1050": Smaller(
