@@ -8,10 +8,12 @@ schemas are imported up front, because Hydra needs them to compose.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import logging
 import os
 import sys
+from collections.abc import Iterator
 from pathlib import Path
 
 import hydra
@@ -125,7 +127,8 @@ def run_app() -> None:
     os.environ["HYDRA_FULL_ERROR"] = "1"
     _sigterm_as_interrupt()
     try:
-        _app()
+        with _mode_from_flags(sys.argv[1:]):
+            _app()
     except KeyboardInterrupt:  # Ctrl-C or SIGTERM: the trials are closed and marked
         _report_interrupt()
         raise SystemExit(130) from None
@@ -139,6 +142,32 @@ def run_app() -> None:
             raise
         print(f"emds-lab: run failed: {type(err).__name__}: {err}", file=sys.stderr)
         raise SystemExit(1) from None
+
+
+@contextlib.contextmanager
+def _mode_from_flags(argv: list[str]) -> Iterator[None]:
+    """Skip Hydra's extra composition that only reads ``hydra.mode`` (about 0.15 s a start).
+
+    Hydra composes the whole config twice per start: once (``Hydra.get_mode``) only to see
+    whether the config sets ``hydra.mode``, then for the run. No config in ``conf/`` sets
+    ``hydra.mode`` (``tests/cli/test_startup.py`` checks), so here the mode comes from the
+    flags alone (``-m`` or not), as Hydra's does when the config leaves it unset. With
+    ``hydra.mode=...``, another config directory or search path given, Hydra's own is kept.
+    """
+    from hydra._internal.hydra import Hydra
+
+    own = any("hydra.mode" in a or "hydra.searchpath" in a for a in argv) or any(
+        a.split("=")[0] in ("--config-dir", "-cd", "--config-path", "-cp", "--config-name",
+                            "-cn") for a in argv)
+    if own:
+        yield
+        return
+    original = Hydra.get_mode
+    Hydra.get_mode = lambda self, config_name, overrides: None  # type: ignore[method-assign]
+    try:
+        yield
+    finally:
+        Hydra.get_mode = original  # type: ignore[method-assign]
 
 
 def _sigterm_as_interrupt() -> None:

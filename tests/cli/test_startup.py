@@ -64,3 +64,36 @@ def test_a_run_still_imports_what_it_needs(tmp_path):
                    f"hydra.run.dir={tmp_path}")
     assert result["code"] == 0
     assert "numpy" in result["heavy"] and "emds_lab.tasks.runner" in result["heavy"]
+
+
+def test_no_shipped_config_sets_hydra_mode():
+    """emds-lab takes the run mode from the flags alone (one composition fewer per start),
+    which is what Hydra does only while no config sets ``hydra.mode``."""
+    import yaml
+
+    setting = []
+    for path in sorted((REPO / "conf").rglob("*.yaml")):
+        doc = yaml.safe_load(path.read_text()) or {}
+        hydra_node = doc.get("hydra") if isinstance(doc, dict) else None
+        if isinstance(hydra_node, dict) and "mode" in hydra_node:
+            setting.append(path.name)
+        if path.parent.name == "hydra" or "hydra" in path.relative_to(REPO / "conf").parts:
+            if isinstance(doc, dict) and "mode" in doc:
+                setting.append(path.name)
+    assert setting == []
+
+
+def test_hydras_mode_lookup_is_kept_when_the_mode_may_come_from_elsewhere():
+    from hydra._internal.hydra import Hydra
+
+    from emds_lab.cli.main import _mode_from_flags
+
+    original = Hydra.get_mode
+    with _mode_from_flags(["task=fig1a", "seed=3"]):
+        assert Hydra.get_mode is not original
+        assert Hydra.get_mode(None, "config", []) is None
+    assert Hydra.get_mode is original
+    for argv in (["hydra.mode=MULTIRUN"], ["--config-dir", "/elsewhere"], ["-cn", "other"],
+                 ["hydra.searchpath=[file:///x]"]):
+        with _mode_from_flags(argv):
+            assert Hydra.get_mode is original, argv
