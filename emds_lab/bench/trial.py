@@ -25,6 +25,8 @@ from pathlib import Path
 from statistics import median
 from typing import Any, Callable
 
+import numpy as np
+
 import emds_lab.experiments  # noqa: F401  (registers the experiments' config schemas)
 from emds_lab.paths import CONF_DIR
 
@@ -94,6 +96,45 @@ def _instrumented(timer: _Timer):
         SearchGraspTask.build, SearchGraspTask.log_scene = build, scene
         for cls, write in writes.items():
             cls.write = write
+
+
+@contextmanager
+def previous_step_paths():
+    """The per-step code before round 2 of issue 14, for a side-by-side figure: the approach
+    map's array path for one point and two pose queries per object for the ground truth
+    (the results are the same bit for bit; only the cost differs)."""
+    from emds_lab.ds.approach import ApproachFromAboveMap
+    from emds_lab.sim.plant import PyBulletPlant
+    from emds_lab.types import GroundTruth
+
+    def ground_truth(self):
+        return GroundTruth(t=self.t, object_poses=self.world.object_poses(),
+                           object_world_poses=self.world.object_world_poses())
+
+    def evaluate(self, X):
+        return self.evaluate_batch(np.asarray(X, dtype=float).reshape(-1, 3))
+
+    saved = ApproachFromAboveMap.evaluate, PyBulletPlant.ground_truth
+    ApproachFromAboveMap.evaluate, PyBulletPlant.ground_truth = evaluate, ground_truth
+    try:
+        yield
+    finally:
+        ApproachFromAboveMap.evaluate, PyBulletPlant.ground_truth = saved
+
+
+def step_paths(base: list[str], repeats: int) -> dict[str, Any]:
+    """The shipped trial against :func:`previous_step_paths`, alternating ``repeats`` times
+    in this process (medians); ``speedup_*`` = previous / now."""
+    runs: dict[str, list[dict[str, float]]] = {"now": [], "previous": []}
+    for _ in range(repeats):
+        runs["now"].append(one_trial(base))
+        with previous_step_paths():
+            runs["previous"].append(one_trial(base))
+    out: dict[str, Any] = {name: _median(got) for name, got in runs.items()}
+    for figure in ("main_thread_cpu_s", "other_cpu_s", "wall_s"):
+        out[f"speedup_{figure[:-2]}"] = round(
+            out["previous"][figure] / max(out["now"][figure], 1e-9), 3)
+    return out
 
 
 def compose_trial(overrides: list[str], log: bool = True):
@@ -187,7 +228,8 @@ def run(quick: bool = False) -> dict:
     ``legacy_log``: the legacy JSON writer and builders; ``no_log``: logging off; the three
     alternate ``repeats`` times (medians). ``filter_and_physics``: the shipped filter and
     physics rate against ``estimator.measurement=field`` and the previous implementation
-    (:func:`filter_and_physics`). ``dt_1ms``: 1 kHz physics, once.
+    (:func:`filter_and_physics`). ``step_paths``: the per-step code against the
+    previous one (:func:`previous_step_paths`). ``dt_1ms``: 1 kHz physics, once.
     ``quick``: 10-s trials, one repeat, no ``dt_1ms``.
     """
     duration, repeats = (10.0, 1) if quick else (30.0, 5)
@@ -205,6 +247,7 @@ def run(quick: bool = False) -> dict:
                                  / out["no_log"][f"{clock}_s"], 3)
         for mode in ("default", "legacy_log") for clock in ("wall", "cpu")}
     out["filter_and_physics"] = filter_and_physics(base, 1 if quick else 2)
+    out["step_paths"] = step_paths(base, 1 if quick else 5)
     if not quick:
         out["dt_1ms"] = one_trial(base + ["plant.world.dt=0.001"])
     return out

@@ -86,8 +86,38 @@ class ApproachFromAboveMap:
         return self.locality(rho) * (theta_d - theta_f)
 
     def evaluate(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(rotation vectors (n, 3), kappa (n,)) for X (n, 3) relative to the attractor."""
+        """(rotation vectors (n, 3), kappa (n,)) for X (n, 3) relative to the attractor.
+
+        One point (the control loop's case) takes :meth:`_evaluate_one`, the same result
+        bit for bit at a fifth of the cost (``tests/ds/test_approach_one_point.py``)."""
         X = np.asarray(X, dtype=float).reshape(-1, 3)
+        if X.shape[0] == 1:
+            return self._evaluate_one(X)
+        return self.evaluate_batch(X)
+
+    def _evaluate_one(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`evaluate_batch` of one point X (1, 3): the two transcendental functions by
+        the same numpy calls on the same (1,)-arrays, the rest in float arithmetic, which
+        rounds exactly as numpy's elementwise operations do."""
+        rho_1 = np.hypot(X[:, 0], X[:, 1])
+        theta_1 = np.arctan2(-X[:, 2], rho_1)
+        x, y, z = X[0].tolist()
+        rho, theta_f = float(rho_1[0]), float(theta_1[0])
+        climb = 1.0 - _smoothstep((z - (self.clearance - self.climb_band)) / self.climb_band)
+        above = 1.0 - _smoothstep((rho - self.descent_radius) / self.descent_band)
+        theta_d = above * theta_f + (1.0 - above) * climb * (0.5 * np.pi)
+        local = 1.0 - _smoothstep((rho - self.inner_radius)
+                                  / (self.radius - self.inner_radius))
+        angle = local * (theta_d - theta_f)
+        if rho > 1e-12:
+            axis_x, axis_y = -y / rho, x / rho
+        else:
+            axis_x = axis_y = 0.0
+        return np.array([[angle * axis_x, angle * axis_y, angle * 0.0]]), np.zeros(1)
+
+    def evaluate_batch(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`evaluate` by array operations, for any X (n, 3) (the reference of
+        :meth:`_evaluate_one`)."""
         rho = np.hypot(X[:, 0], X[:, 1])
         safe = np.where(rho > 1e-12, rho, 1.0)
         # unit(e_z x r_xy) = (-r_y, r_x, 0) / rho; the angle is 0 where rho < descent_radius
@@ -102,3 +132,9 @@ class ApproachFromAboveMap:
     def speed(self, X: np.ndarray) -> np.ndarray:
         """kappa(x) = 0, shape (n,)."""
         return np.zeros(np.asarray(X).reshape(-1, 3).shape[0])
+
+
+def _smoothstep(t: float) -> float:
+    """:func:`~emds_lab.ds.locality.smoothstep` of one float (same operations, same order)."""
+    t = min(max(t, 0.0), 1.0)
+    return t * t * (3.0 - 2.0 * t)

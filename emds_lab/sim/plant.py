@@ -231,8 +231,9 @@ class PyBulletPlant:
 
     def ground_truth(self) -> GroundTruth:
         """The objects' true poses now (for metrics and scripted teachers only)."""
-        return GroundTruth(t=self.t, object_poses=self.world.object_poses(),
-                           object_world_poses=self.world.object_world_poses())
+        world_poses = self.world.object_world_poses()  # one query per object for both forms
+        return GroundTruth(t=self.t, object_poses=self.world.planar_poses(world_poses),
+                           object_world_poses=world_poses)
 
     def command(self, xdot_des: np.ndarray, field: VelocityField | None = None) -> None:
         """Set the desired grasp-point velocity (shape (3,)) for the next step; the

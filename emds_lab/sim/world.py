@@ -255,9 +255,14 @@ class World:
         array, shape (n_objects, 3)
             ``(x, y, yaw)`` of each object frame.
         """
-        poses = np.empty((len(self.object_ids), 3))
-        for i, body in enumerate(self.object_ids):
-            pos, quat = p.getBasePositionAndOrientation(body, physicsClientId=self.client_id)
+        return self.planar_poses(self.object_world_poses())
+
+    @staticmethod
+    def planar_poses(world_poses: Sequence[tuple[Sequence[float], Sequence[float]]]
+                     ) -> np.ndarray:
+        """``(x, y, yaw)`` rows, shape (n, 3), of 6-D poses ``(position, quaternion xyzw)``."""
+        poses = np.empty((len(world_poses), 3))
+        for i, (pos, quat) in enumerate(world_poses):
             poses[i] = (pos[0], pos[1], yaw_from_quaternion(quat))
         return poses
 
