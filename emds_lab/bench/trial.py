@@ -100,10 +100,13 @@ def _instrumented(timer: _Timer):
 
 @contextmanager
 def previous_step_paths():
-    """The per-step code before round 2 of issue 14, for a side-by-side figure: the approach
-    map's array path for one point and two pose queries per object for the ground truth
-    (the results are the same bit for bit; only the cost differs)."""
+    """The per-step code before round 2 of issue 14, for a side-by-side figure: the array
+    paths of the approach map and the modulation for one point, and two pose queries per
+    object for the ground truth (the results are the same bit for bit; only the cost
+    differs: ``emds-lab-replay --check --tolerance 0`` of a run of the previous code)."""
     from emds_lab.ds.approach import ApproachFromAboveMap
+    from emds_lab.ds.locality import smoothstep
+    from emds_lab.ds.modulation import Modulation
     from emds_lab.sim.plant import PyBulletPlant
     from emds_lab.types import GroundTruth
 
@@ -114,12 +117,33 @@ def previous_step_paths():
     def evaluate(self, X):
         return self.evaluate_batch(np.asarray(X, dtype=float).reshape(-1, 3))
 
-    saved = ApproachFromAboveMap.evaluate, PyBulletPlant.ground_truth
-    ApproachFromAboveMap.evaluate, PyBulletPlant.ground_truth = evaluate, ground_truth
+    def effective_activation(self, X, h, attractor):
+        if self.identity_radius <= 0.0 or attractor is None:
+            return h
+        r = np.linalg.norm(X - attractor, axis=1)
+        return h * smoothstep(r / self.identity_radius - 1.0)
+
+    def parameters(self, X, h, attractor):
+        Xm = X - attractor if (self.relative_to_attractor and attractor is not None) else X
+        h = self.effective_activation(X, h, attractor)
+        evaluate = getattr(self.map, "evaluate", None)
+        rot, kappa = evaluate(Xm) if evaluate else (self.map.rotation(Xm), self.map.speed(Xm))
+        kappa = np.minimum(np.maximum(kappa, self.kappa_min), self.kappa_max)
+        rot = h * rot if rot.ndim == 1 else h[:, None] * rot
+        return 1.0 + h * kappa, rot
+
+    patched = {(ApproachFromAboveMap, "evaluate"): evaluate,
+               (PyBulletPlant, "ground_truth"): ground_truth,
+               (Modulation, "effective_activation"): effective_activation,
+               (Modulation, "parameters"): parameters}
+    saved = {key: getattr(*key) for key in patched}
+    for (cls, name), fn in patched.items():
+        setattr(cls, name, fn)
     try:
         yield
     finally:
-        ApproachFromAboveMap.evaluate, PyBulletPlant.ground_truth = saved
+        for (cls, name), fn in saved.items():
+            setattr(cls, name, fn)
 
 
 def step_paths(base: list[str], repeats: int) -> dict[str, Any]:

@@ -27,6 +27,7 @@ from __future__ import annotations
 import numpy as np
 
 from .locality import smoothstep
+from .locality import smoothstep_float as _smoothstep
 
 
 class ApproachFromAboveMap:
@@ -133,8 +134,3 @@ class ApproachFromAboveMap:
         """kappa(x) = 0, shape (n,)."""
         return np.zeros(np.asarray(X).reshape(-1, 3).shape[0])
 
-
-def _smoothstep(t: float) -> float:
-    """:func:`~emds_lab.ds.locality.smoothstep` of one float (same operations, same order)."""
-    t = min(max(t, 0.0), 1.0)
-    return t * t * (3.0 - 2.0 * t)

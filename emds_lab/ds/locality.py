@@ -88,3 +88,10 @@ def smoothstep(t: np.ndarray) -> np.ndarray:
     """C1 ramp: 0 for t <= 0, ``3t^2 - 2t^3`` on [0, 1], 1 for t >= 1."""
     t = np.minimum(np.maximum(t, 0.0), 1.0)  # np.clip, at a third of its call cost
     return t * t * (3.0 - 2.0 * t)
+
+
+def smoothstep_float(t: float) -> float:
+    """:func:`smoothstep` of one float: the same operations in the same order, so the same
+    result bit for bit (the one-point paths of the control loop use it)."""
+    t = min(max(t, 0.0), 1.0)
+    return t * t * (3.0 - 2.0 * t)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from ._arrays import as_activation, as_points
-from .locality import smoothstep
+from .locality import smoothstep, smoothstep_float
 from .maps import ReshapingMap
 from .rotations import rodrigues, rotate_2d, rotate_rodrigues, rotation_matrix_2d
 
@@ -60,6 +60,9 @@ class Modulation:
         if self.identity_radius <= 0.0 or attractor is None:
             return h
         r = np.linalg.norm(X - attractor, axis=1)
+        if r.shape[0] == 1:  # one point: the same operations in float arithmetic
+            return np.array([float(h[0]) * smoothstep_float(float(r[0])
+                                                            / self.identity_radius - 1.0)])
         return h * smoothstep(r / self.identity_radius - 1.0)
 
     def parameters(
@@ -70,6 +73,10 @@ class Modulation:
         h = self.effective_activation(X, h, attractor)
         evaluate = getattr(self.map, "evaluate", None)
         rot, kappa = evaluate(Xm) if evaluate else (self.map.rotation(Xm), self.map.speed(Xm))
+        if X.shape[0] == 1 and rot.ndim == 2:  # one point: the same products in floats
+            h1 = float(h[0])
+            k1 = min(max(float(kappa[0]), self.kappa_min), self.kappa_max)
+            return np.array([1.0 + h1 * k1]), np.array([[h1 * r for r in rot[0].tolist()]])
         kappa = np.minimum(np.maximum(kappa, self.kappa_min), self.kappa_max)  # np.clip
         rot = h * rot if rot.ndim == 1 else h[:, None] * rot
         return 1.0 + h * kappa, rot

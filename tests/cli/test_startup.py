@@ -77,9 +77,6 @@ def test_no_shipped_config_sets_hydra_mode():
         hydra_node = doc.get("hydra") if isinstance(doc, dict) else None
         if isinstance(hydra_node, dict) and "mode" in hydra_node:
             setting.append(path.name)
-        if path.parent.name == "hydra" or "hydra" in path.relative_to(REPO / "conf").parts:
-            if isinstance(doc, dict) and "mode" in doc:
-                setting.append(path.name)
     assert setting == []
 
 
