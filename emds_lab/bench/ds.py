@@ -60,4 +60,33 @@ def run(quick: bool = False) -> dict:
         for key in ("velocity_single_us", "velocity_at_h_single_us", "velocity_batch_s"):
             fig[f"{key}_speedup"] = fig[f"general_{key}"] / fig[key]
         out[f"d{dim}"] = fig
+    out["exp1_approach"] = _exp1_approach(repeat)
     return out
+
+
+def _exp1_approach(repeat: int) -> dict:
+    """``velocity_at_h`` of one point with Experiment 1's modulation (the approach map,
+    5-mm identity ball, relative to the attractor): the one-point float paths against the
+    array paths they replaced (:func:`emds_lab.bench.trial.previous_step_paths`),
+    alternating in this process; the two give the same bits (checked here)."""
+    from emds_lab.bench.trial import previous_step_paths
+    from emds_lab.ds.approach import ApproachFromAboveMap
+
+    amap = ApproachFromAboveMap(clearance=0.08, climb_band=0.03, descent_radius=0.01,
+                                descent_band=0.02, radius=0.4, inner_radius=0.3)
+    ds = EMDS(LinearDS(2.0 * np.eye(3), np.array([0.5, 0.1, 0.05]), max_speed=0.3),
+              Modulation(amap, identity_radius=0.005, relative_to_attractor=True))
+    x = np.array([0.3, 0.2, 0.2])
+    now_v = ds.velocity_at_h(x, 0.7)
+    with previous_step_paths():
+        previous_v = ds.velocity_at_h(x, 0.7)
+    times: dict[str, list[float]] = {"now": [], "previous": []}
+    for _ in range(5):
+        times["now"].append(_time_per_call(lambda: ds.velocity_at_h(x, 0.7), repeat))
+        with previous_step_paths():
+            times["previous"].append(_time_per_call(lambda: ds.velocity_at_h(x, 0.7), repeat))
+    now, previous = min(times["now"]) * 1e6, min(times["previous"]) * 1e6
+    return {"velocity_at_h_single_us": round(now, 2),
+            "previous_velocity_at_h_single_us": round(previous, 2),
+            "speedup": round(previous / now, 2),
+            "bit_identical": now_v.tobytes() == previous_v.tobytes()}
