@@ -50,7 +50,10 @@ class Recipe:
 
 RECIPES: dict[str, tuple[str, Recipe]] = {
     "exp1": ("exp1_teacher_samples.npz",
-             Recipe("teach_hs_exp1", tuple(range(100, 108)), "teacher_samples.npz")),
+             # recorded with the live clone queries, the filter's measurement model before
+             # the distance field became the default: pinned, so the file stays reproducible
+             Recipe("teach_hs_exp1", tuple(range(100, 108)), "teacher_samples.npz",
+                    overrides=("estimator.measurement=live",))),
     "exp2a_teacher": ("exp2a_teacher_samples.npz",
                       Recipe("teach_avoid_over", (100, 101, 102), "teach_avoid_over_samples.npz")),
     "exp2a_demo": ("exp2a_demo_samples.npz",

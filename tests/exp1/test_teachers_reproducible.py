@@ -29,7 +29,8 @@ def test_shipped_file_records_its_runs(name):
 def test_first_exp1_teaching_run_regenerates_the_head_of_the_shipped_file(tmp_path,
                                                                           monkeypatch):
     file_name, recipe = RECIPES["exp1"]
-    one = Recipe(recipe.task, recipe.seeds[:1], recipe.samples_file, every=recipe.every)
+    one = Recipe(recipe.task, recipe.seeds[:1], recipe.samples_file, every=recipe.every,
+                 overrides=recipe.overrides)
     monkeypatch.setitem(RECIPES, "exp1", (file_name, one))
     path = run_recipe("exp1", tmp_path, tmp_path / file_name)
     with np.load(path) as new, np.load(DATA / file_name) as shipped:

@@ -102,7 +102,10 @@ def test_interrupted_single_run_closes_its_log(signum, tmp_path):
     proc = subprocess.Popen(
         [sys.executable, "-m", "emds_lab.cli.main", "task=fig1a", "task.duration=3000",
          "task.plot=false", f"hydra.run.dir={run_dir}"],
-        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, cwd=REPO, env=env)
+        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, cwd=REPO, env=env,
+        # as from a terminal: a shell that starts the test suite in the background (CI
+        # scripts) ignores SIGINT, and a child inherits that
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
         deadline = time.monotonic() + 120
         mcap = run_dir / "run.mcap"
