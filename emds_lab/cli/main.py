@@ -159,7 +159,7 @@ def _mode_from_flags(argv: list[str]) -> Iterator[None]:
     own = any("hydra.mode" in a or "hydra.searchpath" in a for a in argv) or any(
         a.split("=")[0] in ("--config-dir", "-cd", "--config-path", "-cp", "--config-name",
                             "-cn") for a in argv)
-    if own:
+    if own or not callable(getattr(Hydra, "get_mode", None)):  # (a Hydra without it: as is)
         yield
         return
     original = Hydra.get_mode
