@@ -4,7 +4,7 @@ Two sides:
 
 *The sweep process* (the one that runs the launcher): :func:`install_sweep_handlers` (from
 the ``SweepProgress`` callback) turns SIGINT and SIGTERM into: forward SIGTERM to the
-worker processes, wait up to :data:`WORKER_GRACE_S` for them to close their trial, then
+worker processes, wait up to :data:`SWEEP_GRACE_S` for them to close their trial, then
 raise ``KeyboardInterrupt`` so the launcher (joblib/loky) kills what is left.
 :func:`mark_unfinished` then records ``interrupted`` in every run directory this sweep
 started that holds no outcome (a worker killed before it could), and ``emds-lab`` exits
@@ -37,7 +37,10 @@ from .trial import COMPLETE_FILE, STATUS_FILE, read_status, write_status
 log = logging.getLogger(__name__)
 
 INTERRUPTED = "interrupted"
-WORKER_GRACE_S = 5.0
+WORKER_GRACE_S = 5.0  # an orphaned worker's time to close its trial before it exits anyway
+# the sweep's wait for its workers to close their trials: longer, because a worker killed
+# before it closes leaves a run.mcap without its summary (seen once at load 6 on 2 cores)
+SWEEP_GRACE_S = 15.0
 _WATCH_PERIOD_S = 0.25
 
 
@@ -192,7 +195,7 @@ def _on_sweep_signal(signum: int, frame: Any) -> None:
             os.kill(pid, signal.SIGTERM)
         except OSError:
             pass
-    deadline = time.monotonic() + WORKER_GRACE_S
+    deadline = time.monotonic() + SWEEP_GRACE_S
     while time.monotonic() < deadline and any(_alive(p) for p in workers):
         time.sleep(0.05)
     if hold_interrupt(signum):  # a trial in this process is inside the MCAP writer
