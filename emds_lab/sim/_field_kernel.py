@@ -42,6 +42,15 @@ def _trilinear(grid, gx, gy, gz):
     return (c00 * (1 - fy) + c01 * fy) * (1 - fx) + (c10 * (1 - fy) + c11 * fy) * fx
 
 
+@njit(cache=True, inline="always")
+def _grid_coords(points, k, tx, ty, tz, c, s, origin, inv_h):
+    """Row k of the world points (m, 3) in the object's grid, for an object at (tx, ty, tz)
+    turned by the yaw whose cosine and sine are c and s (grid cells)."""
+    dx, dy = points[k, 0] - tx, points[k, 1] - ty
+    return ((c * dx + s * dy - origin[0]) * inv_h, (c * dy - s * dx - origin[1]) * inv_h,
+            (points[k, 2] - tz - origin[2]) * inv_h)
+
+
 @njit(cache=True)
 def closest_samples(poses, sample_world, fine_start, fine_world, fine_radius, coarse_start,
                     coarse_world, coarse_radius, link_coarse_start, grid, origin, spacing, pad,
@@ -61,24 +70,15 @@ def closest_samples(poses, sample_world, fine_start, fine_world, fine_radius, co
             best = reach[link] + 1e-12
             best_j = -1
             for cp in range(link_coarse_start[link], link_coarse_start[link + 1]):
-                dx, dy = coarse_world[cp, 0] - tx, coarse_world[cp, 1] - ty
-                gx = (c * dx + s * dy - origin[0]) * inv_h
-                gy = (c * dy - s * dx - origin[1]) * inv_h
-                gz = (coarse_world[cp, 2] - tz - origin[2]) * inv_h
+                gx, gy, gz = _grid_coords(coarse_world, cp, tx, ty, tz, c, s, origin, inv_h)
                 if _nearest(grid, gx, gy, gz, pad) - half_cell - coarse_radius[cp] >= best:
                     continue
                 for fp in range(coarse_start[cp], coarse_start[cp + 1]):
-                    dx, dy = fine_world[fp, 0] - tx, fine_world[fp, 1] - ty
-                    gx = (c * dx + s * dy - origin[0]) * inv_h
-                    gy = (c * dy - s * dx - origin[1]) * inv_h
-                    gz = (fine_world[fp, 2] - tz - origin[2]) * inv_h
+                    gx, gy, gz = _grid_coords(fine_world, fp, tx, ty, tz, c, s, origin, inv_h)
                     if _nearest(grid, gx, gy, gz, pad) - half_cell - fine_radius[fp] >= best:
                         continue
                     for j in range(fine_start[fp], fine_start[fp + 1]):
-                        dx, dy = sample_world[j, 0] - tx, sample_world[j, 1] - ty
-                        gx = (c * dx + s * dy - origin[0]) * inv_h
-                        gy = (c * dy - s * dx - origin[1]) * inv_h
-                        gz = (sample_world[j, 2] - tz - origin[2]) * inv_h
+                        gx, gy, gz = _grid_coords(sample_world, j, tx, ty, tz, c, s, origin, inv_h)
                         d = _trilinear(grid, gx, gy, gz)
                         if d < best:
                             best, best_j = d, j
