@@ -19,6 +19,6 @@ task:
   x0: [0.45, -0.25, 0.77]
 plant:
   world:
-    dt: 0.0025  # 400 Hz physics: same times as 500 Hz / 1 kHz over 30 trials (README, bench rate)
+    dt: 0.0033333333333333335  # 300 Hz physics: as close to 1 kHz as 400 Hz is (README, bench rate)
   plant:
     read_wrench: false  # the wrist force-torque sensor is not used here (saves ~10 % per trial)

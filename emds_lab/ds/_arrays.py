@@ -57,7 +57,7 @@ def as_activation(h: np.ndarray | float, n: int, name: str = "h") -> np.ndarray:
     if isinstance(h, float):  # the common single value: no array reductions
         if not 0.0 <= h <= 1.0:  # also rejects NaN
             raise ValueError(f"{name} must lie in [0, 1], got min {h}, max {h}")
-        return np.full(n, h)
+        return np.array([h]) if n == 1 else np.full(n, h)
     H = np.asarray(h, dtype=float).reshape(-1)
     if H.size == 1:
         H = np.full(n, float(H[0]))

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from ._arrays import as_activation, as_points
@@ -59,10 +61,13 @@ class Modulation:
         """h gated to 0 inside the identity ball around the attractor, shape (n,)."""
         if self.identity_radius <= 0.0 or attractor is None:
             return h
-        r = np.linalg.norm(X - attractor, axis=1)
-        if r.shape[0] == 1:  # one point: the same operations in float arithmetic
-            return np.array([float(h[0]) * smoothstep_float(float(r[0])
+        if X.shape[0] == 1:  # one point: the same operations in float arithmetic
+            squares = 0.0  # np.linalg.norm(axis=1)'s sum, in its order
+            for v in (X[0] - attractor).tolist():
+                squares += v * v
+            return np.array([float(h[0]) * smoothstep_float(math.sqrt(squares)
                                                             / self.identity_radius - 1.0)])
+        r = np.linalg.norm(X - attractor, axis=1)
         return h * smoothstep(r / self.identity_radius - 1.0)
 
     def parameters(

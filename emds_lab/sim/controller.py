@@ -38,6 +38,7 @@ import numpy as np
 import pybullet as p
 
 from emds_lab.sim.robot import RobotHandle
+from emds_lab.vec import all_finite, norm
 
 #: Palm pointing down, thumb away from the robot (rotation of pi about world y):
 #: the orientation of the rest posture.
@@ -240,6 +241,7 @@ class PassiveDSController:
         self._compensation = np.diag(urdf_damping if self.config.compensate_joint_damping
                                      else [0.0] * 7)
         self._eye7 = np.eye(7)
+        self._regulariser = 1e-6 * np.eye(6)
         self._across = self.config.damping_across * np.eye(3)
         self._block = self.config.rot_damping * np.eye(6)  # upper-left 3 x 3 set per update
         self._wrench = np.zeros(6)
@@ -263,10 +265,10 @@ class PassiveDSController:
         Takes effect at the next :meth:`update_model`.
         """
         f = np.array(xdot_des, dtype=float).reshape(3)
-        if not np.all(np.isfinite(f)):
+        if not all_finite(f):
             raise ValueError(f"desired velocity must be finite, got {f}")
         cap = self.config.max_speed
-        speed = float(np.linalg.norm(f))
+        speed = norm(f)
         if cap is not None and speed > cap:
             f *= cap / speed
         self.desired_velocity = f
@@ -300,19 +302,20 @@ class PassiveDSController:
         # Jv^T D Jv + D_r Jw^T Jw = J^T blockdiag(D, D_r I) J  (D as in damping_matrix)
         e = self._direction
         block = self._block
-        block[:3, :3] = np.outer(e, (cfg.damping_along - cfg.damping_across) * e)
+        np.multiply(e[:, None], (cfg.damping_along - cfg.damping_across) * e, out=block[:3, :3])
         block[:3, :3] += self._across
-        jjt = jac @ jac.T
-        jjt.flat[::7] += 1e-6
-        null = self._eye7 - jac.T @ np.linalg.solve(jjt, jac)  # I - J^+ J, symmetric
-        a = jac.T @ block @ jac
+        jac_t = jac.T
+        jjt = jac @ jac_t
+        jjt += self._regulariser  # + 1e-6 I: J J^T stays invertible at singularities
+        null = self._eye7 - jac_t @ np.linalg.solve(jjt, jac)  # I - J^+ J, symmetric
+        a = jac_t @ block @ jac
         a += cfg.null_damping * null
         self._a = self._compensation - a
         palm = p.getLinkState(body, self.robot.palm_link, physicsClientId=c)[5]
         wrench = self._wrench
         wrench[:3] = cfg.damping_along * f
         wrench[3:] = cfg.rot_stiffness * orientation_error(palm, self._target)
-        self._b = jac.T @ wrench + null @ (cfg.null_stiffness * (self._rest - q[:7]))
+        self._b = jac_t @ wrench + null @ (cfg.null_stiffness * (self._rest - q[:7]))
         self._b += self.gravity[:7]
 
     def set_wrist_yaw(self, yaw: float) -> None:

@@ -164,7 +164,8 @@ class FingerController:
         targets = np.where(self.frozen, np.minimum(nominal, self._latched), nominal)
         # torque limit on the stiffness term: |k (target - q)| <= max_torque
         reach = cfg.max_torque / cfg.stiffness if cfg.stiffness > 0.0 else 0.0
-        self.targets = np.clip(targets, q_fingers - reach, q_fingers + reach)
+        # np.clip, without its dispatch (the same values for finite inputs)
+        self.targets = np.minimum(np.maximum(targets, q_fingers - reach), q_fingers + reach)
 
     def torque(self, q: np.ndarray, qd: np.ndarray, gravity: np.ndarray) -> np.ndarray:
         """PD + gravity torques of the finger joints, clipped at ``max_torque``.

@@ -26,6 +26,7 @@ from emds_lab.sim.fingers import FingerConfig, FingerController
 from emds_lab.sim.tactile import TactileSensor, WristForceTorqueSensor
 from emds_lab.sim.world import World, WorldConfig
 from emds_lab.types import Contact, GroundTruth, Observation, VelocityField
+from emds_lab.vec import norm
 
 
 @dataclass
@@ -140,6 +141,7 @@ class PyBulletPlant:
         self._contacts: list[Contact] | None = None
         self._observed: tuple[np.ndarray, np.ndarray] | None = None
         self._jacobian: tuple[list[float], tuple] | None = None
+        self._states: tuple | None = None  # observe()'s joint states, until a physics step
 
     @classmethod
     def from_config(
@@ -190,6 +192,7 @@ class PyBulletPlant:
         self._contacts = None
         self._observed = None
         self._jacobian = None
+        self._states = None
         for _ in range(int(round(self.config.settle_time / self.dt))):
             self.step()
         self.t = 0.0
@@ -204,6 +207,7 @@ class PyBulletPlant:
         """
         c, body = self.world.client_id, self.robot.body_id
         states = p.getJointStates(body, self._movable, physicsClientId=c)
+        self._states = states  # step() reuses it: the state until the next physics step
         q = [s[0] for s in states]
         qd = np.array([s[1] for s in states[:7]])
         jacobian = p.calculateJacobian(
@@ -256,8 +260,11 @@ class PyBulletPlant:
         movable, every = self._movable, self.config.model_update_every
         if self.fingers.n_joints:
             self._update_fingers()
+        observed_states, self._states = self._states, None
         for k in range(self.substeps):
-            states = p.getJointStates(body, movable, physicsClientId=c)
+            # at k = 0 observe()'s read is still the state (no physics step since)
+            states = observed_states if k == 0 and observed_states is not None else \
+                p.getJointStates(body, movable, physicsClientId=c)
             if k % every == 0:  # always at k = 0: the new command takes effect now
                 q = [s[0] for s in states]
                 cached = self._jacobian
@@ -287,7 +294,7 @@ class PyBulletPlant:
                 self.robot.body_id, self._finger_joints, physicsClientId=self.world.client_id
             )
             q_fingers = np.array([s[0] for s in states])
-        distance = math.inf if self.attractor is None else float(np.linalg.norm(x - self.attractor))
+        distance = math.inf if self.attractor is None else norm(x - self.attractor)
         self.fingers.update(self.dt, distance, self.contacts(), q_fingers)
 
     def _compose(self) -> None:
@@ -325,6 +332,7 @@ class PyBulletPlant:
 
     def _reset_joints(self, q: np.ndarray) -> None:
         c, body = self.world.client_id, self.robot.body_id
+        self._states = None
         for joint, value in zip(self._movable, q):
             p.resetJointState(body, joint, float(value), 0.0, physicsClientId=c)
 

@@ -72,7 +72,7 @@ class TactileSensor:
             name = self._names.get(link)
             if name is None or other in self.ignore_bodies:
                 continue
-            normal = np.array(pt[7]) * sign
+            normal = np.array(pt[7]) if sign > 0.0 else -np.array(pt[7])  # = * sign
             contacts.append(Contact(name, np.array(position), normal, max(0.0, float(pt[9]))))
         return contacts
 

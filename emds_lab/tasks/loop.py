@@ -14,8 +14,10 @@
 
 from __future__ import annotations
 
+import gc
+from contextlib import contextmanager
 from dataclasses import dataclass, field
-from typing import Any, Callable, Protocol
+from typing import Any, Callable, Iterator, Protocol
 
 import numpy as np
 
@@ -147,25 +149,46 @@ def run_loop(
     if estimator is not None:
         estimator.reset()
     steps: list[Step] = []
-    for k in range(n_steps + 1):
-        belief = estimator.update(obs) if estimator is not None else None
-        s = np.atleast_1d(np.asarray(signal.update(obs.t, obs, belief), dtype=float))
-        step = Step(k=k, obs=obs, belief=belief, s=s)
-        if hook is not None:
-            hook.on_step(step, parts)
-            hook.on_truth(step, plant.ground_truth(), parts)
-        step.h = float(ds.h(s))
-        step.xdot_des = ds.velocity_at_h(obs.x, step.h)
-        step.attractor = ds.attractor.copy()
-        steps.append(step)
-        for observer in observers:
-            observer.on_step(step)
-        if k == n_steps or (should_stop is not None and should_stop(step)):
-            break
-        plant.command(step.xdot_des, lambda x, h=step.h: ds.velocity_at_h(x, h))
-        plant.step()
-        obs = plant.observe()
+    with _setup_frozen():
+        for k in range(n_steps + 1):
+            belief = estimator.update(obs) if estimator is not None else None
+            s = np.atleast_1d(np.asarray(signal.update(obs.t, obs, belief), dtype=float))
+            step = Step(k=k, obs=obs, belief=belief, s=s)
+            if hook is not None:
+                hook.on_step(step, parts)
+                hook.on_truth(step, plant.ground_truth(), parts)
+            step.h = float(ds.h(s))
+            step.xdot_des = ds.velocity_at_h(obs.x, step.h)
+            step.attractor = ds.attractor.copy()
+            steps.append(step)
+            for observer in observers:
+                observer.on_step(step)
+            if k == n_steps or (should_stop is not None and should_stop(step)):
+                break
+            plant.command(step.xdot_des, lambda x, h=step.h: ds.velocity_at_h(x, h))
+            plant.step()
+            obs = plant.observe()
     return Trajectory.from_steps(steps)
+
+
+@contextmanager
+def _setup_frozen() -> Iterator[None]:
+    """Keep what exists before the loop out of the garbage collector's full passes.
+
+    Everything alive when the loop starts (world, models, config: about 2e5 objects)
+    outlives it; each full collection walks all of it (70 ms on the reference machine,
+    about one per logged 30-s trial). ``gc.freeze`` parks those objects for the loop and
+    ``gc.unfreeze`` returns them after, so a sweep worker that runs many trials frees each
+    trial's objects as before. Nothing is frozen if something else froze objects already.
+    """
+    if gc.get_freeze_count():
+        yield
+        return
+    gc.freeze()
+    try:
+        yield
+    finally:
+        gc.unfreeze()
 
 
 def jsonable(value: Any) -> Any:

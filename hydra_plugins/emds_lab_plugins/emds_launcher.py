@@ -10,6 +10,7 @@ through Hydra's ``run_job``: the same run directories, ``.hydra/`` files, loggin
 callbacks. Every ``hydra.launcher`` key of the joblib launcher works the same.
 """
 
+import gc
 import hashlib
 import logging
 import pickle
@@ -49,6 +50,8 @@ class EMDSJoblibLauncherConf:
 ConfigStore.instance().store(group="hydra/launcher", name="emds_joblib",
                              node=EMDSJoblibLauncherConf, provider="emds_lab")
 
+#: Whether this worker process froze its long-lived objects (:func:`_freeze_long_lived`).
+_WORKER = {"frozen": False}
 #: The unpickled sweep state of this worker process, by the digest of its bytes.
 _SHARED: Dict[str, Tuple[HydraContext, DictConfig, TaskFunction, Any]] = {}
 
@@ -59,22 +62,46 @@ def _shared_state(digest: str, blob: bytes) -> Tuple[HydraContext, DictConfig, T
     if state is None:
         _SHARED.clear()  # one sweep at a time per worker
         state = _SHARED[digest] = pickle.loads(blob)
+        # Hydra's singletons (ConfigStore, plugins, resolvers) once per worker and sweep:
+        # setting them again for every job re-scanned the plugins each time (22 ms a job).
+        # A job sets the per-job ones (HydraConfig, JobRuntime) itself.
+        Singleton.set_state(state[3])
     return state
 
 
 def execute_job(idx: int, overrides: Sequence[str], digest: str, blob: bytes) -> JobReturn:
     """One job in a worker, as hydra-joblib-launcher's ``execute_job`` runs it."""
-    hydra_context, config, task_function, singleton_state = _shared_state(digest, blob)
+    hydra_context, config, task_function, _ = _shared_state(digest, blob)
     setup_globals()
-    Singleton.set_state(singleton_state)
     sweep_config = hydra_context.config_loader.load_sweep_config(config, list(overrides))
     with open_dict(sweep_config):
         sweep_config.hydra.job.id = f"{sweep_config.hydra.job.name}_{idx}"
         sweep_config.hydra.job.num = idx
     HydraConfig.instance().set_config(sweep_config)
-    return run_job(hydra_context=hydra_context, config=sweep_config,
-                   task_function=task_function, job_dir_key="hydra.sweep.dir",
-                   job_subdir_key="hydra.sweep.subdir")
+    try:
+        return run_job(hydra_context=hydra_context, config=sweep_config,
+                       task_function=task_function, job_dir_key="hydra.sweep.dir",
+                       job_subdir_key="hydra.sweep.subdir")
+    finally:
+        _freeze_long_lived()
+
+
+def _freeze_long_lived() -> None:
+    """After a worker's first job: collect once, then freeze what is alive (modules, the
+    sweep state, composed templates), once per worker process.
+
+    A full garbage collection walks every tracked object; with scikit-learn, scipy, Hydra
+    and the project loaded that is about 2e5 objects and 70-100 ms here, and it came about
+    once per trial (Python's own full collections, and loky's ``gc.collect()`` after a job
+    when psutil is missing). Frozen objects are left out of every later collection; they
+    are the long-lived ones, so nothing is kept that would otherwise be freed (the first
+    job's garbage is collected before the freeze).
+    """
+    if _WORKER["frozen"] or gc.get_freeze_count():
+        return
+    gc.collect()
+    gc.freeze()
+    _WORKER["frozen"] = True
 
 
 def joblib_arguments(settings: Dict[str, Any]) -> Dict[str, Any]:

@@ -44,6 +44,7 @@ from emds_lab.tasks.base import build_component
 from emds_lab.tasks.loop import LoopParts, Step, Trajectory, first_time
 from emds_lab.tasks.robot import RobotTask
 from emds_lab.types import GroundTruth
+from emds_lab.vec import norm
 
 from .schemas import TABLE_MARGIN
 from .unblock import LiftWhenBlocked
@@ -316,10 +317,10 @@ class SearchGraspTask(RobotTask):
     def on_truth(self, step: Step, truth: GroundTruth, parts: LoopParts) -> None:
         """The errors against the true object position, and when the grasp first holds."""
         true_xy = np.asarray(truth.object_poses)[0, :2]
-        step.extra["estimate_error"] = float(np.linalg.norm(step.belief.mean[:2] - true_xy))
-        step.extra["reach_distance"] = float(np.linalg.norm(step.obs.x[:2] - true_xy))
-        step.extra["reach_distance_3d"] = float(np.linalg.norm(
-            step.obs.x[:3] - np.array([true_xy[0], true_xy[1], self._grasp_z])))
+        step.extra["estimate_error"] = norm(step.belief.mean[:2] - true_xy)
+        step.extra["reach_distance"] = norm(step.obs.x[:2] - true_xy)
+        step.extra["reach_distance_3d"] = norm(
+            step.obs.x[:3] - np.array([true_xy[0], true_xy[1], self._grasp_z]))
         if self._grasp_line is not None:
             grasp_yaw, period = self._grasp_line
             line = float(np.asarray(truth.object_poses)[0, 2]) + grasp_yaw
@@ -364,7 +365,7 @@ class SearchGraspTask(RobotTask):
         line, concentration = self._line_estimate
         wanted = nearest_wrist_yaw(line - controller.reference_yaw, current,
                                    self._grasp_line[1])
-        distance = float(np.linalg.norm(obs.x[:2] - grasp_point[:2]))
+        distance = norm(obs.x[:2] - grasp_point[:2])
         yaw = turn_weight(h, distance, concentration, self.wrist_near, self.wrist_far) * wanted
         controller.set_wrist_yaw(yaw)
         return yaw

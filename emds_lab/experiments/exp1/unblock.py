@@ -24,6 +24,8 @@ from collections import deque
 
 import numpy as np
 
+from emds_lab.vec import norm as _norm
+
 
 class LiftWhenBlocked:
     """The rule of the module doc, as a small state machine.
@@ -116,13 +118,13 @@ class LiftWhenBlocked:
         if self.lifting:
             raise_m = max(0.0, self._lift_z - float(attractor[2]))
             raised = attractor + np.array([0.0, 0.0, raise_m])
-            there = float(np.linalg.norm(x - raised)) <= self.tolerance
+            there = _norm(x - raised) <= self.tolerance
             if there or t - self._lift_start >= self.max_lift_s:
                 self.lifting = False
                 self._path.clear()
                 return 0.0
             return raise_m
-        to_attractor = float(np.linalg.norm(x - attractor))
+        to_attractor = _norm(x - attractor)
         if self.blocked(t, x, touching, to_attractor, holding, searching):
             self.lifting = True
             self.n_lifts += 1
