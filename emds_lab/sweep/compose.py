@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import copy
 import logging
-import pickle
 import re
 from collections import OrderedDict
 from typing import Any, Optional
@@ -33,7 +32,7 @@ from omegaconf import DictConfig, OmegaConf, open_dict
 log = logging.getLogger(__name__)
 
 #: Composed templates kept per process (a loky worker serves many jobs of one sweep).
-_TEMPLATES: OrderedDict[tuple, bytes] = OrderedDict()
+_TEMPLATES: OrderedDict[tuple, DictConfig] = OrderedDict()
 MAX_TEMPLATES = 64
 SCALARS = (str, int, float, bool, type(None))
 
@@ -92,12 +91,11 @@ class TemplateConfigLoader(ConfigLoader):
             choices = set(template.hydra.runtime.choices)
             if any(o.key_or_group in choices for o in values):
                 return template  # a "value" key is a group after all: no template
-            # kept pickled: a copy by pickle.loads costs a sixth of copy.deepcopy's
-            _TEMPLATES[key] = pickle.dumps(template, protocol=pickle.HIGHEST_PROTOCOL)
+            _TEMPLATES[key] = template
             while len(_TEMPLATES) > MAX_TEMPLATES:
                 _TEMPLATES.popitem(last=False)
             return copy.deepcopy(template)
-        cfg = pickle.loads(template)  # our own bytes, made above in this process
+        cfg = copy.deepcopy(template)
         self.stats["from_template"] += 1
         for override in values:
             OmegaConf.update(cfg, override.key_or_group, override.value(), merge=True)
