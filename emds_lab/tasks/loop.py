@@ -138,17 +138,33 @@ def run_loop(
         Task logic run after s is known and before the DS is evaluated: ``on_step``, then
         ``on_truth`` with ``plant.ground_truth()``.
     observers : list of objects with ``on_step(step)``
-        Called after the DS is evaluated (logging, progress).
+        Called after the DS is evaluated (logging, progress); those with a ``flush()``
+        have it called when the loop ends, however it ends.
     should_stop : callable, optional
         Ends the run early when it returns True.
     """
-    plant, ds, signal, estimator = parts.plant, parts.ds, parts.signal, parts.estimator
+    plant, signal, estimator = parts.plant, parts.signal, parts.estimator
     n_steps = int(round(duration / plant.dt))
     signal.reset()
     obs = plant.reset(x0)
     if estimator is not None:
         estimator.reset()
     steps: list[Step] = []
+    try:
+        _run_steps(parts, n_steps, obs, hook, observers, should_stop, steps)
+    finally:  # however the loop ended: observers that hold data back write it now
+        for observer in observers:
+            flush = getattr(observer, "flush", None)
+            if flush is not None:
+                flush()
+    return Trajectory.from_steps(steps)
+
+
+def _run_steps(parts: LoopParts, n_steps: int, obs: Any, hook: StepHook | None,
+               observers: list[StepObserver], should_stop: Callable[[Step], bool] | None,
+               steps: list[Step]) -> None:
+    """The steps of :func:`run_loop`, appended to ``steps``."""
+    plant, ds, signal, estimator = parts.plant, parts.ds, parts.signal, parts.estimator
     with _setup_frozen():
         for k in range(n_steps + 1):
             belief = estimator.update(obs) if estimator is not None else None
@@ -168,7 +184,6 @@ def run_loop(
             plant.command(step.xdot_des, lambda x, h=step.h: ds.velocity_at_h(x, h))
             plant.step()
             obs = plant.observe()
-    return Trajectory.from_steps(steps)
 
 
 @contextmanager

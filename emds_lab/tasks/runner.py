@@ -39,18 +39,34 @@ class RunResult:
 
 class LoopLogger:
     """Observer that writes the loop state every ``state_every`` steps and the task's scene
-    every ``scene_every`` steps."""
+    every ``scene_every`` steps.
+
+    State messages are written in groups of up to ``state_batch`` (and before each scene,
+    and by :meth:`flush`, which the loop calls when it ends, however it ends): written one
+    by one between physics steps they cost twice as much (the writes and the loop around
+    them run cold in the caches; ``emds-lab-bench trial``). A group is at most 0.2 s of plant
+    time at the defaults, less than the writer's own open chunk (``log.flush_interval_s``)
+    holds; with a live view (``live=True``) every message goes out at once.
+    """
 
     def __init__(self, logger: RunLogger, state_every: int = 1, scene_every: int = 20,
-                 live_wait_s: float = 0.0) -> None:
+                 live_wait_s: float = 0.0, live: bool = False, state_batch: int = 20) -> None:
         self.logger = logger
         self.live_wait_s = float(live_wait_s)
         self.task: Task | None = None
         self.parts: LoopParts | None = None
         self.state_every, self.scene_every = max(1, state_every), max(1, scene_every)
+        self.state_batch = 1 if live else max(1, int(state_batch))
+        self._pending: list[tuple[dict, float]] = []
 
     def bind(self, task: Task, parts: LoopParts) -> None:
         self.task, self.parts = task, parts
+
+    def flush(self) -> None:
+        """Write the state messages held back."""
+        pending, self._pending = self._pending, []
+        for msg, t in pending:
+            self.logger.write(STATE_TOPIC, "emds_lab.LoopState", msg, t)
 
     def on_step(self, step: Step) -> None:
         if step.k % self.state_every == 0:
@@ -65,8 +81,11 @@ class LoopLogger:
             }
             if step.extra:
                 msg["extra"] = step.extra
-            self.logger.write(STATE_TOPIC, "emds_lab.LoopState", msg, step.obs.t)
+            self._pending.append((msg, step.obs.t))
+            if len(self._pending) >= self.state_batch:
+                self.flush()
         if step.k % self.scene_every == 0:
+            self.flush()  # the log stays in time order
             self.task.log_scene(self.logger, step, self.parts)
         if step.k == 0 and self.live_wait_s > 0:  # the first step's channels now exist
             self.logger.wait_for_live_client(self.live_wait_s)
@@ -184,7 +203,8 @@ def run_task(
         task.logger = logger
         loggers = (
             [LoopLogger(logger, cfg.log.state_every, cfg.log.scene_every,
-                        float(log_cfg.get("live_wait_s", 0.0)) if live else 0.0)]
+                        float(log_cfg.get("live_wait_s", 0.0)) if live else 0.0,
+                        live=bool(live))]
             if logger is not None
             else []
         )

@@ -114,3 +114,24 @@ def test_tracks_5_cm_s_and_holds_still(end_effector):
         assert np.linalg.norm(orientation_error(palm, ControllerConfig().orientation)) < 0.05
     finally:
         plant.close()
+
+
+def test_step_reuses_the_observed_joint_state_bit_for_bit():
+    """step() starts from observe()'s joint-state read (no physics step in between); the
+    trajectory is the same as re-reading the state, to the bit."""
+    paths = []
+    for reuse in (True, False):
+        plant = make_plant()
+        try:
+            plant.reset(np.array([0.45, -0.2, 0.8]))
+            xs = []
+            for k in range(60):
+                plant.command(np.array([0.03, 0.02 * np.sin(0.1 * k), -0.01]))
+                if not reuse:
+                    plant._states = None  # force the re-read
+                plant.step()
+                xs.append(plant.observe().x)
+            paths.append(np.array(xs))
+        finally:
+            plant.close()
+    assert np.array_equal(paths[0], paths[1])

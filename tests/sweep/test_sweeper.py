@@ -101,3 +101,28 @@ def test_default_sweeper_is_emds_and_runs_the_jobs(tmp_path):
         hydra_cfg = OmegaConf.load(run / ".hydra" / "hydra.yaml").hydra
         assert run.name == f"{hydra_cfg.job.num}_{hydra_cfg.job.override_dirname}"
         assert json.loads((run / ".trial.json").read_text())["status"] == "completed"
+
+
+def test_loky_workers_check_memory_with_psutil_instead_of_collecting_after_each_job():
+    # without psutil, loky runs a full gc.collect() after every job (94 ms per Exp.-1
+    # trial here); psutil is a dependency so that it does not (README, Dependencies)
+    from joblib.externals.loky import process_executor
+
+    assert process_executor._USE_PSUTIL
+
+
+def test_a_worker_freezes_its_long_lived_objects_once():
+    import gc
+
+    from hydra_plugins.emds_lab_plugins import emds_launcher as launcher
+
+    assert gc.get_freeze_count() == 0
+    try:
+        launcher._freeze_long_lived()
+        frozen = gc.get_freeze_count()
+        assert frozen > 0 and launcher._WORKER["frozen"]
+        launcher._freeze_long_lived()  # once per worker: nothing more is frozen
+        assert gc.get_freeze_count() == frozen
+    finally:
+        gc.unfreeze()
+        launcher._WORKER["frozen"] = False
