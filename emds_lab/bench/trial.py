@@ -5,8 +5,8 @@ Runs ``task=search_grasp`` (EMDS, cylinder, seed 0; 30 s of plant time, quick: 1
 the real-time factor (plant seconds per wall second) and the split: physics (the plant's
 ``step``), filter (the estimator's ``update``), logging (``RunLogger.write`` and the task's
 scene), and the rest (observe, DS, signal, metrics). Fig. 7 is not drawn (``task.plot=false``):
-plotting is not part of the loop. The physics step is compared at ``world.dt`` = 2.5 ms (the
-task's default) and 1 ms.
+plotting is not part of the loop. The physics step is compared at ``world.dt`` = 3.3 ms (the
+task's default), 2.5 ms (the previous default) and 1 ms.
 
 Logging overhead: the same trial with the Foxglove SDK writer (``default``), with the legacy
 JSON writer and builders (``legacy_log``, :func:`emds_lab.bench.log.legacy_logging`) and with
@@ -220,17 +220,20 @@ def _median(trials: list[dict[str, float]]) -> dict[str, float]:
 OLD = ["estimator.measurement=live", "plant.world.dt=0.002"]
 #: The distance-field measurement model.
 FIELD = ["estimator.measurement=field"]
+#: The previous default physics rate (400 Hz), everything else shipped.
+RATE_400 = ["plant.world.dt=0.0025"]
 #: Live clone queries at the shipped physics rate.
 LIVE = ["estimator.measurement=live"]
 
 
 def filter_and_physics(base: list[str], repeats: int) -> dict[str, Any]:
-    """The shipped trial against ``field``, ``live`` (both 400 Hz) and ``old`` (live, 500 Hz).
+    """The shipped trial against ``field``, ``live`` (both at the shipped 300 Hz), ``400hz``
+    (the shipped config at the previous default physics rate) and ``old`` (live, 500 Hz).
 
     A 1-s warm-up of each first (imports, numba kernel, distance field), then the four
     alternate ``repeats`` times; medians.
     """
-    variants = {"default": [], "field": FIELD, "live": LIVE, "old": OLD}
+    variants = {"default": [], "field": FIELD, "live": LIVE, "400hz": RATE_400, "old": OLD}
     for extra in variants.values():
         one_trial(["task.duration=1.0"] + extra, log=False)
     runs: dict[str, list[dict[str, float]]] = {name: [] for name in variants}
@@ -238,6 +241,8 @@ def filter_and_physics(base: list[str], repeats: int) -> dict[str, Any]:
         for name, extra in variants.items():
             runs[name].append(one_trial(base + extra))
     out: dict[str, Any] = {name: _median(got) for name, got in runs.items()}
+    out["speedup_wall_default_vs_400hz"] = round(
+        out["400hz"]["wall_s"] / max(out["default"]["wall_s"], 1e-9), 3)
     for new in ("default", "field", "live"):
         for figure in ("wall_s", "physics_s", "filter_s", "main_thread_cpu_s", "filter_cpu_s"):
             out[f"speedup_{figure[:-2]}_{new}"] = round(
@@ -248,7 +253,7 @@ def filter_and_physics(base: list[str], repeats: int) -> dict[str, Any]:
 def run(quick: bool = False) -> dict:
     """The ``trial`` benchmark of ``emds-lab-bench`` (JSON figures).
 
-    ``default``: the shipped config (400 Hz physics, logging on, Foxglove SDK writer);
+    ``default``: the shipped config (300 Hz physics, logging on, Foxglove SDK writer);
     ``legacy_log``: the legacy JSON writer and builders; ``no_log``: logging off; the three
     alternate ``repeats`` times (medians). ``filter_and_physics``: the shipped filter and
     physics rate against ``estimator.measurement=field`` and the previous implementation
