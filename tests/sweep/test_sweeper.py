@@ -116,7 +116,8 @@ def test_a_worker_freezes_its_long_lived_objects_once():
 
     from hydra_plugins.emds_lab_plugins import emds_launcher as launcher
 
-    assert gc.get_freeze_count() == 0
+    gc.unfreeze()  # whatever an earlier in-process sweep froze
+    launcher._WORKER["frozen"] = False
     try:
         launcher._freeze_long_lived()
         frozen = gc.get_freeze_count()

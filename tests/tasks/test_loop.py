@@ -38,6 +38,7 @@ def test_the_loop_freezes_the_setup_heap_and_gives_it_back():
 
     from emds_lab.tasks import loop
 
+    gc.unfreeze()  # whatever an earlier in-process sweep froze
     seen = []
     with loop._setup_frozen():
         seen.append(gc.get_freeze_count())
