@@ -104,6 +104,8 @@ def summarise_jsonl(lines: Iterable[str], seeds: int | None = None) -> dict[str,
         trial = json.loads(line)
         key = (trial.get("condition", "emds"), trial["object"], trial["seed"])
         rows.setdefault(trial["setting"], {})[key] = trial
+    if not rows:
+        raise ValueError("no trials to summarise: the JSON lines hold none")
     common = set.intersection(*(set(trials) for trials in rows.values()))
     rows = {label: {k: t for k, t in trials.items() if k in common}
             for label, trials in rows.items()}

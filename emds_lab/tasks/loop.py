@@ -15,6 +15,7 @@
 from __future__ import annotations
 
 import gc
+import logging
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from typing import Any, Callable, Iterator, Protocol
@@ -23,6 +24,8 @@ import numpy as np
 
 from emds_lab.ds import EMDS
 from emds_lab.types import Belief, Estimator, GroundTruth, Observation, Plant, Signal
+
+log = logging.getLogger(__name__)
 
 
 @dataclass
@@ -152,12 +155,26 @@ def run_loop(
     steps: list[Step] = []
     try:
         _run_steps(parts, n_steps, obs, hook, observers, should_stop, steps)
-    finally:  # however the loop ended: observers that hold data back write it now
-        for observer in observers:
-            flush = getattr(observer, "flush", None)
-            if flush is not None:
-                flush()
+    except BaseException:  # Ctrl-C or an error: keep what the observers hold, then re-raise
+        _flush(observers, keep_going=True)
+        raise
+    _flush(observers)
     return Trajectory.from_steps(steps)
+
+
+def _flush(observers: list[StepObserver], keep_going: bool = False) -> None:
+    """Call ``flush()`` of the observers that have one. ``keep_going``: a failing flush is
+    logged, not raised (the loop's own exception is the one to report)."""
+    for observer in observers:
+        flush = getattr(observer, "flush", None)
+        if flush is None:
+            continue
+        try:
+            flush()
+        except Exception:
+            if not keep_going:
+                raise
+            log.exception("flushing %s after the loop failed", type(observer).__name__)
 
 
 def _run_steps(parts: LoopParts, n_steps: int, obs: Any, hook: StepHook | None,

@@ -83,3 +83,22 @@ def test_every_loop_state_is_logged_in_order_even_when_a_run_is_interrupted(tmp_
             t = [json.loads(message.data)["t"] for _, _, message in
                  make_reader(fh).iter_messages(topics=[STATE_TOPIC], log_time_order=False)]
         assert len(t) == n and t == sorted(t), name
+
+
+class FailingTwice:
+    """Observer whose step raises, and whose flush raises too."""
+
+    def on_step(self, step):
+        if step.k == 3:
+            raise RuntimeError("the step's own error")
+
+    def flush(self):
+        raise OSError("disk full while flushing")
+
+
+def test_a_failing_flush_does_not_hide_the_loops_own_error():
+    import pytest
+
+    cfg = compose_task("task=fig1b", "task.plot=false")
+    with pytest.raises(RuntimeError, match="the step's own error"):
+        run_task(cfg, None, observers=[FailingTwice()])
