@@ -58,7 +58,8 @@ def _instrumented(timer: _Timer):
     from emds_lab.log.writer import RunLogger
 
     build, scene = SearchGraspTask.build, SearchGraspTask.log_scene
-    writes = {cls: cls.write for cls in (RunLogger, LegacyRunLogger)}
+    writes = {(cls, name): getattr(cls, name) for cls in (RunLogger, LegacyRunLogger)
+              for name in ("write", "write_many")}
 
     def timed_build(self, cfg, rng):
         parts = build(self, cfg, rng)
@@ -66,15 +67,19 @@ def _instrumented(timer: _Timer):
         parts.estimator.update = timer.wrap("filter", parts.estimator.update)
         return parts
 
-    in_scene = [False]
+    in_scene, in_write = [False], [False]
 
     def state_writer(write: Callable) -> Callable:
         timed_write = timer.wrap("log_state", write)
 
         def state_write(self, *args, **kwargs):  # writes outside log_scene: the loop state
-            if in_scene[0]:
+            if in_scene[0] or in_write[0]:  # in a scene, or inside a timed write_many
                 return write(self, *args, **kwargs)
-            return timed_write(self, *args, **kwargs)
+            in_write[0] = True
+            try:
+                return timed_write(self, *args, **kwargs)
+            finally:
+                in_write[0] = False
         return state_write
 
     timed_scene = timer.wrap("log_scene", scene)
@@ -87,15 +92,15 @@ def _instrumented(timer: _Timer):
             in_scene[0] = False
 
     SearchGraspTask.build = timed_build
-    for cls, write in writes.items():
-        cls.write = state_writer(write)
+    for (cls, name), write in writes.items():
+        setattr(cls, name, state_writer(write))
     SearchGraspTask.log_scene = scene_with_writes
     try:
         yield
     finally:
         SearchGraspTask.build, SearchGraspTask.log_scene = build, scene
-        for cls, write in writes.items():
-            cls.write = write
+        for (cls, name), write in writes.items():
+            setattr(cls, name, write)
 
 
 @contextmanager
@@ -144,6 +149,47 @@ def previous_step_paths():
     finally:
         for (cls, name), fn in saved.items():
             setattr(cls, name, fn)
+
+
+#: A distal phalanx of ``assets/hand.urdf`` before the capsule: a 35-mm cylinder capped by a
+#: sphere (two shapes, so PyBullet made the link a compound).
+COMPOUND_TIP = (
+    '    <visual><origin xyz="0 0 0.0175"/><geometry><cylinder radius="0.009" length="0.035"/>'
+    '</geometry><material name="skin"/></visual>\n'
+    '    <visual><origin xyz="0 0 0.035"/><geometry><sphere radius="0.009"/></geometry>'
+    '<material name="skin"/></visual>\n'
+    '    <collision><origin xyz="0 0 0.0175"/><geometry><cylinder radius="0.009" '
+    'length="0.035"/></geometry></collision>\n'
+    '    <collision><origin xyz="0 0 0.035"/><geometry><sphere radius="0.009"/></geometry>'
+    '</collision>\n')
+CAPSULE_TIP = (
+    '    <visual><origin xyz="0 0 0.022"/><geometry><capsule radius="0.009" length="0.026"/>'
+    '</geometry><material name="skin"/></visual>\n'
+    '    <collision><origin xyz="0 0 0.022"/><geometry><capsule radius="0.009" '
+    'length="0.026"/></geometry></collision>\n')
+
+
+@contextmanager
+def previous_fingertips():
+    """The hand before its distal phalanges became capsules (:data:`COMPOUND_TIP`), for a
+    side-by-side figure: the robot and the filter's clone both load it."""
+    import dataclasses
+
+    from emds_lab.sim import robot
+
+    text = (robot._asset_path("hand.urdf")).read_text()
+    if text.count(CAPSULE_TIP) != 3:
+        raise RuntimeError("assets/hand.urdf changed: its three capsule fingertips are "
+                           "not where the benchmark's previous-geometry path expects them")
+    spec = robot.END_EFFECTORS["hand"]
+    with tempfile.TemporaryDirectory() as tmp:
+        old = Path(tmp) / "hand_compound_tips.urdf"
+        old.write_text(text.replace(CAPSULE_TIP, COMPOUND_TIP))
+        robot.END_EFFECTORS["hand"] = dataclasses.replace(spec, urdf=str(old))
+        try:
+            yield
+        finally:
+            robot.END_EFFECTORS["hand"] = spec
 
 
 def step_paths(base: list[str], repeats: int) -> dict[str, Any]:
@@ -228,21 +274,29 @@ LIVE = ["estimator.measurement=live"]
 
 def filter_and_physics(base: list[str], repeats: int) -> dict[str, Any]:
     """The shipped trial against ``field``, ``live`` (both at the shipped 300 Hz), ``400hz``
-    (the shipped config at the previous default physics rate) and ``old`` (live, 500 Hz).
+    (the shipped config at the previous default physics rate), ``compound_tips`` (the
+    shipped config with the previous fingertips, :func:`previous_fingertips`) and ``old``
+    (live, 500 Hz).
 
     A 1-s warm-up of each first (imports, numba kernel, distance field), then the four
     alternate ``repeats`` times; medians.
     """
-    variants = {"default": [], "field": FIELD, "live": LIVE, "400hz": RATE_400, "old": OLD}
-    for extra in variants.values():
-        one_trial(["task.duration=1.0"] + extra, log=False)
+    variants = {"default": [], "field": FIELD, "live": LIVE, "400hz": RATE_400,
+                "compound_tips": [], "old": OLD}
+    context = {"compound_tips": previous_fingertips}
+    for name, extra in variants.items():
+        with context.get(name, nullcontext)():
+            one_trial(["task.duration=1.0"] + extra, log=False)
     runs: dict[str, list[dict[str, float]]] = {name: [] for name in variants}
     for _ in range(repeats):
         for name, extra in variants.items():
-            runs[name].append(one_trial(base + extra))
+            with context.get(name, nullcontext)():
+                runs[name].append(one_trial(base + extra))
     out: dict[str, Any] = {name: _median(got) for name, got in runs.items()}
-    out["speedup_wall_default_vs_400hz"] = round(
-        out["400hz"]["wall_s"] / max(out["default"]["wall_s"], 1e-9), 3)
+    for previous in ("400hz", "compound_tips"):
+        for figure in ("wall_s", "physics_s"):
+            out[f"speedup_{figure[:-2]}_default_vs_{previous}"] = round(
+                out[previous][figure] / max(out["default"][figure], 1e-9), 3)
     for new in ("default", "field", "live"):
         for figure in ("wall_s", "physics_s", "filter_s", "main_thread_cpu_s", "filter_cpu_s"):
             out[f"speedup_{figure[:-2]}_{new}"] = round(

@@ -177,14 +177,14 @@ def spheres(centers: ArrayLike, diameter: float | ArrayLike = 0.01,
             for p, di in zip(c, d)]
 
 
-def _quaternion_x_to(direction: np.ndarray) -> tuple[float, float, float, float]:
+def _quaternion_x_to(direction: Sequence[float]) -> tuple[float, float, float, float]:
     """Shortest rotation (x, y, z, w) taking the +x axis onto a unit vector."""
     vx, vy, vz = direction
     if vx < -1.0 + 1e-9:  # antiparallel: half a turn about z
         return 0.0, 0.0, 1.0, 0.0
-    q = np.array([0.0, -vz, vy, 1.0 + vx])
-    q /= np.linalg.norm(q)
-    return float(q[0]), float(q[1]), float(q[2]), float(q[3])
+    w = 1.0 + vx
+    n = math.sqrt(vz * vz + vy * vy + w * w)
+    return 0.0, -vz / n, vy / n, w / n
 
 
 def arrow(start: ArrayLike, vector: ArrayLike, rgba: ArrayLike = _WHITE,
@@ -201,9 +201,10 @@ def arrow(start: ArrayLike, vector: ArrayLike, rgba: ArrayLike = _WHITE,
     head_fraction : float
         Share of the length taken by the head, in [0, 1].
     """
-    v = np.asarray(_xyz(vector, "an arrow vector"))
-    length = float(np.linalg.norm(v))
-    q = _quaternion_x_to(v / length) if length > 0.0 else _IDENTITY_Q
+    vx, vy, vz = _xyz(vector, "an arrow vector")  # floats: a scene has many arrows
+    length = math.sqrt(vx * vx + vy * vy + vz * vz)
+    q = _quaternion_x_to((vx / length, vy / length, vz / length)) if length > 0.0 \
+        else _IDENTITY_Q
     head = length * float(head_fraction)
     return fm.ArrowPrimitive(pose=pose(start, q), shaft_length=length - head,
                              shaft_diameter=float(shaft_diameter), head_length=head,

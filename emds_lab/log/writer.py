@@ -33,7 +33,7 @@ import logging
 import math
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from types import TracebackType
 from typing import Any
@@ -233,6 +233,35 @@ class RunLogger:
             self.n_messages += 1
             self._pending += 1
             self.last_t = max(self.last_t, float(t))
+            if time.monotonic() - self._last_flush >= self.flush_interval_s:
+                self._flush_locked()
+
+    def write_many(self, topic: str, schema_name: str,
+                   messages: Sequence[tuple[dict, float]]) -> None:
+        """Append several project-schema (dict) messages of one topic, in order: the same
+        as :meth:`write` for each ``(message, t)``, with the lock, the interrupt guard and
+        the channel taken once (the loop writes its state in groups,
+        :class:`emds_lab.tasks.runner.LoopLogger`).
+
+        Raises
+        ------
+        ValueError, TypeError
+            As :meth:`write`; the messages before the bad one are written.
+        """
+        if schema_name.startswith("foxglove."):
+            for message, t in messages:
+                self.write(topic, schema_name, message, t)
+            return
+        with self._lock, _Section():
+            if self._closed:
+                raise ValueError(f"RunLogger for {self.path} is closed; cannot write {topic!r}")
+            log = self._channel(topic, schema_name)[0].base.log
+            for message, t in messages:
+                log(encode_message(message), seconds_to_ns(t))
+                self.n_messages += 1
+                self._pending += 1
+                if t > self.last_t:
+                    self.last_t = float(t)
             if time.monotonic() - self._last_flush >= self.flush_interval_s:
                 self._flush_locked()
 

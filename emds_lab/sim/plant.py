@@ -130,7 +130,7 @@ class PyBulletPlant:
         # Per-step torque law of all joints: tau = W [q0, qd0, q1, qd1, ...] + b.
         # Arm rows: the controller's A on the velocities; finger rows: -k q - d qd.
         n_dof, n_arm = robot.n_dof, 7
-        self._n_state = 2 * n_dof
+        self._qv = np.zeros(2 * n_dof)  # the torque law's state vector, reused
         self._w = np.zeros((n_dof, 2 * n_dof))
         for j in range(n_arm, n_dof):
             self._w[j, 2 * j] = -cfg.fingers.stiffness
@@ -272,8 +272,10 @@ class PyBulletPlant:
                     q, cached[1] if cached is not None and cached[0] == q else None)
                 self._compose()
             # tau = W [q0, qd0, q1, qd1, ...] + b
-            state = np.fromiter((v for s in states for v in s[:2]), float, self._n_state)
-            tau = self._w @ state
+            qv = self._qv  # [q0, qd0, q1, qd1, ...], filled in place
+            qv[0::2] = [s[0] for s in states]
+            qv[1::2] = [s[1] for s in states]
+            tau = self._w @ qv
             tau += self._bias
             p.setJointMotorControlArray(
                 body, movable, p.TORQUE_CONTROL, forces=tau.tolist(), physicsClientId=c

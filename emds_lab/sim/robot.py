@@ -18,6 +18,7 @@ that ``calculateJacobian`` and ``calculateInverseDynamics`` expect.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import os
 import tempfile
@@ -163,12 +164,19 @@ def combined_urdf_text(end_effector: str) -> str:
         If ``end_effector`` is not one of :data:`END_EFFECTORS`.
     """
     spec = _ee_spec(end_effector)
+    return _combined_urdf_text(end_effector, spec.urdf, spec.root_link)
+
+
+@functools.lru_cache(maxsize=8)
+def _combined_urdf_text(end_effector: str, urdf: str, root_link: str) -> str:
+    """:func:`combined_urdf_text` of one end-effector file, parsed once per process (a
+    sweep worker builds two robots per trial)."""
     data_dir = Path(pybullet_data.getDataPath())
     iiwa_path = data_dir / IIWA_URDF
     robot = ET.parse(iiwa_path).getroot()
     for mesh in robot.iter("mesh"):
         mesh.set("filename", str((iiwa_path.parent / mesh.get("filename")).resolve()))
-    ee = ET.parse(_asset_path(spec.urdf)).getroot()
+    ee = ET.parse(_asset_path(urdf)).getroot()
     known_materials = {m.get("name") for m in robot.findall("material")}
     for element in ee:
         if element.tag == "material" and element.get("name") in known_materials:
@@ -176,7 +184,7 @@ def combined_urdf_text(end_effector: str) -> str:
         robot.append(element)
     joint = ET.SubElement(robot, "joint", name=FT_JOINT, type="fixed")
     ET.SubElement(joint, "parent", link=FLANGE_LINK)
-    ET.SubElement(joint, "child", link=spec.root_link)
+    ET.SubElement(joint, "child", link=root_link)
     ET.SubElement(joint, "origin", xyz=f"0 0 {FLANGE_OFFSET}", rpy="0 0 0")
     robot.set("name", f"iiwa_{end_effector}")
     return ET.tostring(robot, encoding="unicode")

@@ -120,11 +120,8 @@ class RobotTask(Task):
             )
             self._path = [self._path[-1]]
         arrows = [
-            fg.arrow(
-                c.position,
-                0.03 * np.asarray(c.normal) * (1 + min(c.force, 10.0)),
-                (1.0, 0.1, 0.1, 1.0),
-            )
+            fg.arrow(c.position, [0.03 * v * (1 + min(c.force, 10.0)) for v in c.normal],
+                     (1.0, 0.1, 0.1, 1.0))
             for c in step.obs.contacts
         ]
         entities.append(fg.scene_entity(t, "world", "contacts", arrows=arrows, lifetime=0.2))

@@ -65,8 +65,8 @@ class LoopLogger:
     def flush(self) -> None:
         """Write the state messages held back."""
         pending, self._pending = self._pending, []
-        for msg, t in pending:
-            self.logger.write(STATE_TOPIC, "emds_lab.LoopState", msg, t)
+        if pending:
+            self.logger.write_many(STATE_TOPIC, "emds_lab.LoopState", pending)
 
     def on_step(self, step: Step) -> None:
         if step.k % self.state_every == 0:

@@ -82,6 +82,43 @@ def test_same_messages_give_identical_message_records(tmp_path: Path) -> None:
     assert [r[2] for r in records[0]] == list(range(first, first + 50))
 
 
+def test_write_many_gives_the_records_of_one_write_each(tmp_path: Path) -> None:
+    """The loop writes its state in groups: the file must be the one single writes give."""
+    from mcap.reader import make_reader
+
+    items = [(loop_state(k * 0.01, k), k * 0.01) for k in range(50)]
+    records = {}
+    for name in ("single", "many"):
+        with RunLogger(tmp_path / f"{name}.mcap") as log:
+            log.write("/scene", "emds_lab.Metrics", {"t": 0.0}, 0.0)
+            if name == "single":
+                for msg, t in items:
+                    log.write("/loop_state", "emds_lab.LoopState", msg, t)
+            else:
+                log.write_many("/loop_state", "emds_lab.LoopState", items[:20])
+                log.write_many("/loop_state", "emds_lab.LoopState", [])
+                log.write_many("/loop_state", "emds_lab.LoopState", items[20:])
+            assert log.n_messages == 51 and log.last_t == pytest.approx(0.49)
+        with open(tmp_path / f"{name}.mcap", "rb") as fh:
+            records[name] = [(c.topic, m.log_time, m.sequence, m.data)
+                             for _, c, m in make_reader(fh).iter_messages()]
+    assert len(records["single"]) == 51 and records["many"] == records["single"]
+
+
+def test_write_many_stops_at_a_bad_time_and_keeps_what_came_before(tmp_path: Path) -> None:
+    with RunLogger(tmp_path / "run.mcap") as log:
+        good = [(loop_state(0.01 * k, k), 0.01 * k) for k in range(3)]
+        with pytest.raises(ValueError, match="finite number of seconds"):
+            log.write_many("/loop_state", "emds_lab.LoopState",
+                           good + [(loop_state(1.0), math.nan), (loop_state(2.0), 2.0)])
+        with pytest.raises(ValueError, match="registered with schema"):
+            log.write_many("/loop_state", "emds_lab.Metrics", good)
+    assert [t for t, _ in read_run(tmp_path / "run.mcap").messages("/loop_state")] == \
+        [0.0, 0.01, 0.02]
+    with pytest.raises(ValueError, match="is closed"):
+        log.write_many("/loop_state", "emds_lab.LoopState", good)
+
+
 def test_metadata_round_trips(tmp_path: Path) -> None:
     config = {"seed": "7", "task": "search_grasp", "yaml": "a: 1\nb: [2, 3]\n", "unicode": "µ"}
     with RunLogger(tmp_path / "run.mcap") as log:

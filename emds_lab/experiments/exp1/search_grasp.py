@@ -282,7 +282,7 @@ class SearchGraspTask(RobotTask):
         grasp_point = np.array([self._target_xy[0], self._target_xy[1], self._grasp_z])
         h = float(parts.ds.h(step.s))
         links = {c.link for c in obs.contacts}
-        fingers = sum(any(link.startswith(f) for link in links) for f in FINGERS)
+        fingers = len({f for f in FINGERS for link in links if link.startswith(f)}) if links else 0
         closure = float(obs.extra.get("finger_closure", 0.0))
         lift = 0.0
         if self._unblock is not None:

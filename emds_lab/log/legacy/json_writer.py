@@ -105,6 +105,11 @@ class RunLogger:
             self._thread.start()
 
     # -- writing -------------------------------------------------------------
+    def write_many(self, topic: str, schema_name: str, messages) -> None:
+        """:meth:`write` for each ``(message, t)`` of one topic, in order."""
+        for message, t in messages:
+            self.write(topic, schema_name, message, t)
+
     def write(self, topic: str, schema_name: str, message: dict, t: float) -> None:
         """Append one message.
 

@@ -7,7 +7,12 @@
      edit the numbers here directly. Every phalanx and the palm are tactile links.
      The phalanx inertias include 5e-5 kg m^2 of "armature" (a finger drive's rotor
      inertia): it keeps explicit PD torques stable at dt = 1 ms. The robot is loaded
-     with URDF_USE_INERTIA_FROM_FILE so these values are used. -->
+     with URDF_USE_INERTIA_FROM_FILE so these values are used.
+     A distal phalanx is one capsule (radius 9 mm, from its joint to 44 mm): a convex
+     primitive, so PyBullet needs no compound of a cylinder and a sphere for it. It had
+     been exactly that (a 35-mm cylinder capped by a sphere); only the 9 mm next to the
+     joint, inside the proximal phalanx's end, changed shape. One physics step of an
+     Exp. 1 trial holding an object costs about 30 % less (README, "Benchmarks"). -->
 <robot name="emds_hand">
   <material name="hand_grey"><color rgba="0.3 0.3 0.32 1"/></material>
   <material name="skin"><color rgba="0.95 0.8 0.65 1"/></material>
@@ -35,10 +40,8 @@
   </joint>
   <link name="thumb_distal">
     <inertial><origin xyz="0 0 0.0175"/><mass value="0.03"/><inertia ixx="5.545e-05" ixy="0" ixz="0" iyy="5.545e-05" iyz="0" izz="5.122e-05"/></inertial>
-    <visual><origin xyz="0 0 0.0175"/><geometry><cylinder radius="0.009" length="0.035"/></geometry><material name="skin"/></visual>
-    <visual><origin xyz="0 0 0.035"/><geometry><sphere radius="0.009"/></geometry><material name="skin"/></visual>
-    <collision><origin xyz="0 0 0.0175"/><geometry><cylinder radius="0.009" length="0.035"/></geometry></collision>
-    <collision><origin xyz="0 0 0.035"/><geometry><sphere radius="0.009"/></geometry></collision>
+    <visual><origin xyz="0 0 0.022"/><geometry><capsule radius="0.009" length="0.026"/></geometry><material name="skin"/></visual>
+    <collision><origin xyz="0 0 0.022"/><geometry><capsule radius="0.009" length="0.026"/></geometry></collision>
   </link>
   <joint name="index_joint_0" type="revolute">
     <parent link="palm"/><child link="index_proximal"/>
@@ -57,10 +60,8 @@
   </joint>
   <link name="index_distal">
     <inertial><origin xyz="0 0 0.0175"/><mass value="0.03"/><inertia ixx="5.545e-05" ixy="0" ixz="0" iyy="5.545e-05" iyz="0" izz="5.122e-05"/></inertial>
-    <visual><origin xyz="0 0 0.0175"/><geometry><cylinder radius="0.009" length="0.035"/></geometry><material name="skin"/></visual>
-    <visual><origin xyz="0 0 0.035"/><geometry><sphere radius="0.009"/></geometry><material name="skin"/></visual>
-    <collision><origin xyz="0 0 0.0175"/><geometry><cylinder radius="0.009" length="0.035"/></geometry></collision>
-    <collision><origin xyz="0 0 0.035"/><geometry><sphere radius="0.009"/></geometry></collision>
+    <visual><origin xyz="0 0 0.022"/><geometry><capsule radius="0.009" length="0.026"/></geometry><material name="skin"/></visual>
+    <collision><origin xyz="0 0 0.022"/><geometry><capsule radius="0.009" length="0.026"/></geometry></collision>
   </link>
   <joint name="middle_joint_0" type="revolute">
     <parent link="palm"/><child link="middle_proximal"/>
@@ -79,9 +80,7 @@
   </joint>
   <link name="middle_distal">
     <inertial><origin xyz="0 0 0.0175"/><mass value="0.03"/><inertia ixx="5.545e-05" ixy="0" ixz="0" iyy="5.545e-05" iyz="0" izz="5.122e-05"/></inertial>
-    <visual><origin xyz="0 0 0.0175"/><geometry><cylinder radius="0.009" length="0.035"/></geometry><material name="skin"/></visual>
-    <visual><origin xyz="0 0 0.035"/><geometry><sphere radius="0.009"/></geometry><material name="skin"/></visual>
-    <collision><origin xyz="0 0 0.0175"/><geometry><cylinder radius="0.009" length="0.035"/></geometry></collision>
-    <collision><origin xyz="0 0 0.035"/><geometry><sphere radius="0.009"/></geometry></collision>
+    <visual><origin xyz="0 0 0.022"/><geometry><capsule radius="0.009" length="0.026"/></geometry><material name="skin"/></visual>
+    <collision><origin xyz="0 0 0.022"/><geometry><capsule radius="0.009" length="0.026"/></geometry></collision>
   </link>
 </robot>
