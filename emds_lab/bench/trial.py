@@ -278,7 +278,7 @@ def filter_and_physics(base: list[str], repeats: int) -> dict[str, Any]:
     shipped config with the previous fingertips, :func:`previous_fingertips`) and ``old``
     (live, 500 Hz).
 
-    A 1-s warm-up of each first (imports, numba kernel, distance field), then the four
+    A 1-s warm-up of each first (imports, numba kernel, distance field), then the six
     alternate ``repeats`` times; medians.
     """
     variants = {"default": [], "field": FIELD, "live": LIVE, "400hz": RATE_400,
