@@ -110,7 +110,11 @@ class Person(threading.Thread):
                 time.sleep(0.05)
             _xdotool(self.env, "mouseup", 1)
             self.moved = True
-            time.sleep(1.0)
+            time.sleep(0.3)  # the slider's last position drawn
+            if not _xdotool(self.env, "search", "--name", "Bullet").strip():
+                self.error = ("the run ended before the screenshot (a fast machine): "
+                              "raise the test's task.duration")
+                return
             ImageGrab.grab(xdisplay=self.env["DISPLAY"]).save(self.screenshot)
         except Exception as err:  # reported by the test
             self.error = repr(err)
@@ -125,12 +129,13 @@ def test_gui_slider_drives_h_and_is_recorded(tmp_path, display):
     person.start()
     proc = subprocess.run(
         [sys.executable, "-m", "emds_lab.cli.main", "task=teach_hs_exp1", "plant.world.gui=true",
-         "task.duration=40", "task.plot=false", "estimator.n_particles=100",
+         "task.duration=60", "task.plot=false", "estimator.n_particles=100",
          "log.flush_interval_s=0.5",
          f"hydra.run.dir={run_dir}"],
         env=env, capture_output=True, text=True, timeout=1800, check=False)
-    # 40 s of simulated time: the run must outlast the person's two drags (about 6 s of
-    # wall time after the slider appears) even when the machine is fast
+    # 60 s of simulated time: the run must outlast the person's two drags and the screenshot
+    # (about 5 s of wall time after the first steps are logged) even when the machine is
+    # fast; 40 s stopped being enough once a trial ran 20x real time
     person.join(timeout=60)
     assert proc.returncode == 0, proc.stderr[-3000:]
     assert person.error is None and person.moved, person.error
