@@ -107,6 +107,10 @@ class RunLogger:
         Uncompressed bytes after which a chunk is closed regardless of time.
     compression : {"zstd", "lz4", "none"}
         Chunk compression.
+    compression_level : int
+        The compressor's level; 0 is its own default (zstd: 3). The default, 1, is zstd's
+        fastest: in a logged 30-s trial it writes 2 % more bytes than level 3 and spends
+        about 18 ms less (``emds-lab-bench trial``).
     background_flush : bool
         Also close chunks from a daemon thread while the run writes nothing.
     live_port : int, optional
@@ -124,7 +128,7 @@ class RunLogger:
 
     def __init__(self, path: str | Path, *, flush_interval_s: float = 1.0,
                  chunk_size: int = 64 * 1024, compression: str = "zstd",
-                 background_flush: bool = True, live_port: int | None = None,
+                 compression_level: int = 1, background_flush: bool = True, live_port: int | None = None,
                  live_host: str = LIVE_HOST) -> None:
         if not flush_interval_s >= 0.0:
             raise ValueError(f"flush_interval_s must be >= 0 seconds, got {flush_interval_s!r}")
@@ -133,6 +137,10 @@ class RunLogger:
         if compression not in _COMPRESSION:
             raise ValueError(f"compression must be one of {sorted(_COMPRESSION)}, "
                              f"got {compression!r}")
+        if isinstance(compression_level, bool) or not isinstance(compression_level, int) \
+                or not 0 <= compression_level <= 22:
+            raise ValueError(f"compression_level must be an integer in 0..22 (0: the "
+                             f"compressor's default), got {compression_level!r}")
         if live_port is not None and not 0 <= int(live_port) <= 65535:
             raise ValueError(f"live_port must be a TCP port in 0..65535, got {live_port!r}")
         self.path = Path(path)
@@ -141,14 +149,15 @@ class RunLogger:
         self.compression = compression
         self.n_messages = 0
         self.last_t = 0.0
-        self._channels: dict[str, tuple[Any, str, bool]] = {}  # topic -> channel, schema, json
+        self._channels: dict[str, tuple[Any, str]] = {}  # topic -> channel, schema
         self._lock = threading.RLock()
         self._pending = 0  # messages in the open chunk
         self._closed = False
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._context = foxglove.Context()
         options = MCAPWriteOptions(compression=_COMPRESSION[compression], profile="",
-                                   chunk_size=self.chunk_size, compression_threads=0)
+                                   chunk_size=self.chunk_size, compression_threads=0,
+                                   compression_level=compression_level)
         self._writer = foxglove.open_mcap(self.path, allow_overwrite=True,
                                           context=self._context, writer_options=options)
         self._writer.flush()
@@ -216,31 +225,26 @@ class RunLogger:
         TypeError
             A value JSON cannot represent, or a message of the wrong type.
         """
+        if not schema_name.startswith("foxglove."):  # a project schema: a dict as JSON
+            self.write_many(topic, schema_name, ((message, t),))
+            return
         log_time = seconds_to_ns(t)
         with self._lock, _Section():
-            if self._closed:
-                raise ValueError(f"RunLogger for {self.path} is closed; cannot write {topic!r}")
-            channel, is_json = self._channel(topic, schema_name)
-            if is_json:  # the SDK Channel's own base: skips its per-call type checks
-                channel.base.log(encode_message(message), log_time)
-            else:
-                try:
-                    channel.log(message, log_time=log_time)
-                except TypeError:
-                    raise TypeError(f"topic {topic!r} takes {schema_name} messages (see "
-                                    f"emds_lab.log.foxglove), got a "
-                                    f"{type(message).__name__}") from None
-            self.n_messages += 1
-            self._pending += 1
-            self.last_t = max(self.last_t, float(t))
-            if time.monotonic() - self._last_flush >= self.flush_interval_s:
-                self._flush_locked()
+            self._check_open(topic)
+            channel = self._channel(topic, schema_name)
+            try:
+                channel.log(message, log_time=log_time)
+            except TypeError:
+                raise TypeError(f"topic {topic!r} takes {schema_name} messages (see "
+                                f"emds_lab.log.foxglove), got a "
+                                f"{type(message).__name__}") from None
+            self._wrote_locked(1, float(t))
 
     def write_many(self, topic: str, schema_name: str,
-                   messages: Sequence[tuple[dict, float]]) -> None:
-        """Append several project-schema (dict) messages of one topic, in order: the same
-        as :meth:`write` for each ``(message, t)``, with the lock, the interrupt guard and
-        the channel taken once (the loop writes its state in groups,
+                   messages: Sequence[tuple[Any, float]]) -> None:
+        """Append several messages of one topic, in order: the same as :meth:`write` for
+        each ``(message, t)``; project-schema (dict) messages take the lock, the interrupt
+        guard and the channel once (the loop writes its state in groups,
         :class:`emds_lab.tasks.runner.LoopLogger`).
 
         Raises
@@ -253,36 +257,48 @@ class RunLogger:
                 self.write(topic, schema_name, message, t)
             return
         with self._lock, _Section():
-            if self._closed:
-                raise ValueError(f"RunLogger for {self.path} is closed; cannot write {topic!r}")
-            log = self._channel(topic, schema_name)[0].base.log
-            for message, t in messages:
-                log(encode_message(message), seconds_to_ns(t))
-                self.n_messages += 1
-                self._pending += 1
-                if t > self.last_t:
-                    self.last_t = float(t)
-            if time.monotonic() - self._last_flush >= self.flush_interval_s:
-                self._flush_locked()
+            self._check_open(topic)
+            log = self._channel(topic, schema_name).base.log  # skips the SDK's type checks
+            written, last = 0, self.last_t
+            try:
+                for message, t in messages:
+                    log(encode_message(message), seconds_to_ns(t))
+                    written += 1
+                    if t > last:
+                        last = float(t)
+            finally:
+                self._wrote_locked(written, last)
 
-    def _channel(self, topic: str, schema_name: str) -> tuple[Any, bool]:
+    def _check_open(self, topic: str) -> None:
+        if self._closed:
+            raise ValueError(f"RunLogger for {self.path} is closed; cannot write {topic!r}")
+
+    def _wrote_locked(self, n: int, t: float) -> None:
+        """Count ``n`` messages written, the latest at ``t``; flush when one is due."""
+        self.n_messages += n
+        self._pending += n
+        if t > self.last_t:
+            self.last_t = t
+        if time.monotonic() - self._last_flush >= self.flush_interval_s:
+            self._flush_locked()
+
+    def _channel(self, topic: str, schema_name: str) -> Any:
+        """The topic's channel, registered at its first message (one schema per topic)."""
         known = self._channels.get(topic)
         if known is not None:
             if known[1] != schema_name:
                 raise ValueError(f"topic {topic!r} was registered with schema {known[1]!r}, "
                                  f"cannot write a {schema_name!r} message on it")
-            return known[0], known[2]
+            return known[0]
         if schema_name.startswith("foxglove."):
             channel = _typed_channel_class(schema_name)(topic, context=self._context)
-            is_json = False
         else:
             schema = foxglove.Schema(name=schema_name, encoding=SCHEMA_ENCODING,
                                      data=schema_bytes(schema_name))
             channel = foxglove.Channel(topic, schema=schema, message_encoding=MESSAGE_ENCODING,
                                        context=self._context)
-            is_json = True
-        self._channels[topic] = (channel, schema_name, is_json)
-        return channel, is_json
+        self._channels[topic] = (channel, schema_name)
+        return channel
 
     def add_metadata(self, name: str, data: dict[str, str]) -> None:
         """Write a metadata record (e.g. the resolved config, the seed) and flush.
@@ -335,7 +351,7 @@ class RunLogger:
             try:
                 if self._server is not None:
                     self._server.stop()
-                for channel, _, _ in self._channels.values():
+                for channel, _ in self._channels.values():
                     channel.close()
             finally:
                 self._writer.close()

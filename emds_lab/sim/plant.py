@@ -265,15 +265,15 @@ class PyBulletPlant:
             # at k = 0 observe()'s read is still the state (no physics step since)
             states = observed_states if k == 0 and observed_states is not None else \
                 p.getJointStates(body, movable, physicsClientId=c)
+            q = [s[0] for s in states]
             if k % every == 0:  # always at k = 0: the new command takes effect now
-                q = [s[0] for s in states]
                 cached = self._jacobian
                 self.controller.update_model(
                     q, cached[1] if cached is not None and cached[0] == q else None)
                 self._compose()
             # tau = W [q0, qd0, q1, qd1, ...] + b
             qv = self._qv  # [q0, qd0, q1, qd1, ...], filled in place
-            qv[0::2] = [s[0] for s in states]
+            qv[0::2] = q
             qv[1::2] = [s[1] for s in states]
             tau = self._w @ qv
             tau += self._bias

@@ -155,6 +155,28 @@ def test_write_errors_name_the_problem(tmp_path: Path) -> None:
     assert read_run(tmp_path).messages("/x") == [(0.0, {"a": 1})]
 
 
+@pytest.mark.parametrize("level", [-1, 23, 1.5, True, "1"])
+def test_a_bad_compression_level_is_named(tmp_path: Path, level) -> None:
+    with pytest.raises(ValueError, match="compression_level must be an integer in 0..22"):
+        RunLogger(tmp_path / "run.mcap", compression_level=level)
+    assert not (tmp_path / "run.mcap").exists()
+
+
+@pytest.mark.parametrize("compression", ["zstd", "lz4", "none"])
+def test_every_compression_level_reads_back_the_same(tmp_path: Path, compression) -> None:
+    """Level 1 (the default), the compressor's own default (0) and a slow level give the
+    same messages back."""
+    got = {}
+    for level in (0, 1, 19):
+        path = tmp_path / f"{compression}_{level}.mcap"
+        with RunLogger(path, compression=compression, compression_level=level) as log:
+            for k in range(200):
+                log.write("/loop_state", "emds_lab.LoopState", loop_state(k * 0.01, k),
+                          k * 0.01)
+        got[level] = read_run(path).messages("/loop_state")
+    assert len(got[1]) == 200 and got[0] == got[1] == got[19]
+
+
 def test_unknown_topic_names_the_topics_it_has(tmp_path: Path) -> None:
     with RunLogger(tmp_path / "run.mcap") as log:
         log.write("/metrics", "emds_lab.Metrics", {"a": 1}, 0.0)
