@@ -128,8 +128,8 @@ class RunLogger:
 
     def __init__(self, path: str | Path, *, flush_interval_s: float = 1.0,
                  chunk_size: int = 64 * 1024, compression: str = "zstd",
-                 compression_level: int = 1, background_flush: bool = True, live_port: int | None = None,
-                 live_host: str = LIVE_HOST) -> None:
+                 compression_level: int = 1, background_flush: bool = True,
+                 live_port: int | None = None, live_host: str = LIVE_HOST) -> None:
         if not flush_interval_s >= 0.0:
             raise ValueError(f"flush_interval_s must be >= 0 seconds, got {flush_interval_s!r}")
         if int(chunk_size) <= 0:
