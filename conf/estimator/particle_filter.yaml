@@ -16,3 +16,11 @@ static_joint_tol: 0.002
 # particle evaluations/s) or "live" (one getClosestPoints query per particle). On dev seeds
 # 0-39 per object the two agree within seed noise (`emds-lab-bench field`, README, Exp. 1).
 measurement: field
+# Sensor resetting at a bottleneck: when a touch leaves fewer than 10 % of the particles'
+# effective sample size, half of them are re-seeded from 10,000 prior poses scored on that
+# touch (ParticleFilterConfig.reseed_ess). Without it the few survivors of the first touch
+# on the drill's body sit at arbitrary places along the body, and resampling keeps only
+# those: on dev seeds 0-59 (drill, mode) the grasp rate went 51 -> 58 of 60 (EMDS) and
+# 44 -> 53 (LMDS); cylinder and cross, seeds 0-29, stayed at 30 / 30 (docs/results/notes.md).
+reseed_ess: 0.1
+recovery_candidates: 10000

@@ -56,6 +56,14 @@ class ParticleFilterConfig:
         Share of the particles replaced in a recovery (0 disables recovery).
     recovery_candidates : int
         Prior poses scored to choose the re-seeded particles.
+    reseed_ess : float
+        When a contact is sensed and the effective sample size after the weight update falls
+        below ``reseed_ess * n_particles``, the few survivors are a bottleneck: they sit at
+        arbitrary places along any direction the contact does not observe (along a drill's
+        body), and resampling would copy them. Part of the particles
+        (``recovery_fraction``) is then re-seeded as in a recovery, from prior poses that
+        explain the contact, so the belief keeps the whole set of poses the touch allows
+        (sensor resetting, Lenser & Veloso 2000). 0 disables it.
     static_joint_tol : float
         Skip a due update when no joint moved more than this (rad) since the
         last fused one and the same links sense contact: the measurement would
@@ -89,6 +97,7 @@ class ParticleFilterConfig:
     recovery_log_likelihood: float = -10.0
     recovery_fraction: float = 0.5
     recovery_candidates: int = 3000
+    reseed_ess: float = 0.0
     pose_dof: int = 3
     dz_half_extent: float = 0.02
     dz_roughening_std: float = 0.001
@@ -128,6 +137,8 @@ class ParticleFilterConfig:
             raise ValueError(
                 f"estimator.recovery_fraction must be in [0, 1], got {self.recovery_fraction!r}"
             )
+        if not 0.0 <= self.reseed_ess <= 1.0:
+            raise ValueError(f"estimator.reseed_ess must be in [0, 1], got {self.reseed_ess!r}")
         if int(self.recovery_candidates) < 1:
             raise ValueError(
                 f"estimator.recovery_candidates must be >= 1, got {self.recovery_candidates!r}"

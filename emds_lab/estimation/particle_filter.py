@@ -63,7 +63,8 @@ class ParticleFilter:
     resampling), ``n_evaluated`` (particle evaluations that needed a
     collision query, moves included), ``n_moved`` (accepted moves),
     ``update_s`` (wall time of the update), ``resampled``, ``recovered``
-    (see ``recovery_*``) and ``n_contacts`` (links sensing contact).
+    (re-seeded: a lost filter, ``recovery_*``, or a bottleneck, ``reseed_ess``) and
+    ``n_contacts`` (links sensing contact).
     """
 
     def __init__(
@@ -140,7 +141,9 @@ class ParticleFilter:
         log_l = self._score(self.particles_, observed)
         self.weights_ = normalize_log_weights(np.log(np.maximum(self.weights_, 1e-300)) + log_l)
         ess = effective_sample_size(self.weights_)
-        recovered = self._needs_recovery(log_l, observed) and self._recover(log_l, observed)
+        lost = self._needs_recovery(log_l, observed)
+        recovered = (lost or self._bottleneck(ess, observed)) and \
+            self._recover(log_l, observed, require_better=lost)
         resampled = recovered or ess < cfg.ess_threshold * len(self.weights_)
         if resampled and not recovered:
             self._resample_and_roughen(observed)
@@ -184,23 +187,38 @@ class ParticleFilter:
             and float(log_l.max()) < cfg.recovery_log_likelihood
         )
 
-    def _recover(self, log_l: np.ndarray, observed: ObservedLinks) -> bool:
+    def _bottleneck(self, ess: float, observed: ObservedLinks) -> bool:
+        """A sensed contact that only a few particles explain (``reseed_ess``)."""
+        cfg = self.config
+        return (
+            cfg.reseed_ess > 0.0
+            and cfg.recovery_fraction > 0.0
+            and bool(observed.in_contact.any())
+            and ess < cfg.reseed_ess * len(self.weights_)
+        )
+
+    def _recover(self, log_l: np.ndarray, observed: ObservedLinks,
+                 require_better: bool = True) -> bool:
         """Re-seed part of the particles from prior poses that explain the contact.
 
         ``recovery_candidates`` poses drawn from the prior box are scored on
         the current observation; ``recovery_fraction * n`` of them, drawn in
         proportion to that likelihood, replace as many particles (the rest are
         resampled from the current weights); then roughening and moves as
-        after a resampling, and uniform weights. Returns False (and changes
-        nothing) when no candidate explains the observation better.
+        after a resampling, and uniform weights. With ``require_better`` (a lost filter)
+        it returns False and changes nothing when no candidate explains the observation
+        better than the particles do; a bottleneck re-seeds in any case.
         """
         cfg = self.config
         candidates = self._prior_box().draw(self.rng, int(cfg.recovery_candidates))
         candidate_log_l = self._score(candidates, observed)
-        if candidate_log_l.max() <= log_l.max():
+        if require_better and candidate_log_l.max() <= log_l.max():
             return False
-        logger.info("particle filter recovery: best log-likelihood %.1f -> %.1f",
-                    float(log_l.max()), float(candidate_log_l.max()))
+        # a recovery is news; a bottleneck happens at about every first touch
+        logger.log(logging.INFO if require_better else logging.DEBUG,
+                   "particle filter %s: best log-likelihood %.1f -> %.1f",
+                   "recovery" if require_better else "re-seeding at a bottleneck",
+                   float(log_l.max()), float(candidate_log_l.max()))
         mixed = reseed(self.particles_, self.weights_, candidates, candidate_log_l,
                        cfg.recovery_fraction, self.rng)
         self._roughen_and_move(mixed, observed)

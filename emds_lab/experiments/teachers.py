@@ -51,9 +51,11 @@ class Recipe:
 RECIPES: dict[str, tuple[str, Recipe]] = {
     "exp1": ("exp1_teacher_samples.npz",
              # recorded with the live clone queries, the filter's measurement model before
-             # the distance field became the default: pinned, so the file stays reproducible
+             # the distance field became the default, and before the filter re-seeded at a
+             # bottleneck (reseed_ess): pinned, so the file stays reproducible
              Recipe("teach_hs_exp1", tuple(range(100, 108)), "teacher_samples.npz",
-                    overrides=("estimator.measurement=live",))),
+                    overrides=("estimator.measurement=live", "estimator.reseed_ess=0.0",
+                               "estimator.recovery_candidates=3000"))),
     "exp2a_teacher": ("exp2a_teacher_samples.npz",
                       Recipe("teach_avoid_over", (100, 101, 102), "teach_avoid_over_samples.npz")),
     "exp2a_demo": ("exp2a_demo_samples.npz",

@@ -134,3 +134,40 @@ def test_lost_filter_recovers_from_an_unexplained_contact(make_worlds):
         errors[fraction] = np.linalg.norm(beliefs[-1].mean[:2] - true_pose[:2])
     assert errors[0.0] > 0.06  # without recovery the filter stays lost
     assert errors[0.5] < 0.02
+
+
+def test_bottleneck_reseeding_keeps_the_poses_along_the_drill_body(make_worlds):
+    """One touch on the side of the drill's body says where its axis is, not where along it
+    the object lies. Few of 300 prior particles explain it; resampling alone copies those
+    few, re-seeding at the bottleneck (``reseed_ess``) draws many more poses that explain
+    the touch, so the particles cover more places along the body."""
+    true_pose = np.array(TRUE_POSES["drill"])
+    main, clone = make_worlds("drill", true_pose)
+    axis = np.array([np.cos(true_pose[2]), np.sin(true_pose[2])])
+    touch = Touch(tuple(true_pose[:2] + 0.02 * axis), np.degrees(true_pose[2]) + 90.0, 0.19)
+    observations = list(main.approach(touch))
+    assert any(obs.contacts for obs in observations)
+    covered, spread = {}, {}
+    for reseed_ess in (0.0, 0.1):
+        config = ParticleFilterConfig(nominal_xy=NOMINAL_XY, reseed_ess=reseed_ess,
+                                      recovery_candidates=10000)
+        bins, stds = [], []
+        for seed in range(4):
+            pf = ParticleFilter(config, clone, np.random.default_rng(seed))
+            pf.reset()
+            beliefs = [pf.update(obs) for obs in observations]
+            assert sum(b.extra["recovered"] for b in beliefs) == (1 if reseed_ess else 0)
+            along = (beliefs[-1].particles[:, :2] - true_pose[:2]) @ axis
+            weights = beliefs[-1].weights
+            mean = weights @ along
+            stds.append(float(np.sqrt(weights @ (along - mean) ** 2)))
+            bins.append(len(np.unique(np.round(along, 2))))  # distinct 1-cm places
+        covered[reseed_ess], spread[reseed_ess] = np.mean(bins), np.mean(stds)
+    print(f"places along the body: {covered}; along-body std (m): {spread}")
+    assert covered[0.1] > 1.3 * covered[0.0]
+    assert spread[0.1] > spread[0.0]
+
+
+def test_reseed_ess_is_validated():
+    with pytest.raises(ValueError, match="reseed_ess"):
+        ParticleFilterConfig(reseed_ess=1.5)
