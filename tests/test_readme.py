@@ -148,7 +148,7 @@ SPECIAL: dict[str, object] = {
     "emds-lab-bench": Smaller(["--quick"], why="every benchmark at full size takes minutes; "
                                                "--quick runs the same ones at smaller sizes"),
     "emds-lab-bench ds log pf trial": SubsetOf("emds-lab-bench"),
-    "emds-lab-results exp1 --seeds 4000:4050": Smaller(
+    "emds-lab-results exp1 --seeds 5000:5050": Smaller(
         ["--seeds", "1000:1001"],
         why="300 trials per attractor; the same study, one seed per object and condition "
             "(the range the other studies use, so that `all --no-run` finds its sweeps)"),
