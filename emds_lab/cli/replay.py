@@ -162,7 +162,9 @@ def _jsonable(obj: object) -> object:
 
 
 def _print_check(result: dict) -> None:
-    print(f"check     {'ok' if result.get('ok') else 'FAILED'}: rerun vs log, tolerance "
+    status = "ok" if result.get("ok") else \
+        "FAILED (cut log: every logged row reproduced)" if result.get("prefix_ok") else "FAILED"
+    print(f"check     {status}: rerun vs log, tolerance "
           f"{result.get('tolerance_rule', '')} with tol = {result.get('tolerance')}")
     first = result.get("first_difference")
     if first:

@@ -3,7 +3,8 @@
 The rerun matches when it has as many ``/loop/state`` rows as the log, every logged field
 of every row is within the tolerance (``|logged - rerun| <= tol * max(1, |rerun|)``, NaN
 equal to NaN), the ``/metrics`` message is equal (numbers within the same tolerance) and
-the log itself is intact. Wall-clock timings (:func:`is_wall_clock`) cannot repeat, and
+the log itself is intact. A log cut short (a killed run: fewer rows, no metrics) never
+matches, but ``prefix_ok`` says whether every row it holds is reproduced. Wall-clock timings (:func:`is_wall_clock`) cannot repeat, and
 the names of files the run wrote (:data:`OUTPUT_METRICS`; the rerun writes none) are not
 compared; the result says so.
 """
@@ -160,6 +161,19 @@ def verdict(run_log: RunLog, state: dict[str, Any] | None, metrics: dict[str, An
         first = _difference("", "", None, None, None,
                             f"the log is damaged ({run_log.salvage_note})")
     out["ok"] = first is None
+    # A run killed before its end leaves a log with fewer rows and no metrics: the verdict
+    # cannot be "reproduced", but whether the rows it holds are is worth saying.
+    out["prefix_ok"] = bool(
+        state is not None and state["rows_compared"] > 0
+        and state["rows_logged"] < state["rows_rerun"]
+        and (state.get("first_difference") or {}).get("field") == "rows"
+        and metrics.get("metrics_compared") == 0)
+    if out["prefix_ok"]:
+        rows = state["first_difference"]
+        first = _difference(
+            rows["topic"], "rows", rows["t"], state["rows_logged"], state["rows_rerun"],
+            f"the log ends early (no metrics: the run was cut); its {state['rows_logged']} "
+            f"rows are reproduced, the rerun has {state['rows_rerun']}")
     out["first_difference"] = first
     out["salvaged"] = run_log.salvaged
     out["damaged"] = run_log.damaged

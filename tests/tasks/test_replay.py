@@ -53,6 +53,25 @@ def test_truncated_log_is_salvaged_and_checked(cli, run_dir, tmp_path):
     assert json.loads(proc.stdout)["salvaged"] is True
 
 
+def test_check_of_a_cut_log_says_its_rows_are_reproduced(cli, run_dir, tmp_path):
+    """A killed run's log holds fewer rows and no metrics: no match, but every row it
+    holds is reproduced, and the report says so instead of a bare row count."""
+    data = (run_dir / "run.mcap").read_bytes()
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(data[: len(data) // 2])
+    proc = cli("emds_lab.cli.replay", str(cut), "--check", "--json")
+    assert proc.returncode == 1, proc.stderr
+    check = json.loads(proc.stdout)["check"]
+    assert check["ok"] is False and check["prefix_ok"] is True
+    assert 0 < check["rows_logged"] == check["rows_compared"] < check["rows_rerun"] == 1001
+    assert check["max_abs_diff"] == 0.0 and check["metrics_compared"] == 0
+    assert "ends early" in check["first_difference"]["what"]
+    text = cli("emds_lab.cli.replay", str(cut), "--check")
+    assert text.returncode == 1 and "every logged row reproduced" in text.stdout
+    whole = json.loads(cli("emds_lab.cli.replay", str(run_dir), "--check", "--json").stdout)
+    assert whole["check"]["ok"] is True and whole["check"]["prefix_ok"] is False
+
+
 def test_non_mcap_file_gives_a_clear_error(cli, tmp_path):
     bad = tmp_path / "notes.mcap"
     bad.write_text("just text")
