@@ -4,9 +4,9 @@ The rerun matches when it has as many ``/loop/state`` rows as the log, every log
 of every row is within the tolerance (``|logged - rerun| <= tol * max(1, |rerun|)``, NaN
 equal to NaN), the ``/metrics`` message is equal (numbers within the same tolerance) and
 the log itself is intact. A log cut short (a killed run: fewer rows, no metrics) never
-matches, but ``prefix_ok`` says whether every row it holds is reproduced. Wall-clock timings (:func:`is_wall_clock`) cannot repeat, and
-the names of files the run wrote (:data:`OUTPUT_METRICS`; the rerun writes none) are not
-compared; the result says so.
+matches, but ``prefix_ok`` says whether every row it holds is reproduced. Wall-clock
+timings (:func:`is_wall_clock`) cannot repeat, and the names of files the run wrote
+(:data:`OUTPUT_METRICS`; the rerun writes none) are not compared; the result says so.
 """
 
 from __future__ import annotations
