@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:  # imported when used: the config schemas read this module at start-up
     import numpy as np
@@ -102,7 +102,9 @@ class ParticleFilterConfig:
     dz_half_extent: float = 0.02
     dz_roughening_std: float = 0.001
     dz_move_std: float = 0.0025
-    likelihood: LikelihoodParams = field(default_factory=dict)
+    # Any, not LikelihoodParams: the hint must resolve without importing the likelihood (the
+    # config schemas read this class's hints at start-up and type every other key by them)
+    likelihood: Any = field(default_factory=dict)
 
     def pose_vector(self, planar: tuple[float, float, float], dz: float) -> np.ndarray:
         """``planar`` (x, y, yaw), plus ``dz`` when ``pose_dof`` is 4; shape (pose_dof,)."""

@@ -20,6 +20,31 @@ def test_cli_rejects_misspelt_keys_and_wrong_types(cli, tmp_path, override, key)
     assert key in proc.stderr
 
 
+@pytest.mark.parametrize("override,key", [
+    ("estimator.reseed_ess=abc", "estimator.reseed_ess"),
+    ("estimator.n_particles=1.5", "estimator.n_particles"),
+    ("estimator.ess_threshold=[0.5]", "estimator.ess_threshold"),
+])
+def test_cli_rejects_wrong_types_of_filter_keys(cli, tmp_path, override, key):
+    """The filter's schema is derived from ParticleFilterConfig's type hints: a value of the
+    wrong type is a config error naming the key (it used to reach the dataclass as a string
+    and fail there with a TypeError traceback)."""
+    proc = cli("emds_lab.cli.main", "task=search_grasp", override, f"hydra.run.dir={tmp_path}")
+    assert proc.returncode == 2, proc.stderr[-2000:]
+    assert key in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_filter_schema_is_typed():
+    import dataclasses
+
+    import emds_lab.experiments  # noqa: F401  (registers the schemas)
+    from emds_lab.experiments.exp1.schemas import ParticleFilterConf
+
+    types = {f.name: f.type for f in dataclasses.fields(ParticleFilterConf)}
+    assert types["n_particles"] is int and types["reseed_ess"] is float
+    assert types["resampler"] is str
+
+
 def test_user_yaml_without_schema_is_validated_by_target(cli, tmp_path):
     (tmp_path / "od").mkdir()
     (tmp_path / "od" / "mine.yaml").write_text(
