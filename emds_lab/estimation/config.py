@@ -9,8 +9,6 @@ from typing import TYPE_CHECKING, Any
 if TYPE_CHECKING:  # imported when used: the config schemas read this module at start-up
     import numpy as np
 
-    from emds_lab.estimation.likelihood import LikelihoodParams
-
 
 @dataclass
 class ParticleFilterConfig:
