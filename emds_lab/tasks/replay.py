@@ -146,7 +146,8 @@ def check_run(run_log: RunLog, allow_any_target: bool = False,
         ``first_difference`` (``{"topic", "field", "t", "logged", "rerun", "what"}`` or
         None), ``tolerance``, ``rows_logged``, ``rows_rerun``, ``rows_compared``,
         ``max_abs_diff``, ``metrics_compared``, ``salvaged``, ``damaged``,
-        ``lost_messages``.
+        ``lost_messages``, ``prefix_ok`` (a log cut short, no metrics: every row it holds
+        is reproduced).
     """
     if cfg is None:
         cfg, _ = replay_config(run_log, allow_any_target)
