@@ -16,8 +16,8 @@ import numpy as np
 
 from emds_lab.tasks.errors import strict_json
 
-BENCHMARKS = ["ds", "log", "learning", "sim", "pf", "field", "trial", "rate", "reseed", "sweep",
-              "study", "startup"]
+BENCHMARKS = ["ds", "log", "learning", "sim", "pf", "field", "trial", "rate", "reseed", "drill",
+              "sweep", "study", "startup"]
 
 
 def _load() -> list[float]:
