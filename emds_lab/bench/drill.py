@@ -28,10 +28,8 @@ from typing import Any
 
 import numpy as np
 
-from emds_lab.bench.reseed import SETTINGS
+from emds_lab.bench.reseed import CONDITIONS, SETTINGS
 from emds_lab.bench.trial import compose_trial
-
-CONDITIONS = ("emds", "lmds")
 
 
 @contextmanager
