@@ -2,16 +2,18 @@
 # The paper's Experiment 1 study: 3 objects x 2 conditions x 50 seeds = 300 trials of 30 s.
 #   emds-lab -m experiment=exp1
 #   emds-lab-report <sweep dir> --reference conf/report/exp1_paper.yaml
-# Each seed draws the object's pose (x, y, yaw) uniformly in the prior box. A trial ends
-# 2 s after the grasp holds (the times are measured before; this saves ~2/3 of the cost);
-# Fig. 7 per trial is not drawn (emds-lab-replay RUN --plot redraws it from the log).
+# Each seed draws the object's pose (x, y, yaw) uniformly in the prior box. Every trial
+# runs its 30 s, as in the paper: "stays within to the end" and "not reached" then mean the
+# same in every trial (task.stop_after_grasp=2.0 ends a trial 2 s after the grasp holds,
+# half the cost, but a grasp held off the grasp point then ends the trial before the hand
+# could reach; README, Experiment 1). Fig. 7 per trial is not drawn (emds-lab-replay RUN
+# --plot redraws it from the log).
 defaults:
   - override /task: search_grasp
   - _self_
 
 task:
   plot: false
-  stop_after_grasp: 2.0
 
 hydra:
   sweeper:

@@ -17,7 +17,7 @@ import numpy as np
 from emds_lab.tasks.errors import strict_json
 
 BENCHMARKS = ["ds", "log", "learning", "sim", "pf", "field", "trial", "rate", "reseed", "drill",
-              "sweep", "study", "startup"]
+              "stop", "sweep", "study", "startup"]
 
 
 def _load() -> list[float]:

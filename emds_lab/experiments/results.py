@@ -6,11 +6,14 @@ with its figures into ``docs/``; :func:`assemble` joins the sections that exist 
 ``docs/results.md``. ``emds-lab-results`` (:mod:`emds_lab.cli.results`) does all three.
 
 Exp. 1 statistics, per object and condition: trials whose prior mean already lay within
-the tolerance (``estimated_at_start``) are left out of the time columns and counted apart;
-a time is averaged over the trials that got there (n says how many); the Mann-Whitney U
-test (two-sided) compares the times with a trial that never got there counted at the
-trial's duration (right-censored: the test then is conservative for the faster
-condition); success is ``grasped`` with Fisher's exact test.
+the tolerance (``estimated_at_start``) are left out of the time columns and counted apart.
+A time is reported two ways: averaged over the trials that got there (n says how many),
+and as the restricted mean over all trials, a trial that did not get there within the
+paper's 30-s trial counted at 30 s (:func:`restricted_mean`; the mean over the arrivals
+alone drops the slow trials, and more of them in the slower condition). The Mann-Whitney
+U test (two-sided) compares the times with the same 30 s for a trial that never got
+there. Success is ``grasped`` with Fisher's exact test. Per-trial rows go to
+``docs/results/exp1_<estimate>_trials.csv`` (:func:`write_trials_csv`).
 """
 
 from __future__ import annotations
@@ -131,9 +134,31 @@ def _values(runs: list[Run], metric: str) -> np.ndarray:
                      if r.metrics.get(metric) is not None], dtype=float)
 
 
-def _censored(runs: list[Run], metric: str) -> np.ndarray:
-    return np.array([float(r.metrics[metric]) if r.metrics.get(metric) is not None
-                     else float(r.metrics.get("duration", TRIAL_DURATION)) for r in runs])
+def _censored(runs: list[Run], metric: str, limit: float = TRIAL_DURATION) -> np.ndarray:
+    """Each run's time, ``limit`` for a run that did not get there (capped at ``limit``).
+
+    A run stopped before ``limit`` without getting there (``task.stop_after_grasp``) is
+    counted as not getting there within ``limit`` either: a warning says how many."""
+    early = [r for r in runs if r.metrics.get(metric) is None
+             and float(r.metrics.get("duration", limit)) < limit - 0.05]
+    if early:
+        log.warning("%d run(s) stopped before %.0f s without a %s (e.g. %s): counted as not "
+                    "getting there within %.0f s", len(early), limit, metric, early[0].path.name,
+                    limit)
+    return np.array([min(float(r.metrics[metric]), limit) if r.metrics.get(metric) is not None
+                     else limit for r in runs], dtype=float)
+
+
+def restricted_mean(runs: list[Run], metric: str, limit: float = TRIAL_DURATION) -> float | None:
+    """The mean of min(time, ``limit``) over all runs, ``limit`` for a run that never got
+    there: the restricted mean time of survival analysis, at the trial's length.
+
+    Unlike the mean over the runs that got there, it does not drop the slowest trials; a
+    run that did not get there within the trial only adds ``limit`` (a lower bound on its
+    time), so of two conditions the one with more such runs is, if anything, favoured.
+    """
+    x = _censored(runs, metric, limit)
+    return float(x.mean()) if x.size else None
 
 
 def _mean_std(x: np.ndarray) -> str:
@@ -216,6 +241,9 @@ def exp1_table(runs: list[Run]) -> tuple[list[str], dict[str, Any]]:
                          if e[key].size and lm[key].size else None)
                 p = mann_whitney(_censored(e["kept"], metric), _censored(lm["kept"], metric))
                 res[f"ratio_{metric}"], res[f"p_{metric}"] = ratio, p
+                rm_e, rm_l = restricted_mean(e["kept"], metric), restricted_mean(lm["kept"], metric)
+                res[f"rmean_{metric}_emds"], res[f"rmean_{metric}_lmds"] = rm_e, rm_l
+                res[f"rmean_ratio_{metric}"] = rm_e / rm_l if rm_e and rm_l else None
             numbers[obj] = res
     return rows, numbers
 
@@ -231,6 +259,50 @@ def exp1_tests_rows(numbers: dict[str, Any]) -> list[str]:
                     f"{100 * r['success_emds']:.0f} % / {100 * r['success_lmds']:.0f} % | "
                     f"{_p(r['p_grasped'])} |")
     return rows
+
+
+def exp1_restricted_rows(numbers: dict[str, Any]) -> list[str]:
+    """The restricted means (every trial; 30 s for one that did not get there)."""
+    rows = ["| object | estimate EMDS / LMDS (s) | ratio | reach EMDS / LMDS (s) | ratio |",
+            "|---|---|---|---|---|"]
+    for obj, r in numbers.items():
+        cells = []
+        for metric in ("time_to_estimate", "time_to_reach"):
+            e, lm = r[f"rmean_{metric}_emds"], r[f"rmean_{metric}_lmds"]
+            q = r[f"rmean_ratio_{metric}"]
+            cells += ["-" if e is None else f"{e:.2f} / {lm:.2f}", "-" if q is None else f"{q:.2f}"]
+        rows.append(f"| {obj} | " + " | ".join(cells) + " |")
+    return rows
+
+
+#: Columns of ``docs/results/exp1_<estimate>_trials.csv`` after object, condition, seed.
+TRIAL_COLUMNS = ("estimated_at_start", "time_to_estimate", "time_to_estimate_first",
+                 "time_to_reach", "grasped", "failure", "duration", "n_contacts",
+                 "n_filter_updates", "n_lifts", "final_estimate_error", "final_reach_distance")
+
+
+def write_trials_csv(runs: list[Run], path: Path) -> Path:
+    """One row per trial (object, condition, seed and :data:`TRIAL_COLUMNS`), sorted; an
+    empty cell is a time never reached or a failure that did not happen."""
+    import csv
+
+    def key(r: Run) -> tuple:
+        seed = r.overrides.get("seed", "")
+        return (r.overrides.get("object", ""), r.overrides.get("condition", ""),
+                int(seed) if seed.lstrip("-").isdigit() else 0)
+
+    def cell(v: Any) -> Any:
+        if v is None:
+            return ""
+        return round(v, 4) if isinstance(v, float) else v
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with path.open("w", newline="") as f:
+        w = csv.writer(f, lineterminator="\n")
+        w.writerow(("object", "condition", "seed", *TRIAL_COLUMNS))
+        for r in sorted(runs, key=key):
+            w.writerow((*key(r), *(cell(r.metrics.get(c)) for c in TRIAL_COLUMNS)))
+    return path
 
 
 def exp1_box_plot(runs: list[Run], path: Path, title: str) -> Path:
@@ -279,7 +351,13 @@ def section_exp1(sweep_dir: Path | list[Path], docs: Path, seeds: Seeds, estimat
              " (ratio 0.70).")
     lines = _header(f"Experiment 1: search and grasp by touch (attractor = particles' {estimate})",
                     command, seeds, runs, commit, role)
-    lines += rows + ["", *exp1_tests_rows(numbers), "", paper, "",
+    csv_path = write_trials_csv(runs, docs / "results" / f"exp1_{estimate}_trials.csv")
+    restricted = ("Restricted means over every trial (not only those that got there; a trial "
+                  f"that did not within {TRIAL_DURATION:.0f} s counts {TRIAL_DURATION:.0f} s), "
+                  "the same flagged trials left out:")
+    lines += rows + ["", *exp1_tests_rows(numbers), "", restricted, "",
+                     *exp1_restricted_rows(numbers), "", paper, "",
+                     f"Every trial's metrics: [`{csv_path.name}`](results/{csv_path.name}).", "",
                      f"![Experiment 1 box plots]({fig.name})", ""]
     out = docs / "results" / f"exp1_{estimate}.md"
     out.parent.mkdir(parents=True, exist_ok=True)

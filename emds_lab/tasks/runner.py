@@ -17,6 +17,7 @@ from threadpoolctl import threadpool_limits
 
 import emds_lab
 from emds_lab.log.writer import LiveViewError, MCAPLogHandler, RunLogger
+from emds_lab.numerics import report as numerics_report
 from emds_lab.threads import single_thread_env
 
 from .base import Task, build_component, resolved_yaml
@@ -192,12 +193,17 @@ def run_task(
             logger.add_metadata("config", {"yaml": resolved_yaml(cfg)})
         rng = np.random.default_rng(int(cfg.seed))
         task: Task = build_component(cfg, "task")
+        numerics = numerics_report()
+        if not numerics["pinned"]:
+            log.debug("floating-point code paths not pinned (%s): this machine's trials may "
+                      "differ from another's in the last bits (emds_lab.numerics)", numerics)
         if logger is not None:
             logger.add_metadata("run", {
                 "seed": str(cfg.seed),
                 "task": task.name,
                 "emds_lab_version": emds_lab.__version__,
                 "git_commit": git_commit(),
+                "numerics": json.dumps(numerics, sort_keys=True),
             })
         task.run_dir = run_dir
         task.logger = logger

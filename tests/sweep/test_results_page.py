@@ -1,5 +1,6 @@
 """emds-lab-results: the results page from a study's runs (here, runs written by hand)."""
 
+import csv
 import json
 
 import numpy as np
@@ -46,6 +47,59 @@ def test_exp1_section_tables_tests_and_flags(tmp_path):
     assert 0.4 < float(ratio) < 0.6 and float(p) < 0.01
     assert (docs / "exp1_mode_box.png").stat().st_size > 10_000
     assert "14.7 +- 6.2 s" in page  # the paper's numbers beside
+    # every trial's row, sorted by object, condition and seed
+    rows = list(csv.DictReader((docs / "results" / "exp1_mode_trials.csv").open()))
+    assert len(rows) == 48 and "exp1_mode_trials.csv" in page
+    assert [(r["object"], r["condition"], r["seed"]) for r in rows[:2]] == [
+        ("cross", "emds", "0"), ("cross", "emds", "1")]
+    lmds7 = next(r for r in rows if r["object"] == "cylinder" and r["condition"] == "lmds"
+                 and r["seed"] == "7")
+    assert lmds7["failure"] == "blocked" and lmds7["grasped"] == "False"
+
+
+def _runs(times, duration=30.0):
+    from pathlib import Path
+
+    from emds_lab.sweep.runs import Run
+
+    return [Run(Path(f"run{k}"), {}, "completed", {"time_to_reach": t, "duration": duration})
+            for k, t in enumerate(times)]
+
+
+def test_restricted_mean_counts_a_trial_that_never_got_there_at_30_s():
+    from emds_lab.experiments.results import restricted_mean
+
+    # the mean over arrivals (2 s) hides the trial that never arrived; 30 s stands in for it
+    assert restricted_mean(_runs([1.0, 3.0, None]), "time_to_reach") == (1.0 + 3.0 + 30.0) / 3
+    assert restricted_mean(_runs([1.0, 45.0]), "time_to_reach") == (1.0 + 30.0) / 2
+    assert restricted_mean([], "time_to_reach") is None
+
+
+def test_a_trial_stopped_early_without_arriving_is_flagged(caplog):
+    from emds_lab.experiments.results import restricted_mean
+
+    with caplog.at_level("WARNING"):
+        assert restricted_mean(_runs([None, 2.0], duration=9.0), "time_to_reach") == 16.0
+    assert "1 run(s) stopped before 30 s without a time_to_reach (e.g. run0)" in caplog.text
+
+
+def test_restricted_means_reach_the_page(tmp_path):
+    sweep = tmp_path / "runs" / "exp1_mode_0_4"
+    k = 0
+    for cond, reach in (("lmds", [10.0, 12.0, None, None]), ("emds", [5.0, 6.0, 7.0, None])):
+        for seed, t in enumerate(reach):
+            m = {"time_to_estimate": 4.0, "time_to_estimate_first": 4.0,
+                 "estimated_at_start": False, "time_to_reach": t, "grasped": True,
+                 "failure": None, "duration": 30.0}
+            _run(sweep, k, ["object=drill", f"condition={cond}", f"seed={seed}"], m)
+            k += 1
+    docs = tmp_path / "docs"
+    assert main(["exp1", "--seeds", "0:4", "--estimate", "mode", "--no-run", "--runs",
+                 str(tmp_path / "runs"), "--docs", str(docs)]) == 0
+    page = (docs / "results.md").read_text()
+    # arrivals only: 6.00 / 11.00 = 0.55; restricted: 12.00 / 20.50 = 0.59
+    assert "| drill | 1.00 | 1.000 | 0.55 |" in page
+    assert "| drill | 4.00 / 4.00 | 1.00 | 12.00 / 20.50 | 0.59 |" in page
 
 
 def test_bad_seed_range_is_a_clear_error(capsys):

@@ -54,6 +54,9 @@ def test_fig1d_converges_and_every_run_writes_its_files(fig1):
         assert topics["/loop/state"]["count"] > 100
         assert {"/tf", "/scene", "/metrics"} <= set(topics)
         assert "yaml" in log.metadata["config"] and log.metadata["run"]["seed"] == "0"
+        # the floating-point code paths in effect (emds_lab.numerics) are on record
+        numerics = json.loads(log.metadata["run"]["numerics"])
+        assert {"openblas_core", "numpy_simd", "pinned"} <= set(numerics)
 
 
 def test_command_line_override_changes_the_run(cli, tmp_path):

@@ -1,0 +1,69 @@
+"""emds_lab.numerics: the same floating-point code paths on every x86-64 CPU with AVX2."""
+
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+from emds_lab import numerics
+
+AVX2 = {"avx2", "fma"} <= numerics._cpu_flags()
+
+
+@pytest.fixture
+def clean_env(monkeypatch):
+    for key in ("OPENBLAS_CORETYPE", "NPY_DISABLE_CPU_FEATURES", numerics.OPT_OUT):
+        monkeypatch.delenv(key, raising=False)
+    monkeypatch.setattr(numerics.platform, "machine", lambda: "x86_64")
+    return monkeypatch
+
+
+def test_pin_sets_both_variables_on_an_avx2_cpu(clean_env):
+    clean_env.setattr(numerics, "_cpu_flags", lambda: {"sse2", "avx", "avx2", "fma"})
+    done = numerics.pin()
+    assert done == {"OPENBLAS_CORETYPE": "Haswell",
+                    "NPY_DISABLE_CPU_FEATURES": numerics._numpy_names()}
+    assert os.environ["OPENBLAS_CORETYPE"] == "Haswell"
+    assert "AVX512_ICL" in os.environ["NPY_DISABLE_CPU_FEATURES"]
+
+
+def test_pin_keeps_what_the_user_set_and_can_be_turned_off(clean_env):
+    clean_env.setattr(numerics, "_cpu_flags", lambda: {"avx2", "fma"})
+    clean_env.setenv("OPENBLAS_CORETYPE", "SkylakeX")
+    assert set(numerics.pin()) == {"NPY_DISABLE_CPU_FEATURES"}
+    assert os.environ["OPENBLAS_CORETYPE"] == "SkylakeX"
+    clean_env.delenv("NPY_DISABLE_CPU_FEATURES")
+    clean_env.setenv(numerics.OPT_OUT, "1")
+    assert numerics.pin() == {} and "NPY_DISABLE_CPU_FEATURES" not in os.environ
+
+
+def test_pin_leaves_cpus_it_cannot_pin_alone(clean_env):
+    # without AVX2 the Haswell kernels would not run; on other architectures nothing applies
+    clean_env.setattr(numerics, "_cpu_flags", lambda: {"sse2", "sse4_2"})
+    assert numerics.pin() == {}
+    clean_env.setattr(numerics, "_cpu_flags", lambda: {"avx2", "fma"})
+    clean_env.setattr(numerics.platform, "machine", lambda: "aarch64")
+    assert numerics.pin() == {} and "OPENBLAS_CORETYPE" not in os.environ
+
+
+def test_numpy_target_names_follow_the_numpy_version(monkeypatch):
+    monkeypatch.setattr(numerics.metadata, "version", lambda name: "2.4.6")
+    assert numerics._numpy_names() == "X86_V4 AVX512_ICL AVX512_SPR"
+    monkeypatch.setattr(numerics.metadata, "version", lambda name: "1.26.4")
+    assert "AVX512_SKX" in numerics._numpy_names()
+
+
+@pytest.mark.skipif(not AVX2, reason="the pin applies to x86-64 CPUs with AVX2 and FMA only")
+def test_importing_emds_lab_first_pins_this_process():
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("OPENBLAS_CORETYPE", "NPY_DISABLE_CPU_FEATURES", numerics.OPT_OUT)}
+    code = ("import emds_lab, numpy, scipy.linalg, json; "
+            "from emds_lab.numerics import report; print(json.dumps(report()))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         env=env, check=True).stdout
+    got = json.loads(out)
+    assert got["pinned"] and got["openblas_core"] == ["Haswell"]
+    assert not any("512" in name or name == "X86_V4" for name in got["numpy_simd"])
+    assert got["numpy_loaded_before_pin"] is False
