@@ -148,16 +148,16 @@ SPECIAL: dict[str, object] = {
     "emds-lab-bench": Smaller(["--quick"], why="every benchmark at full size takes minutes; "
                                                "--quick runs the same ones at smaller sizes"),
     "emds-lab-bench ds log pf trial": SubsetOf("emds-lab-bench"),
-    "emds-lab-results exp1 --seeds 5000:5050": Smaller(
+    "emds-lab-results exp1 --seeds 6000:6050": Smaller(
         ["--seeds", "1000:1001"],
         why="300 trials per attractor; the same study, one seed per object and condition "
             "(the range the other studies use, so that `all --no-run` finds its sweeps)"),
-    "emds-lab-results exp2a --seeds 1000:1050": Smaller(
+    "emds-lab-results exp2a --seeds 6000:6050": Smaller(
         ["--seeds", "1000:1001"], why="150 trials; one layout"),
-    "emds-lab-results exp2b --seeds 1000:1050": Smaller(
+    "emds-lab-results exp2b --seeds 6000:6050": Smaller(
         ["--seeds", "1000:1001"], why="100 trials; one layout"),
     "emds-lab-results eq6 --seeds 0:8": Smaller(["--seeds", "0:1"], why="one demonstration"),
-    "emds-lab-results all --seeds 1000:1050": Smaller(
+    "emds-lab-results all --seeds 6000:6050": Smaller(
         ["--seeds", "1000:1001", "--no-run"],
         why="all the studies: the page rewritten from the one-seed sweeps just run"),
     "python -m emds_lab.experiments.teachers all --check": Smaller(

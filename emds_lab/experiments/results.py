@@ -66,11 +66,13 @@ class Seeds:
 
 
 def git_commit(repo: Path) -> str:
-    """``HEAD``'s hash (with ``+dirty`` for uncommitted changes), or ``unknown``."""
+    """``HEAD``'s hash (with ``+dirty`` for uncommitted changes outside ``docs/``, where
+    this command writes its own page and figures), or ``unknown``."""
     try:
         head = subprocess.run(["git", "rev-parse", "--short=12", "HEAD"], cwd=repo,
                               capture_output=True, text=True, check=True).stdout.strip()
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"],
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no", "--",
+                                ".", ":(exclude)docs"],
                                cwd=repo, capture_output=True, text=True, check=True).stdout
     except (OSError, subprocess.CalledProcessError):
         return "unknown"
@@ -197,10 +199,35 @@ def _by(runs: list[Run], **match: str) -> list[Run]:
     return [r for r in runs if all(r.overrides.get(k) == v for k, v in match.items())]
 
 
+def numerics_of(runs: list[Run], sample: int = 3) -> str | None:
+    """The floating-point code paths the runs' logs record (``numerics`` in the ``run``
+    metadata, :mod:`emds_lab.numerics`), from the first and last ``sample`` runs with a
+    log; None if none records them. Differing records are all listed."""
+    import json
+
+    from emds_lab.log import read_run
+
+    seen: list[str] = []
+    logged = [r for r in runs if (r.path / "run.mcap").is_file()]
+    for r in logged[:sample] + logged[-sample:]:
+        try:
+            record = json.loads(read_run(r.path).metadata.get("run", {}).get("numerics", ""))
+        except (ValueError, OSError):
+            continue
+        text = (f"OpenBLAS {'/'.join(record.get('openblas_core') or ['?'])}, numpy SIMD "
+                f"{'/'.join(record.get('numpy_simd') or ['baseline'])}"
+                f"{' (pinned)' if record.get('pinned') else ' (not pinned)'}")
+        if text not in seen:
+            seen.append(text)
+    return "; ".join(seen) or None
+
+
 def _header(title: str, command: str, seeds: Seeds, runs: list[Run], commit: str,
             role: str) -> list[str]:
+    numerics = numerics_of(runs)
+    paths = f" Floating-point code paths: {numerics}." if numerics else ""
     return [f"## {title}", "", f"Command: `{command}`  ", f"Seeds {seeds} ({role}); "
-            f"{len(runs)} completed trials; produced from commit `{commit}`.", ""]
+            f"{len(runs)} completed trials; produced from commit `{commit}`.{paths}", ""]
 
 
 # --- Experiment 1 ---------------------------------------------------------------------------

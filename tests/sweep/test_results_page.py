@@ -105,3 +105,46 @@ def test_restricted_means_reach_the_page(tmp_path):
 def test_bad_seed_range_is_a_clear_error(capsys):
     assert main(["exp1", "--seeds", "10:5", "--no-run"]) == 2
     assert "--seeds '10:5'" in capsys.readouterr().err
+
+
+def test_the_page_names_the_floating_point_code_paths_the_logs_record(tmp_path):
+    from emds_lab.experiments.results import numerics_of
+    from emds_lab.log.writer import RunLogger
+    from emds_lab.sweep.runs import Run
+
+    runs = []
+    for k, pinned in enumerate((True, True, False)):
+        d = tmp_path / f"run{k}"
+        d.mkdir()
+        with RunLogger(d / "run.mcap") as log:
+            log.add_metadata("run", {"seed": str(k), "numerics": json.dumps(
+                {"openblas_core": ["Haswell"], "numpy_simd": ["X86_V3"], "pinned": pinned})})
+        runs.append(Run(d, {}, "completed", {}))
+    assert numerics_of(runs[:2]) == "OpenBLAS Haswell, numpy SIMD X86_V3 (pinned)"
+    # runs that disagree are all named; runs without a log name nothing
+    assert numerics_of(runs) == ("OpenBLAS Haswell, numpy SIMD X86_V3 (pinned); "
+                                 "OpenBLAS Haswell, numpy SIMD X86_V3 (not pinned)")
+    assert numerics_of([Run(tmp_path / "none", {}, "completed", {})]) is None
+
+
+def test_the_commit_is_dirty_for_code_changes_not_for_the_page_itself(tmp_path):
+    import subprocess
+
+    from emds_lab.experiments.results import git_commit
+
+    def git(*args):
+        subprocess.run(["git", *args], cwd=tmp_path, check=True, capture_output=True)
+
+    git("init", "-q")
+    (tmp_path / "docs").mkdir()
+    (tmp_path / "docs" / "results.md").write_text("old page\n")
+    (tmp_path / "code.py").write_text("x = 1\n")
+    git("add", ".")
+    git("-c", "user.name=t", "-c", "user.email=t@t", "commit", "-qm", "init")
+    head = git_commit(tmp_path)
+    assert len(head) == 12 and "+dirty" not in head
+    # the command rewrites its own page: still the same code
+    (tmp_path / "docs" / "results.md").write_text("new page\n")
+    assert git_commit(tmp_path) == head
+    (tmp_path / "code.py").write_text("x = 2\n")
+    assert git_commit(tmp_path) == head + "+dirty"
