@@ -15,7 +15,9 @@ sets, unless already set, ``OPENBLAS_CORETYPE=Haswell`` and ``NPY_DISABLE_CPU_FE
 to numpy's AVX-512 targets. Both are read when numpy loads, so they act in this process
 only if numpy was not imported before emds_lab, and they act in every subprocess (the
 sweeps' workers, the teachers' runs). numba's kernel needs no pin (no fast-math: LLVM keeps
-IEEE results on every target); PyBullet's wheel is built for the SSE2 baseline.
+IEEE results on every target; a 30-s drill trial with the distance-field kernel compiled for
+``NUMBA_CPU_NAME=generic`` and for the host's AVX2 gave the same x, h and xdot_des bit for
+bit); PyBullet's wheel is built for the SSE2 baseline.
 ``EMDS_LAB_NATIVE_NUMERICS=1`` keeps every library's own choice (faster large BLAS calls on
 big CPUs; trials then may differ between machines). :func:`report` says what is in effect;
 it goes into every run's log (the ``run`` metadata record).

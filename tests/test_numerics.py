@@ -67,3 +67,35 @@ def test_importing_emds_lab_first_pins_this_process():
     assert got["pinned"] and got["openblas_core"] == ["Haswell"]
     assert not any("512" in name or name == "X86_V4" for name in got["numpy_simd"])
     assert got["numpy_loaded_before_pin"] is False
+
+
+TRIAL = """
+import hashlib, emds_lab
+import numpy as np
+from emds_lab.bench.trial import compose_trial
+from emds_lab.tasks.runner import run_task
+cfg = compose_trial(["object=drill", "seed=3", "condition=emds", "task.duration=5.0",
+                     "estimator.measurement=field"], log=False)
+r = run_task(cfg, None)
+t = r.trajectory
+print(hashlib.sha256(t.x.tobytes() + t.h.tobytes() + t.xdot_des.tobytes()).hexdigest(),
+      r.metrics["n_contacts"], r.metrics["n_filter_updates"])
+"""
+
+
+@pytest.mark.skipif(not AVX2, reason="compares numba's code for this AVX2 CPU with generic x86-64")
+def test_the_field_kernel_gives_the_same_trial_compiled_for_any_x86_target(tmp_path):
+    """numba is not pinned (emds_lab.numerics): its code for the host CPU and for generic
+    x86-64 must give the same trial bit for bit (contacts and filter updates included)."""
+    out = {}
+    for target in ("host", "generic"):
+        env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / target)}
+        if target == "generic":
+            env["NUMBA_CPU_NAME"] = "generic"
+        proc = subprocess.run([sys.executable, "-c", TRIAL], capture_output=True, text=True,
+                              env=env, timeout=300)
+        assert proc.returncode == 0, proc.stderr[-2000:]
+        out[target] = proc.stdout.split()
+    digest, contacts, updates = out["host"]
+    assert int(contacts) > 0 and int(updates) > 5
+    assert out["generic"] == out["host"]
