@@ -4,10 +4,10 @@
 #   emds-lab-report <sweep dir> --reference conf/report/exp1_paper.yaml
 # Each seed draws the object's pose (x, y, yaw) uniformly in the prior box. Every trial
 # runs its 30 s, as in the paper: "stays within to the end" and "not reached" then mean the
-# same in every trial (task.stop_after_grasp=2.0 ends a trial 2 s after the grasp holds,
-# half the cost, but a grasp held off the grasp point then ends the trial before the hand
-# could reach; README, Experiment 1). Fig. 7 per trial is not drawn (emds-lab-replay RUN
-# --plot redraws it from the log).
+# same in every trial. task.stop_after_grasp=2.0 ends a trial 2 s after the grasp holds, at
+# 0.37-0.52x the cost; on dev seeds it changed 2 of 240 trials' metrics and no time to reach
+# (emds-lab-bench stop; README, Experiment 1). Fig. 7 per trial is not drawn
+# (emds-lab-replay RUN --plot redraws it from the log).
 defaults:
   - override /task: search_grasp
   - _self_

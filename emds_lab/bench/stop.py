@@ -4,9 +4,9 @@
 attractor): for its full 30 s (``full``, the study's setting) and ended 2 s after the grasp
 first holds (``early``: ``task.stop_after_grasp=2.0``, the study's setting before). A
 grasp counts as held with the grasp point within 3 cm of the object's (horizontally),
-while the hand has reached only within 1.5 cm in 3-D: an early-ended trial whose grasp
-held off the grasp point never gets the chance to reach, and its "stays within to the
-end" is judged on a shorter end.
+while the hand has reached only within 1.5 cm in 3-D, so an early-ended trial might end
+before the hand reaches, and its "stays within to the end" is judged on a shorter end;
+this measures how often either happens.
 
 Per object and condition it reports, for both settings, the grasp count, the mean times
 over the trials that got there (n) and the restricted means over all trials (30 s for a
@@ -26,11 +26,11 @@ from typing import Any
 import numpy as np
 
 from emds_lab.bench.trial import compose_trial
+from emds_lab.experiments.results import capped
 
 SETTINGS = {"full": (), "early": ("task.stop_after_grasp=2.0",)}
 METRICS = ("time_to_estimate", "time_to_reach")
 CONDITIONS = ("emds", "lmds")
-LIMIT = 30.0
 
 
 def _trial(job: tuple) -> dict[str, Any]:
@@ -61,8 +61,7 @@ def _cell(trials: list[dict]) -> dict[str, Any]:
         got = [t[metric] for t in kept if t[metric] is not None]
         out[f"{metric}_mean"] = _r(np.mean(got)) if got else None
         out[f"{metric}_n"] = len(got)
-        out[f"{metric}_restricted_mean"] = _r(np.mean(
-            [min(t[metric], LIMIT) if t[metric] is not None else LIMIT for t in kept])) \
+        out[f"{metric}_restricted_mean"] = _r(capped([t[metric] for t in kept]).mean()) \
             if kept else None
     return out
 

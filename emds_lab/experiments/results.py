@@ -136,8 +136,13 @@ def _values(runs: list[Run], metric: str) -> np.ndarray:
                      if r.metrics.get(metric) is not None], dtype=float)
 
 
+def capped(times: list[float | None], limit: float = TRIAL_DURATION) -> np.ndarray:
+    """Times capped at ``limit``, ``limit`` for a time that is None (never got there)."""
+    return np.array([limit if t is None else min(float(t), limit) for t in times], dtype=float)
+
+
 def _censored(runs: list[Run], metric: str, limit: float = TRIAL_DURATION) -> np.ndarray:
-    """Each run's time, ``limit`` for a run that did not get there (capped at ``limit``).
+    """Each run's time, ``limit`` for a run that did not get there (:func:`capped`).
 
     A run stopped before ``limit`` without getting there (``task.stop_after_grasp``) is
     counted as not getting there within ``limit`` either: a warning says how many."""
@@ -147,8 +152,7 @@ def _censored(runs: list[Run], metric: str, limit: float = TRIAL_DURATION) -> np
         log.warning("%d run(s) stopped before %.0f s without a %s (e.g. %s): counted as not "
                     "getting there within %.0f s", len(early), limit, metric, early[0].path.name,
                     limit)
-    return np.array([min(float(r.metrics[metric]), limit) if r.metrics.get(metric) is not None
-                     else limit for r in runs], dtype=float)
+    return capped([r.metrics.get(metric) for r in runs], limit)
 
 
 def restricted_mean(runs: list[Run], metric: str, limit: float = TRIAL_DURATION) -> float | None:
@@ -266,9 +270,11 @@ def exp1_table(runs: list[Run]) -> tuple[list[str], dict[str, Any]]:
             for metric, key in (("time_to_estimate", "est"), ("time_to_reach", "reach")):
                 ratio = (float(e[key].mean() / lm[key].mean())
                          if e[key].size and lm[key].size else None)
-                p = mann_whitney(_censored(e["kept"], metric), _censored(lm["kept"], metric))
-                res[f"ratio_{metric}"], res[f"p_{metric}"] = ratio, p
-                rm_e, rm_l = restricted_mean(e["kept"], metric), restricted_mean(lm["kept"], metric)
+                ce, cl = _censored(e["kept"], metric), _censored(lm["kept"], metric)
+                res[f"ratio_{metric}"], res[f"p_{metric}"] = ratio, mann_whitney(ce, cl)
+                # the restricted means (:func:`restricted_mean`) of the same capped times
+                rm_e = float(ce.mean()) if ce.size else None
+                rm_l = float(cl.mean()) if cl.size else None
                 res[f"rmean_{metric}_emds"], res[f"rmean_{metric}_lmds"] = rm_e, rm_l
                 res[f"rmean_ratio_{metric}"] = rm_e / rm_l if rm_e and rm_l else None
             numbers[obj] = res
