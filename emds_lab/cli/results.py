@@ -60,6 +60,15 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    try:
+        return _main(argv)
+    except KeyboardInterrupt:  # Ctrl-C: the sweep's workers stop with it, its record stays
+        print("emds-lab-results: interrupted; the same command resumes (completed trials are "
+              "kept)", file=sys.stderr)
+        return 130
+
+
+def _main(argv: list[str] | None) -> int:
     args = _parser().parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
     try:
@@ -109,13 +118,17 @@ def main(argv: list[str] | None = None) -> int:
                       f"{runs_root} (run without --no-run)", file=sys.stderr)
                 return 2
             commits = sorted({R.recorded_commit(d, commit) for d in dirs})
-            if estimate is not None:
-                command = f"emds-lab-results exp1 --seeds {seeds} --estimate {estimate}"
-                out, _ = R.section_exp1(dirs, docs, seeds, estimate, command,
-                                        ", ".join(commits), role)
-            else:
-                out = R.section_exp2(study, dirs, docs, seeds, f"emds-lab-results {study} "
-                                     f"--seeds {seeds}", ", ".join(commits), role)
+            try:
+                if estimate is not None:
+                    command = f"emds-lab-results exp1 --seeds {seeds} --estimate {estimate}"
+                    out, _ = R.section_exp1(dirs, docs, seeds, estimate, command,
+                                            ", ".join(commits), role)
+                else:
+                    out = R.section_exp2(study, dirs, docs, seeds, f"emds-lab-results {study} "
+                                         f"--seeds {seeds}", ", ".join(commits), role)
+            except ValueError as err:  # a run's metrics.json that is not the task's numbers
+                print(f"emds-lab-results: {err}", file=sys.stderr)
+                return 2
             print(f"emds-lab-results: {out}")
     page = R.assemble(docs, INTRO)
     print(f"emds-lab-results: {page}")

@@ -131,9 +131,25 @@ def run_study(overrides: list[str], sweep_dir: Path, jobs: int) -> int:
 
 
 # --- statistics ---------------------------------------------------------------------------
+def _number(r: Run, metric: str) -> float | None:
+    """A run's metric as a finite float, or None; anything else is a ValueError naming the
+    file, the key and the value (a hand-edited or foreign metrics.json)."""
+    v = r.metrics.get(metric)
+    if v is None:
+        return None
+    try:
+        x = float(v) if not isinstance(v, bool) else None
+    except (TypeError, ValueError):
+        x = None
+    if x is None or not np.isfinite(x):
+        raise ValueError(f"{r.path / 'metrics.json'}: {metric}={v!r}; expected a finite "
+                         "number or null")
+    return x
+
+
 def _values(runs: list[Run], metric: str) -> np.ndarray:
-    return np.array([float(r.metrics[metric]) for r in runs
-                     if r.metrics.get(metric) is not None], dtype=float)
+    got = [_number(r, metric) for r in runs]
+    return np.array([x for x in got if x is not None], dtype=float)
 
 
 def capped(times: list[float | None], limit: float = TRIAL_DURATION) -> np.ndarray:
@@ -146,13 +162,13 @@ def _censored(runs: list[Run], metric: str, limit: float = TRIAL_DURATION) -> np
 
     A run stopped before ``limit`` without getting there (``task.stop_after_grasp``) is
     counted as not getting there within ``limit`` either: a warning says how many."""
-    early = [r for r in runs if r.metrics.get(metric) is None
-             and float(r.metrics.get("duration", limit)) < limit - 0.05]
+    early = [r for r in runs if _number(r, metric) is None
+             and (_number(r, "duration") or limit) < limit - 0.05]
     if early:
         log.warning("%d run(s) stopped before %.0f s without a %s (e.g. %s): counted as not "
                     "getting there within %.0f s", len(early), limit, metric, early[0].path.name,
                     limit)
-    return capped([r.metrics.get(metric) for r in runs], limit)
+    return capped([_number(r, metric) for r in runs], limit)
 
 
 def restricted_mean(runs: list[Run], metric: str, limit: float = TRIAL_DURATION) -> float | None:
@@ -196,7 +212,12 @@ def _p(p: float | None) -> str:
 
 def _completed(sweep_dirs: Path | list[Path]) -> list[Run]:
     dirs = sweep_dirs if isinstance(sweep_dirs, list) else [sweep_dirs]
-    return [r for d in dirs for r in find_runs(d) if r.status == "completed"]
+    runs = [r for d in dirs for r in find_runs(d)]
+    left = [r for r in runs if r.status != "completed"]
+    if left:
+        log.warning("%d of %d runs left out, not completed (e.g. %s: %s)", len(left), len(runs),
+                    left[0].path, left[0].status)
+    return [r for r in runs if r.status == "completed"]
 
 
 def _by(runs: list[Run], **match: str) -> list[Run]:

@@ -148,3 +148,35 @@ def test_the_commit_is_dirty_for_code_changes_not_for_the_page_itself(tmp_path):
     assert git_commit(tmp_path) == head
     (tmp_path / "code.py").write_text("x = 2\n")
     assert git_commit(tmp_path) == head + "+dirty"
+
+
+def test_a_crafted_metrics_file_is_one_clear_error(tmp_path, capsys):
+    sweep = tmp_path / "runs" / "exp1_mode_0_2"
+    for k, (cond, reach) in enumerate((("emds", 5.0), ("lmds", "fast"), ("emds", float("nan")))):
+        m = {"time_to_estimate": 4.0, "time_to_estimate_first": 4.0,
+             "estimated_at_start": False, "time_to_reach": reach, "grasped": True,
+             "failure": None, "duration": 30.0}
+        _run(sweep, k, ["object=drill", f"condition={cond}", f"seed={k}"], m)
+        args = ["exp1", "--seeds", "0:2", "--estimate", "mode", "--no-run", "--runs",
+                str(tmp_path / "runs"), "--docs", str(tmp_path / "docs")]
+        if k == 1:
+            assert main(args) == 2
+            err = capsys.readouterr().err.strip().splitlines()
+            assert len(err) == 1 and "1_run/metrics.json: time_to_reach='fast'" in err[0]
+            (sweep / "1_run" / "metrics.json").unlink()
+    assert main(args) == 2
+    assert "time_to_reach=nan; expected a finite number or null" in capsys.readouterr().err
+
+
+def test_ctrl_c_is_one_line_and_exit_130(tmp_path, capsys, monkeypatch):
+    from emds_lab.experiments import results as R
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(R, "run_study", interrupted)
+    assert main(["exp1", "--seeds", "0:1", "--estimate", "mode", "--runs",
+                 str(tmp_path / "runs"), "--docs", str(tmp_path / "docs")]) == 130
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["emds-lab-results: interrupted; the same command resumes (completed "
+                   "trials are kept)"]
