@@ -118,6 +118,19 @@ def _evaluate(model, fit_s, test, all_pos, starts01, horizon_steps, dt, unit) ->
             "fit_s": float(fit_s[0]), "fit_wall_s": float(fit_s[1])}
 
 
+def fit_and_evaluate(demos, starts01: np.ndarray, unit: float) -> tuple[dict, dict]:
+    """Fit every model of :data:`MODELS` on demonstrations 0-3 and evaluate it on 4-6:
+    ``(models, figures per model)`` (see the module docstring; ``unit``: positions are in
+    mm times ``unit``)."""
+    test = demos[4:]
+    all_pos = np.concatenate([d.pos for d in demos])
+    dt = float(np.mean(np.diff(demos[0].t)))
+    horizon = int(10 * max(d.t[-1] for d in demos) / dt)
+    models = _fit_models(demos[:4])
+    return models, {name: _evaluate(models[name][0], models[name][1], test, all_pos, starts01,
+                                    horizon, dt, unit) for name in MODELS}
+
+
 def _rel(a: float, b: float) -> float:
     return abs(a - b) / max(abs(a), abs(b), 1e-300)
 
@@ -134,13 +147,7 @@ def run(quick: bool = False, blas_threads: int | None = 1) -> dict:
             for unit_name, unit in UNITS.items():
                 demos = handwriting_demonstrations(shape, np.random.default_rng(0), unit=unit)
                 train, test = demos[:4], demos[4:]
-                all_pos = np.concatenate([d.pos for d in demos])
-                dt = float(np.mean(np.diff(demos[0].t)))
-                horizon = int(10 * max(d.t[-1] for d in demos) / dt)
-                models = _fit_models(train)
-                per_unit[unit_name] = {
-                    name: _evaluate(models[name][0], models[name][1], test, all_pos, starts01,
-                                    horizon, dt, unit) for name in MODELS}
+                models, per_unit[unit_name] = fit_and_evaluate(demos, starts01, unit)
                 if unit_name == "m":
                     floor = _regression_floor(train, demos, test)
                     per_unit["floor"] = {k: v * 1e-3 / unit for k, v in floor.items()}

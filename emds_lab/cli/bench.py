@@ -17,7 +17,9 @@ import numpy as np
 from emds_lab.tasks.errors import strict_json
 
 BENCHMARKS = ["ds", "log", "learning", "sim", "pf", "field", "trial", "rate", "reseed", "drill",
-              "stop", "sweep", "study", "startup"]
+              "stop", "commit", "lasa", "sweep", "study", "startup"]
+#: The benchmarks that take ``--seeds`` / ``--check-csv`` (passed to their ``run``).
+RANGE_OPTIONS = {"commit": ("seeds", "check_csv")}
 
 
 def _load() -> list[float]:
@@ -25,16 +27,46 @@ def _load() -> list[float]:
     return [round(x, 2) for x in os.getloadavg()]
 
 
+def _seed_range(text: str) -> tuple[int, int]:
+    """``FIRST:STOP`` as a pair of ints with FIRST < STOP."""
+    try:
+        first, stop = (int(part) for part in text.split(":"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected FIRST:STOP, e.g. 6000:6050") from None
+    if not first < stop:
+        raise argparse.ArgumentTypeError(f"{text!r}: FIRST must be less than STOP")
+    return first, stop
+
+
+def _options(args: argparse.Namespace, name: str) -> dict:
+    """The range options given on the command line that benchmark ``name`` takes."""
+    return {k: getattr(args, k) for k in RANGE_OPTIONS.get(name, ())
+            if getattr(args, k) is not None}
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="emds-lab-bench", description=__doc__)
     parser.add_argument("names", nargs="*", default=[], metavar="NAME",
                         help=f"benchmarks to run (default: all of {', '.join(BENCHMARKS)})")
     parser.add_argument("--quick", action="store_true", help="smaller sizes, for a smoke test")
+    parser.add_argument("--seeds", type=_seed_range, default=None, metavar="FIRST:STOP",
+                        help="seed range for the benchmarks that take one (commit): "
+                             "seeds FIRST..STOP-1, e.g. 6000:6050")
+    parser.add_argument("--check-csv", default=None, metavar="CSV",
+                        help="commit: compare the trials' outcomes with a results page's "
+                             "per-trial CSV (docs/results/exp1_mode_trials.csv)")
     args = parser.parse_args(argv)
     names = args.names or BENCHMARKS
     unknown = [n for n in names if n not in BENCHMARKS]
     if unknown:
         parser.error(f"unknown benchmark(s) {unknown}; choose from {BENCHMARKS}")
+    options = {k: v for k, v in (("seeds", args.seeds), ("check_csv", args.check_csv))
+               if v is not None}
+    for name in names:  # before any runs: a refused option fails at once
+        refused = [k for k in options if k not in RANGE_OPTIONS.get(name, ())]
+        if refused:
+            parser.error(f"benchmark {name!r} takes no "
+                         + ", ".join("--" + k.replace("_", "-") for k in refused))
     out = {"machine": {"python": platform.python_version(), "cpu": platform.processor() or
                        platform.machine(), "numpy": np.__version__,
                        "cpus": os.cpu_count(), "load_average_start": _load()}}
@@ -44,7 +76,7 @@ def main(argv: list[str] | None = None) -> int:
         except ModuleNotFoundError as err:
             out[name] = {"error": f"not available: {err}"}
             continue
-        out[name] = module.run(quick=args.quick)
+        out[name] = module.run(quick=args.quick, **_options(args, name))
     out["machine"]["load_average_end"] = _load()
     # strict JSON: a figure that is not finite (NaN, inf) is written as null
     plain = json.loads(json.dumps(out, default=float))

@@ -93,6 +93,14 @@ def standardise(A: np.ndarray, scale: float) -> np.ndarray:
     return np.round(A / scale, 9)
 
 
+def unit_free(x: float, digits: int = 12) -> float:
+    """A unit-free scalar (a ratio of the data's scales) rounded to ``digits`` significant
+    digits, for the same reason as :func:`standardise`: the same data in mm and in m give
+    ratios that differ in the last bits (measured: 0.29999999999999993 against 0.3), and
+    L-BFGS-B carried that into fits 3 % apart on LASA's S shape."""
+    return float(f"{float(x):.{digits}g}")
+
+
 def sampling_step(X: np.ndarray, Xdot: np.ndarray, groups: np.ndarray | None) -> float | None:
     """Median ``|x_{i+1} - x_i| / |xdot_i|`` along each demonstration (the demos' dt), or None.
 

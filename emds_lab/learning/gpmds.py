@@ -33,9 +33,19 @@ against the OD alone; only candidates that beat the OD on held-out demonstration
 kept, best first. The best one is then built on all the data and accepted only if it is
 better than the OD on its own training data and RK4 rollouts from the demonstrations'
 starts and 100 seeded random starts in the data's box (doubled) all reach the attractor
-(within 1 % of the data's extent, after 10 times the longest demonstration); otherwise the
-model keeps no support point (M = I, the OD itself). So GP-MDS is never worse than its OD
-on the data it could check. The choice (and any rejection) is in ``validation_``.
+(within 1 % of the data's extent, after 10 times the longest demonstration). In the 2-D
+complex form the rollouts also start round every zero of ``1 + p + i q`` of index +1
+outside the identity ball (found on a grid over the data's box, doubled, as a cell round
+which its argument turns by 2 pi): there the rotation is undefined and kappa clamped, the
+field's direction turns once round the point and can make it a sink (LASA's Snake: 6 of
+1,000 random starts stopped beside one, in a basin the guard's 100 random starts missed).
+Before refusing (``identity_radius="auto"``) the identity ball is grown to 10, 20 or 40 %
+of L, the first r with 1.5 r (halfway through the blend from r to 2 r) beyond the farthest
+rollout that did not converge, while the training error stays below the OD's: on LASA's S
+shape every map let rollouts circle the attractor 0.26 L away and was refused with the 5 %
+ball; 20 % keeps it and cuts the held-out velocity error by 44 %. Otherwise the model keeps
+no support point (M = I, the OD itself). So GP-MDS is never worse than its OD on the data
+it could check. The choice (and any rejection) is in ``validation_``.
 
 Sparse selection: points are visited in demonstration order and one joins the support
 set only if the current model mispredicts it: relative speed error
@@ -48,7 +58,8 @@ RMS demonstrated speed; the targets are unit-free. The same motion in mm or m (s
 gives the same field up to the scale.
 
 Local stability: :meth:`modulation` and :meth:`as_emds` use ``identity_radius_``
-(``"auto"``: 5 % of L): M = I within that distance of the attractor (blending to the full
+(``"auto"``: 5 % of L, or the larger ball the rollout guard chose; ``validation_``
+records it): M = I within that distance of the attractor (blending to the full
 modulation at twice it), so the Jacobian at the attractor is the OD's and the attractor
 stays locally asymptotically stable for any signal.
 
@@ -91,9 +102,14 @@ __all__ = ["GPMDS"]
 AUTO = "auto"
 _ML_POINTS = 200
 _IDENTITY_FRACTION = 0.05
+# identity radii (units of L) tried in turn while rollouts from random starts do not all
+# converge (identity_radius="auto"): a cycle round the attractor lies inside a larger ball
+_IDENTITY_LADDER = (_IDENTITY_FRACTION, 0.1, 0.2, 0.4)
 _MIN_SPEED_FRACTION = 0.01
 _GRID = (0.05, 0.1, 0.2)  # validated length scales, in units of L
 _GUARD_STARTS = 100  # random starts of the rollout guard
+_ZERO_GRID = 120  # grid points per axis of the search for zeros of 1 + p + i q
+_ZERO_MAX = 50  # zeros whose surroundings the rollout guard starts from
 _GUARD_TRIES = 1  # candidates (best held-out error first) put through the guards
 
 
@@ -281,9 +297,15 @@ class GPMDS(BaseEstimator):
     def _fit_first_accepted(self, ranked, hp_ml, X, V, F, Y, valid, groups) -> None:
         """Build the model with the first candidate of ``ranked`` ((index, hp) pairs, best
         held-out error first) that passes the guards: lower training error than the OD and
-        every rollout converging (see the module docstring); none passes: no support point
-        (with the best candidate's, else the marginal-likelihood ``hp_ml``, hyper-parameters)."""
+        every rollout converging (see the module docstring). With ``identity_radius="auto"``
+        rollouts that do not converge get a larger ball: the next radius r of
+        ``_IDENTITY_LADDER`` with 1.5 r (halfway through the blend from r to 2 r) beyond the
+        farthest of them. None passes: no support point (with the best candidate's, else the
+        marginal-likelihood ``hp_ml``, hyper-parameters)."""
         reasons = []
+        first_radius = self.identity_radius_
+        ladder = [f * self.data_length_scale_ for f in _IDENTITY_LADDER] \
+            if _is_auto(self.identity_radius) else []
         for index, hp in ranked[:_GUARD_TRIES]:
             self.length_scale_, self.signal_std_, self.noise_std_ = hp
             self._build(X, V, F, Y, valid, groups, hp)
@@ -291,19 +313,29 @@ class GPMDS(BaseEstimator):
                 self.validation_["chosen"] = index if self.validate else None
                 return
             od_err = relative_velocity_error(self.od, X, V)
-            err = relative_velocity_error(self.predict, X, V)
-            if not err < od_err:
-                reasons.append(f"candidate {index}: training error {err:.4g} >= the OD's "
-                               f"{od_err:.4g}")
-            elif not self._rollouts_converge(X, V, groups):
-                reasons.append(f"candidate {index}: rollouts from random starts did not all "
-                               "converge")
-            else:
-                self.validation_["chosen"] = index
-                if reasons:
-                    self.validation_["rejected"] = reasons
-                return
-            log.info("GP-MDS: %s", reasons[-1])
+            radius = first_radius
+            while radius is not None:
+                self.identity_radius_ = radius
+                where = f"candidate {index}, identity radius {radius:.4g}"
+                err = relative_velocity_error(self.predict, X, V)
+                if not err < od_err:
+                    reasons.append(f"{where}: training error {err:.4g} >= the OD's {od_err:.4g}")
+                    break  # a larger ball only brings the field closer to the OD's
+                miss = self._rollout_miss(X, V, groups)
+                if miss == 0.0:
+                    self.validation_["chosen"] = index
+                    self.validation_["identity_radius"] = radius
+                    if reasons:
+                        self.validation_["rejected"] = reasons
+                    return
+                reasons.append(f"{where}: rollouts from random starts did not all converge "
+                               f"(the farthest ended {miss:.4g} from the attractor)")
+                log.info("GP-MDS: %s", reasons[-1])
+                # the blend (r to 2 r) must pass the farthest end by halfway: a cycle that far
+                # out is broken (LASA's S shape, 0.26 L: 0.2 L); one round the whole shape
+                # is not (the benchmark's loop, 0.76 L), and is not tried
+                radius = next((r for r in ladder if r > radius and 1.5 * r >= miss), None)
+        self.identity_radius_ = first_radius
         hp = ranked[0][1] if ranked else hp_ml
         self.length_scale_, self.signal_std_, self.noise_std_ = hp
         self._build(X, V, F, Y, valid, groups, hp, max_support=0)
@@ -312,20 +344,63 @@ class GPMDS(BaseEstimator):
             self.validation_["rejected"] = reasons
         log.info("GP-MDS: no candidate accepted: no reshaping (the OD itself)")
 
-    def _rollouts_converge(self, X: np.ndarray, V: np.ndarray, groups: np.ndarray) -> bool:
-        """Do RK4 rollouts from the demonstrations' starts and ``_GUARD_STARTS`` seeded random
-        starts (box around the data, doubled) end within 1 % of the data's extent from the attractor
-        after 10 times the longest demonstration's duration? (No groups: True.)"""
+    def _zero_starts(self, X: np.ndarray) -> np.ndarray:
+        """Complex form: rollout starts round the zeros of ``1 + p + i q`` of index +1
+        outside the identity ball, shape (8 k, 2) (k <= ``_ZERO_MAX``, nearest the data's
+        centre first); other forms: none.
+
+        The zeros are the cells of a ``_ZERO_GRID``-square grid over the data's box,
+        doubled, round which the argument of ``1 + p + i q`` turns by +2 pi. At such a zero
+        the rotation is undefined (kappa is clamped to kappa_min), the field's direction
+        turns once round it and can make it a sink: on LASA's Snake 6 of 1,000 random starts
+        stopped beside one, a basin the 100 random starts of the guard missed. (A zero of
+        index -1 is a saddle of the directions and traps nothing.) Eight starts on a circle
+        of one cell round each put the guard's rollouts where such a basin would be."""
+        if not self._complex:
+            return np.empty((0, X.shape[1]))
+        lo, hi = X.min(axis=0), X.max(axis=0)
+        axes = [np.linspace(c - h, c + h, _ZERO_GRID) for c, h in zip(0.5 * (lo + hi), hi - lo)]
+        G = np.stack(np.meshgrid(*axes), axis=-1).reshape(-1, 2)
+        Y = self._outputs(self._inputs(G))
+        a = np.arctan2(Y[:, 1], 1.0 + Y[:, 0]).reshape(_ZERO_GRID, _ZERO_GRID)
+
+        def turn(u, v):
+            return np.angle(np.exp(1j * (v - u)))
+
+        winding = (turn(a[:-1, :-1], a[:-1, 1:]) + turn(a[:-1, 1:], a[1:, 1:])
+                   + turn(a[1:, 1:], a[1:, :-1]) + turn(a[1:, :-1], a[:-1, :-1]))
+        cells = np.argwhere(winding > np.pi)
+        if not cells.size:
+            return np.empty((0, 2))
+        centres = np.column_stack([0.5 * (axes[0][cells[:, 1]] + axes[0][cells[:, 1] + 1]),
+                                   0.5 * (axes[1][cells[:, 0]] + axes[1][cells[:, 0] + 1])])
+        x_star = np.asarray(self.od.attractor, dtype=float)
+        centres = centres[np.linalg.norm(centres - x_star, axis=1) > self.identity_radius_]
+        centres = centres[np.argsort(np.linalg.norm(centres - 0.5 * (lo + hi), axis=1))]
+        cell = np.array([ax[1] - ax[0] for ax in axes])
+        angles = np.linspace(0.0, 2.0 * np.pi, 8, endpoint=False)
+        ring = np.column_stack([np.cos(angles), np.sin(angles)]) * cell
+        return (centres[:_ZERO_MAX, None, :] + ring[None, :, :]).reshape(-1, 2)
+
+    def _rollout_miss(self, X: np.ndarray, V: np.ndarray, groups: np.ndarray) -> float:
+        """How far from the attractor the RK4 rollouts that did not converge end (the
+        largest distance; 0 if all converged, inf if one diverged).
+
+        Rollouts start at the demonstrations' starts, at ``_GUARD_STARTS`` seeded random
+        starts (box around the data, doubled) and round the zeros of :meth:`_zero_starts`,
+        and run 10 times the longest demonstration's duration; one converged if it ends
+        within 1 % of the data's extent from the attractor. (No groups: 0.)"""
         dt = sampling_step(X, V, groups)
         if not dt:
-            return True
+            return 0.0
         ids = list(dict.fromkeys(groups.tolist()))
         duration = dt * max(int(np.sum(groups == g)) for g in ids)
         lo, hi = X.min(axis=0), X.max(axis=0)
         extent = float(np.max(hi - lo))
         rng = np.random.default_rng(0)
         box = 0.5 * (lo + hi) + rng.uniform(-1, 1, (_GUARD_STARTS, X.shape[1])) * (hi - lo)
-        starts = np.vstack([X[[np.flatnonzero(groups == g)[0] for g in ids]], box])
+        starts = np.vstack([X[[np.flatnonzero(groups == g)[0] for g in ids]], box,
+                            self._zero_starts(X)])
         step = max(dt, duration / 50.0)
         P, x_star = starts, np.asarray(self.od.attractor, dtype=float)
         field = self.as_emds().velocity_at_h  # = predict, without its per-call checks
@@ -336,10 +411,12 @@ class GPMDS(BaseEstimator):
             k4 = field(P + step * k3, 1.0)
             P = P + (step / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
             if not np.all(np.isfinite(P)):
-                return False
+                return float("inf")
             if k % 20 == 0 and np.all(np.linalg.norm(P - x_star, axis=1) < 0.01 * extent):
-                return True
-        return bool(np.all(np.linalg.norm(P - x_star, axis=1) < 0.01 * extent))
+                return 0.0
+        dist = np.linalg.norm(P - x_star, axis=1)
+        missed = dist[dist >= 0.01 * extent]
+        return float(missed.max()) if missed.size else 0.0
 
     def _marginal_likelihood(self, X, Y, valid, L) -> tuple[float, float, float]:
         """(length_scale, signal_std, noise_std): given ones, the rest by marginal likelihood."""

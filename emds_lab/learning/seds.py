@@ -52,6 +52,7 @@ from ._od_base import (
     data_scales,
     sampling_step,
     standardise,
+    unit_free,
 )
 from .artifacts import ArtifactError, check_param, check_shape
 from .stable_linear import resolve_margin
@@ -310,9 +311,10 @@ class SEDS(LearnedOD):
         Ls, T = data_scales(Z, Xdot)
         margin = resolve_margin(self.margin, T)
         dt = sampling_step(X, Xdot, groups)
-        cap_std = float(self.max_rate) if not dt else min(float(self.max_rate), 0.5 * T / dt)
+        cap_std = unit_free(float(self.max_rate) if not dt else
+                            min(float(self.max_rate), 0.5 * T / dt))
         Zs, Ys = standardise(Z, Ls), standardise(Xdot, Ls / T)
-        m_std = margin * T
+        m_std = unit_free(margin * T)
         self.cv_errors_ = None
         if self.n_components is None:
             K, self.cv_errors_ = self._select_k(Zs, Ys, groups, m_std, cap_std, rng)
