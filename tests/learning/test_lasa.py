@@ -115,3 +115,22 @@ def test_seds_gives_the_same_field_in_mm_and_m_on_real_data():
     assert a.n_components_ == b.n_components_
     P, Q = a.predict(mm[0]) * 1e-3, b.predict(m[0])
     assert np.max(np.linalg.norm(P - Q, axis=1)) <= 1e-9 * np.max(np.linalg.norm(Q, axis=1))
+
+
+def test_a_file_without_the_dataset_layout_is_one_clear_error(tmp_path, monkeypatch):
+    from scipy.io import savemat
+
+    from emds_lab.learning import lasa
+    from emds_lab.learning.demonstrations import DemonstrationError
+
+    monkeypatch.setattr(lasa, "lasa_dir", lambda: tmp_path)
+    savemat(tmp_path / "Numbers.mat", {"demos": np.arange(3.0)})
+    with pytest.raises(DemonstrationError, match=r"Numbers.mat\[0\]: expected a struct"):
+        lasa.lasa_demonstrations("Numbers")
+    savemat(tmp_path / "Flipped.mat",
+            {"demos": np.array([{"pos": np.zeros((5, 2)), "t": np.arange(5.0)}], dtype=object)})
+    with pytest.raises(DemonstrationError, match=r"Flipped.mat\[0\]: expected pos \(2, T\)"):
+        lasa.lasa_demonstrations("Flipped")
+    savemat(tmp_path / "Empty.mat", {"other": np.zeros(2)})
+    with pytest.raises(DemonstrationError, match="no demonstrations in 'demos'"):
+        lasa.lasa_demonstrations("Empty")
