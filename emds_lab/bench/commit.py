@@ -31,10 +31,12 @@ CSV when it is given). The diagnosis only reads the belief; the trial is unchang
 
 from __future__ import annotations
 
+import csv
 import tempfile
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
+from unittest.mock import patch
 
 import numpy as np
 
@@ -126,11 +128,9 @@ def _committed(record: dict[str, Any]):
                               2.0 * self.tolerance))
         record["was_holding"] = holding
 
-    SearchGraspTask.build, SearchGraspTask.on_step = built, stepped
-    try:
+    with patch.object(SearchGraspTask, "build", built), \
+            patch.object(SearchGraspTask, "on_step", stepped):
         yield
-    finally:
-        SearchGraspTask.build, SearchGraspTask.on_step = build, on_step
 
 
 def _trial(job: tuple) -> dict[str, Any]:
@@ -197,18 +197,53 @@ def summarise(rows: list[dict]) -> dict[str, Any]:
     return out
 
 
+#: The columns of a results page's per-trial CSV that :func:`check_against` reads.
+CSV_COLUMNS = ("object", "condition", "seed", "grasped")
+
+
+def read_outcomes(csv_path: str | Path) -> dict[tuple[str, str, int], bool]:
+    """``(object, condition, seed) -> grasped`` from a results page's per-trial CSV.
+
+    Raises
+    ------
+    ValueError
+        A missing or unreadable file, a missing column, or a seed that is not an integer
+        or a ``grasped`` that is not True / False (the message names the file and row).
+    """
+    path = Path(csv_path)
+    try:
+        with open(path, newline="") as fh:
+            reader = csv.DictReader(fh)
+            missing = [c for c in CSV_COLUMNS if c not in (reader.fieldnames or [])]
+            if missing:
+                raise ValueError(f"{path}: no column {', '.join(missing)} (expected the "
+                                 f"columns {', '.join(CSV_COLUMNS)} of a results page's CSV)")
+            out = {}
+            for line, row in enumerate(reader, start=2):
+                grasped = str(row["grasped"]).strip().lower()
+                if grasped not in ("true", "false"):
+                    raise ValueError(f"{path}, line {line}: grasped={row['grasped']!r}; "
+                                     "expected True or False")
+                try:
+                    key = (row["object"], row["condition"], int(row["seed"]))
+                except (TypeError, ValueError):
+                    raise ValueError(f"{path}, line {line}: seed={row['seed']!r}; expected "
+                                     "an integer") from None
+                out[key] = grasped == "true"
+    except (OSError, UnicodeDecodeError, csv.Error) as err:
+        raise ValueError(f"{path}: cannot be read as a CSV ({err})") from None
+    return out
+
+
 def check_against(rows: list[dict], csv_path: str | Path) -> dict[str, Any]:
     """Compare the trials' outcomes with a results page's per-trial CSV (mode attractor)."""
-    import csv
-
-    with open(csv_path, newline="") as fh:
-        page = {(r["object"], r["condition"], int(r["seed"])): r for r in csv.DictReader(fh)}
+    page = read_outcomes(csv_path)
     differ = []
     for r in rows:
         other = page.get((r["object"], r["condition"], int(r["seed"])))
         if other is None:
             differ.append([r["object"], r["condition"], r["seed"], "not in the CSV"])
-        elif (other["grasped"].lower() == "true") != r["grasped"]:
+        elif other != r["grasped"]:
             differ.append([r["object"], r["condition"], r["seed"], "grasped"])
     return {"csv": str(csv_path), "n_compared": len(rows), "outcomes_differ": differ}
 
@@ -218,6 +253,8 @@ def run(quick: bool = False, seeds: tuple[int, int] | None = None, drill_seeds: 
     """The trials and their summary; ``quick``: one EMDS drill trial (dev seed 0)."""
     from joblib import Parallel, delayed
 
+    if check_csv is not None:
+        read_outcomes(check_csv)  # a bad file fails now, not after the trials
     if quick:
         work = [("drill", "emds", 0)]
     elif seeds is not None:

@@ -25,6 +25,7 @@ import tempfile
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
+from unittest.mock import patch
 
 import numpy as np
 
@@ -62,11 +63,9 @@ def _scored_truth(record: dict[str, Any]):
             record["truth"], record["belief"] = truth, belief
         return belief
 
-    SearchGraspTask.build, ParticleFilter.update = built, scored
-    try:
+    with patch.object(SearchGraspTask, "build", built), \
+            patch.object(ParticleFilter, "update", scored):
         yield
-    finally:
-        SearchGraspTask.build, ParticleFilter.update = build, update
 
 
 def _trial(job: tuple) -> dict[str, Any]:

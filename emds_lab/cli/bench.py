@@ -67,6 +67,21 @@ def main(argv: list[str] | None = None) -> int:
         if refused:
             parser.error(f"benchmark {name!r} takes no "
                          + ", ".join("--" + k.replace("_", "-") for k in refused))
+    if args.check_csv is not None:  # a bad file fails now, not after minutes of trials
+        from emds_lab.bench.commit import read_outcomes
+        try:
+            read_outcomes(args.check_csv)
+        except ValueError as err:
+            parser.error(f"--check-csv: {err}")
+    try:
+        return _run(names, args)
+    except KeyboardInterrupt:
+        print("emds-lab-bench: interrupted; no figures written", file=sys.stderr)
+        return 130
+
+
+def _run(names: list[str], args: argparse.Namespace) -> int:
+    """Run the benchmarks ``names`` and print their figures as one JSON document."""
     out = {"machine": {"python": platform.python_version(), "cpu": platform.processor() or
                        platform.machine(), "numpy": np.__version__,
                        "cpus": os.cpu_count(), "load_average_start": _load()}}

@@ -98,3 +98,38 @@ def test_bench_cli_refuses_a_range_it_cannot_use_before_running_anything(argv, w
         bench_main(argv)
     assert err.value.code == 2
     assert words in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("content, words", [
+    (None, "cannot be read as a CSV"),
+    (b"object,condition,seed\ndrill,lmds,0\n", "no column grasped"),
+    (b"object,condition,seed,grasped\ndrill,lmds,0,maybe\n", "line 2: grasped='maybe'"),
+    (b"object,condition,seed,grasped\ndrill,lmds,x1,True\n", "line 2: seed='x1'"),
+    (b"\xff\xfe\x00\x01garbage\x00", "cannot be read as a CSV"),
+])
+def test_a_bad_check_csv_is_one_line_and_exit_2_before_any_trial(tmp_path, capsys, monkeypatch,
+                                                                  content, words):
+    import emds_lab.bench.commit as commit
+
+    path = tmp_path / "trials.csv"
+    if content is not None:
+        path.write_bytes(content)
+    monkeypatch.setattr(commit, "_trial", lambda job: pytest.fail("a trial ran"))
+    with pytest.raises(SystemExit) as err:
+        bench_main(["commit", "--seeds", "0:1", "--check-csv", str(path)])
+    assert err.value.code == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert words in lines[-1] and "Traceback" not in "\n".join(lines)
+
+
+def test_ctrl_c_in_a_benchmark_is_one_line_and_exit_130(monkeypatch, capsys):
+    import emds_lab.bench.commit as commit
+
+    def interrupted(**kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(commit, "run", interrupted)
+    assert bench_main(["commit", "--quick"]) == 130
+    captured = capsys.readouterr()
+    assert captured.err.strip() == "emds-lab-bench: interrupted; no figures written"
+    assert captured.out == ""
