@@ -61,13 +61,18 @@ def lasa_demonstrations(name: str, every: int = 5, unit: float = 1.0) -> list[De
         A file without the dataset's layout.
     """
     from scipy.io import loadmat
+    from scipy.io.matlab import MatReadError
 
-    path = lasa_dir() / f"{name}.mat"
-    if not path.is_file():
-        raise KeyError(f"no LASA shape {name!r}; the shapes are {lasa_names()}")
-    if not (isinstance(every, int) and every >= 1):
+    names = lasa_names()
+    if name not in names:  # a name, not a path: nothing outside the dataset is read
+        raise KeyError(f"no LASA shape {name!r}; the shapes are {names}")
+    if isinstance(every, bool) or not (isinstance(every, int) and every >= 1):
         raise ValueError(f"every must be an int >= 1, got {every!r}")
-    mat = loadmat(path, squeeze_me=True, struct_as_record=False)
+    path = lasa_dir() / f"{name}.mat"
+    try:
+        mat = loadmat(path, squeeze_me=True, struct_as_record=False)
+    except (MatReadError, OSError, ValueError, TypeError, EOFError) as err:  # cut, not a .mat
+        raise DemonstrationError(f"{path}: not a readable .mat file ({err})", path) from None
     demos = np.atleast_1d(mat.get("demos", np.empty(0)))
     out = []
     for i, demo in enumerate(demos):

@@ -29,6 +29,8 @@ def test_loader_names_the_valid_shapes_for_an_unknown_one():
         lasa_demonstrations("Sshapes")
     with pytest.raises(ValueError, match="every must be an int >= 1"):
         lasa_demonstrations("Sshape", every=0)
+    with pytest.raises(ValueError, match="every must be an int >= 1"):
+        lasa_demonstrations("Sshape", every=True)
 
 
 @pytest.fixture(scope="module")
@@ -134,3 +136,11 @@ def test_a_file_without_the_dataset_layout_is_one_clear_error(tmp_path, monkeypa
     savemat(tmp_path / "Empty.mat", {"other": np.zeros(2)})
     with pytest.raises(DemonstrationError, match="no demonstrations in 'demos'"):
         lasa.lasa_demonstrations("Empty")
+    (tmp_path / "Cut.mat").write_bytes((tmp_path / "Flipped.mat").read_bytes()[:150])
+    with pytest.raises(DemonstrationError, match=r"Cut.mat: not a readable .mat file"):
+        lasa.lasa_demonstrations("Cut")
+    (tmp_path / "Text.mat").write_text("hello")
+    with pytest.raises(DemonstrationError, match=r"Text.mat: not a readable .mat file"):
+        lasa.lasa_demonstrations("Text")
+    with pytest.raises(KeyError, match="no LASA shape '../Numbers'"):
+        lasa.lasa_demonstrations("../Numbers")
