@@ -16,7 +16,14 @@ demonstrations 0-3 and test on 4-6, with default hyper-parameters only, for the 
 - ``regression_floor``: held-out velocity RMSE (m/s) of plain GP regression of velocity
   on position, fitted on the training demonstrations (``gpr_train``) and, in-sample, on
   all 7 (``gpr_all``): how far any smooth autonomous field can go on these test points
-  (the time warping gives one place different speeds in different demonstrations);
+  (the time warping gives one place different speeds in different demonstrations), and
+  ``population``: the error of ``E[xdot | x]`` under the generator itself, estimated from
+  700 fresh demonstrations (:func:`population_floor`), the most any first-order autonomous
+  field could cut, however many demonstrations it had (``targets``:
+  ``population_velocity_cut``);
+- ``speed_dispersion``: how differently the 7 demonstrations move through the same place
+  (:func:`emds_lab.learning.metrics.speed_dispersion`; ``emds-lab-bench lasa`` gives the
+  same figure for the real handwriting data);
 - ``fit_s``: fit time as process CPU time (the GP-MDS rows include their OD's fit), one
   BLAS thread: CPU time, not wall time, because the shared machine is often loaded many
   times over; ``fit_wall_s`` is the wall time.
@@ -28,6 +35,7 @@ targets hold. The query-cost figures of :mod:`.learning_cost` are under ``cost``
 
 from __future__ import annotations
 
+import functools
 import time
 
 import numpy as np
@@ -35,7 +43,7 @@ from threadpoolctl import threadpool_limits
 
 from emds_lab.learning.demonstrations import stack_demonstrations
 from emds_lab.learning.gpmds import GPMDS
-from emds_lab.learning.metrics import dtw_distance, reproduce
+from emds_lab.learning.metrics import dtw_distance, reproduce, speed_dispersion
 from emds_lab.learning.seds import SEDS
 from emds_lab.learning.stable_linear import StableLinearDS
 from emds_lab.learning.synthetic import SHAPES, handwriting_demonstrations
@@ -43,6 +51,7 @@ from emds_lab.learning.synthetic import SHAPES, handwriting_demonstrations
 from . import learning_cost
 
 MODELS = ("linear", "seds", "seds_gpmds", "linear_gpmds")
+_FLOOR_RMSE = ("gpr_train", "gpr_all", "population")  # floor entries that are velocities
 UNITS = {"mm": 1.0, "m": 1e-3}
 
 
@@ -83,6 +92,44 @@ def _regression_floor(train, demos, test) -> dict:
         P = gpr.predict(Xt / xs) * vs
         out[name] = float(np.sqrt(np.mean(np.sum((P - Vt) ** 2, axis=1))))
     return out
+
+
+# the population floor: demonstrations from seeds apart from the benchmark's (seed 0)
+_POPULATION_SEEDS = range(10_000, 10_100)  # 100 draws of 7: 700 demonstrations
+_VALIDATION_SEEDS = range(50_000, 50_010)  # 70 more, to choose k
+_K_GRID = (20, 40, 80, 160, 320, 640, 1280)
+
+
+def population_floor(shape: str, test, unit: float = 1.0) -> dict:
+    """The best any first-order autonomous field can do on the test points of ``shape``:
+    the velocity error (units of the demos) of ``E[xdot | x]`` under the benchmark's own
+    generator, estimated by distance-weighted k-nearest-neighbour regression on 700 fresh
+    demonstrations (seeds ``_POPULATION_SEEDS``, never the benchmark's), k chosen from
+    ``_K_GRID`` on 70 others (``_VALIDATION_SEEDS``). Not a stable DS and not learnable from
+    4 demonstrations: an upper bound on the cut a learner can be expected to reach."""
+    knn = _population_model(shape, unit)
+    Xt, Vt, _ = stack_demonstrations(test)
+    return {"population": _rmse(knn.predict(Xt), Vt), "population_k": knn.n_neighbors,
+            "population_n_demos": 7 * len(_POPULATION_SEEDS)}
+
+
+def _rmse(P: np.ndarray, V: np.ndarray) -> float:
+    return float(np.sqrt(np.mean(np.sum((P - V) ** 2, axis=1))))
+
+
+@functools.lru_cache(maxsize=8)
+def _population_model(shape: str, unit: float):
+    """The k-nearest-neighbour estimate of ``E[xdot | x]`` of :func:`population_floor`."""
+    from sklearn.neighbors import KNeighborsRegressor
+
+    def draw(seeds):
+        return stack_demonstrations([d for s in seeds for d in handwriting_demonstrations(
+            shape, np.random.default_rng(s), unit=unit)])[:2]
+
+    X, V = draw(_POPULATION_SEEDS)
+    Xv, Vv = draw(_VALIDATION_SEEDS)
+    models = [KNeighborsRegressor(k, weights="distance").fit(X, V) for k in _K_GRID]
+    return min(models, key=lambda m: _rmse(m.predict(Xv), Vv))
 
 
 def _rollout_batch(field, X0: np.ndarray, dt: float, n_steps: int) -> np.ndarray:
@@ -150,7 +197,11 @@ def run(quick: bool = False, blas_threads: int | None = 1) -> dict:
                 models, per_unit[unit_name] = fit_and_evaluate(demos, starts01, unit)
                 if unit_name == "m":
                     floor = _regression_floor(train, demos, test)
-                    per_unit["floor"] = {k: v * 1e-3 / unit for k, v in floor.items()}
+                    if not quick:
+                        floor.update(population_floor(shape, test, unit))
+                    per_unit["floor"] = {k: v * 1e-3 / unit if k in _FLOOR_RMSE else v
+                                         for k, v in floor.items()}
+                    per_unit["dispersion"] = speed_dispersion(demos)
                 per_unit[unit_name]["_chosen"] = {
                     "seds_n_components": models["seds"][0].n_components_,
                     "seds_gpmds_n_support": models["seds_gpmds"][0].n_support_,
@@ -164,7 +215,8 @@ def run(quick: bool = False, blas_threads: int | None = 1) -> dict:
             diff = max(_rel(mm[k][f], m[k][f]) for k in MODELS
                        for f in ("velocity_rmse", "direction_error", "dtw", "converged"))
             out["shapes"][shape] = {"m": m, "mm": mm, "mm_vs_m_max_rel_diff": diff,
-                                    "regression_floor": per_unit["floor"]}
+                                    "regression_floor": per_unit["floor"],
+                                    "speed_dispersion": per_unit["dispersion"]}
         out["targets"] = _targets(out["shapes"])
         out["cost"] = learning_cost.run(quick=True if quick else False, blas_threads=blas_threads)
     return out
@@ -183,6 +235,10 @@ def _targets(shapes: dict) -> dict:
             # on all of them): what any learner could reach on this data
             "gpr_train_velocity_cut": 1.0 - floor["gpr_train"] / m["seds"]["velocity_rmse"],
             "gpr_all_velocity_cut": 1.0 - floor["gpr_all"] / m["seds"]["velocity_rmse"],
+            # the most any first-order field could cut (E[xdot | x] from 700 demonstrations)
+            **({"population_velocity_cut":
+                1.0 - floor["population"] / m["seds"]["velocity_rmse"]}
+               if "population" in floor else {}),
             "velocity_cut_ge_30pct": cut >= 0.3,
             "dtw_not_worse": m["seds_gpmds"]["dtw"] <= m["seds"]["dtw"] * (1 + 1e-9),
             "all_converge": all(m[k]["converged"] == 1.0 for k in MODELS),

@@ -17,9 +17,9 @@ import numpy as np
 from emds_lab.tasks.errors import strict_json
 
 BENCHMARKS = ["ds", "log", "learning", "sim", "pf", "field", "trial", "rate", "reseed", "drill",
-              "stop", "commit", "lasa", "sweep", "study", "startup"]
+              "stop", "commit", "lasa", "learning_draws", "sweep", "study", "startup"]
 #: The benchmarks that take ``--seeds`` / ``--check-csv`` (passed to their ``run``).
-RANGE_OPTIONS = {"commit": ("seeds", "check_csv")}
+RANGE_OPTIONS = {"commit": ("seeds", "check_csv"), "learning_draws": ("seeds",)}
 
 
 def _load() -> list[float]:
@@ -50,8 +50,8 @@ def main(argv: list[str] | None = None) -> int:
                         help=f"benchmarks to run (default: all of {', '.join(BENCHMARKS)})")
     parser.add_argument("--quick", action="store_true", help="smaller sizes, for a smoke test")
     parser.add_argument("--seeds", type=_seed_range, default=None, metavar="FIRST:STOP",
-                        help="seed range for the benchmarks that take one (commit): "
-                             "seeds FIRST..STOP-1, e.g. 6000:6050")
+                        help="seed range for the benchmarks that take one (commit, "
+                             "learning_draws): seeds FIRST..STOP-1, e.g. 6000:6050")
     parser.add_argument("--check-csv", default=None, metavar="CSV",
                         help="commit: compare the trials' outcomes with a results page's "
                              "per-trial CSV (docs/results/exp1_mode_trials.csv)")

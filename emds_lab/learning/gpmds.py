@@ -389,7 +389,15 @@ class GPMDS(BaseEstimator):
         Rollouts start at the demonstrations' starts, at ``_GUARD_STARTS`` seeded random
         starts (box around the data, doubled) and round the zeros of :meth:`_zero_starts`,
         and run 10 times the longest demonstration's duration; one converged if it ends
-        within 1 % of the data's extent from the attractor. (No groups: 0.)"""
+        within 1 % of the data's extent from the attractor. (No groups: 0.)
+
+        A start that comes within ``min(identity radius, 1 % of the extent)`` of the
+        attractor is taken as converged and no longer integrated (measured on the
+        benchmark's loop: the guard's time from 1.3 to 0.3 s): that ball lies inside
+        the identity ball, where the field is the OD's, and both learned ODs decrease
+        ``|x - x*|`` (``V = |z|^2`` with isotropically scaled z, see ``seds``,
+        ``stable_linear``), so the ball is invariant and the start converges. For another
+        OD nothing is frozen early."""
         dt = sampling_step(X, V, groups)
         if not dt:
             return 0.0
@@ -404,6 +412,8 @@ class GPMDS(BaseEstimator):
         step = max(dt, duration / 50.0)
         P, x_star = starts, np.asarray(self.od.attractor, dtype=float)
         field = self.as_emds().velocity_at_h  # = predict, without its per-call checks
+        frozen = (min(self.identity_radius_, 0.01 * extent)
+                  if isinstance(self.od, LearnedOD) else 0.0)
         for k in range(int(np.ceil(10 * duration / step))):
             k1 = field(P, 1.0)
             k2 = field(P + 0.5 * step * k1, 1.0)
@@ -412,7 +422,9 @@ class GPMDS(BaseEstimator):
             P = P + (step / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
             if not np.all(np.isfinite(P)):
                 return float("inf")
-            if k % 20 == 0 and np.all(np.linalg.norm(P - x_star, axis=1) < 0.01 * extent):
+            P = P[np.linalg.norm(P - x_star, axis=1) >= frozen]
+            if not len(P) or (k % 20 == 0 and np.all(
+                    np.linalg.norm(P - x_star, axis=1) < 0.01 * extent)):
                 return 0.0
         dist = np.linalg.norm(P - x_star, axis=1)
         missed = dist[dist >= 0.01 * extent]

@@ -6,7 +6,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-__all__ = ["dtw_distance", "relative_velocity_error", "reproduce"]
+__all__ = ["dtw_distance", "relative_velocity_error", "reproduce", "speed_dispersion"]
 
 
 def dtw_distance(a: np.ndarray, b: np.ndarray) -> float:
@@ -106,3 +106,46 @@ def reproduce(
         for j, i in enumerate(idx):
             out[i] = traj[: len(demos[i]), j]
     return out
+
+
+def speed_dispersion(demos: Sequence, min_speed_fraction: float = 0.2) -> dict[str, float]:
+    """How differently demonstrations move through the same place.
+
+    For every ordered pair of demonstrations (a, b) and every point of a, the nearest
+    point of b (in position) is its match; points slower than ``min_speed_fraction`` of
+    their demonstration's top speed (the ends, at rest) are left out. Returned, over all
+    matches: ``log_speed_ratio_median`` and ``_mean`` of ``|log(|v_a| / |v_b|)|``, and
+    ``angle_deg_median``, the median angle between the two velocities. A first-order
+    autonomous field has one velocity per place, so this spread is error that no such
+    field can remove; it says whether a synthetic benchmark is as hard as real data.
+
+    Parameters
+    ----------
+    demos : sequence of Demonstration, at least 2 (velocities estimated with
+        :func:`~emds_lab.learning.demonstrations.estimate_velocities` where absent)
+    """
+    from scipy.spatial import cKDTree
+
+    from .demonstrations import estimate_velocities
+
+    demos = [d if d.vel is not None else estimate_velocities(d) for d in demos]
+    if len(demos) < 2:
+        raise ValueError(f"speed_dispersion needs at least 2 demonstrations, got {len(demos)}")
+    speeds = [np.linalg.norm(d.vel, axis=1) for d in demos]
+    trees = [cKDTree(d.pos) for d in demos]
+    ratios, angles = [], []
+    for i, a in enumerate(demos):
+        keep = speeds[i] > min_speed_fraction * speeds[i].max()
+        for j, b in enumerate(demos):
+            if i == j:
+                continue
+            _, k = trees[j].query(a.pos[keep])
+            ok = speeds[j][k] > min_speed_fraction * speeds[j].max()
+            sa, sb = speeds[i][keep][ok], speeds[j][k][ok]
+            ratios.append(np.abs(np.log(sa / sb)))
+            cos = np.sum(a.vel[keep][ok] * b.vel[k][ok], axis=1) / (sa * sb)
+            angles.append(np.arccos(np.clip(cos, -1.0, 1.0)))
+    r, ang = np.concatenate(ratios), np.concatenate(angles)
+    return {"log_speed_ratio_median": float(np.median(r)),
+            "log_speed_ratio_mean": float(np.mean(r)),
+            "angle_deg_median": float(np.degrees(np.median(ang)))}

@@ -32,3 +32,57 @@ def test_handwriting_benchmark_quick_is_unit_invariant_json(monkeypatch):
     # GP-MDS never worse than its OD on the held-out demonstrations of this shape
     assert shape["m"]["seds_gpmds"]["velocity_rmse"] <= shape["m"]["seds"]["velocity_rmse"]
     assert shape["m"]["linear_gpmds"]["velocity_rmse"] <= shape["m"]["linear"]["velocity_rmse"]
+
+
+def test_population_floor_is_below_every_learner_on_the_s_curve():
+    """The population floor (E[xdot | x] under the generator, from 700 fresh
+    demonstrations) is an estimate of what no first-order field can beat: it is below the
+    held-out error of plain GP regression from the 4 training demonstrations and of every
+    learner, and above 0 (the time warping puts several speeds at one place). Measured in mm:
+    floor 23.0, GP regression 26.8, SEDS 30.8, SEDS + GP-MDS 26.5 mm/s."""
+    import numpy as np
+
+    import emds_lab.bench.learning as bench
+    from emds_lab.learning.synthetic import handwriting_demonstrations
+
+    demos = handwriting_demonstrations("s_curve", np.random.default_rng(0))
+    floor = bench.population_floor("s_curve", demos[4:])
+    assert floor["population_k"] in bench._K_GRID and floor["population_n_demos"] == 700
+    gpr = bench._regression_floor(demos[:4], demos, demos[4:])["gpr_train"]
+    starts01 = np.random.default_rng(1).uniform(0.0, 1.0, (4, 2))
+    _, figures = bench.fit_and_evaluate(demos, starts01, 1.0)
+    learners = {k: v["velocity_rmse"] * 1e3 for k, v in figures.items()}  # m/s -> mm/s
+    assert 0.0 < floor["population"] < gpr, (floor, gpr)
+    assert all(floor["population"] < e for e in learners.values()), (floor, learners)
+
+
+def test_learning_draws_quick_repeats_the_protocol_on_a_fresh_draw():
+    """One fresh draw of the S-curve (seed 100, never used in development): the same
+    protocol as the benchmark, its figures consistent with its summary; GP-MDS never worse
+    than SEDS on the held-out demonstrations and every random start converging."""
+    from emds_lab.bench import learning_draws
+
+    out = learning_draws.run(quick=True)
+    json.dumps(out, allow_nan=False)
+    (draw,) = out["draws"]["s_curve"]
+    assert draw["seed"] == 100 and out["seeds"] == [100, 110]
+    models = draw["models"]
+    cut = 1.0 - models["seds_gpmds"]["velocity_rmse"] / models["seds"]["velocity_rmse"]
+    assert draw["seds_gpmds_velocity_cut"] == cut >= 0.0
+    assert draw["all_converge"] and draw["dtw_not_worse"]
+    # the bound is a bound: no learner below E[xdot | x]
+    assert all(draw["floor"]["population"] < m["velocity_rmse"] for m in models.values())
+    summary = out["summary"]["s_curve"]
+    assert summary["n_draws"] == 1
+    assert summary["seds_gpmds_velocity_cut"]["median"] == cut
+    assert summary["velocity_cut_ge_30pct"] == int(cut >= 0.3)
+
+
+def test_learning_draws_takes_seeds_but_not_a_check_csv(capsys):
+    import pytest
+
+    from emds_lab.cli.bench import main
+
+    with pytest.raises(SystemExit) as err:
+        main(["learning_draws", "--check-csv", "x.csv"])
+    assert err.value.code == 2 and "takes no --check-csv" in capsys.readouterr().err

@@ -144,3 +144,27 @@ def test_pickled_npz_is_refused(tmp_path):
     np.savez(tmp_path / "obj.npz", t=np.array([{}], dtype=object), pos=np.zeros((12, 2)))
     with pytest.raises(DemonstrationError, match="pickle"):
         load_demonstrations(tmp_path / "obj.npz")
+
+
+def test_speed_dispersion_measures_speed_and_direction_at_one_place():
+    """The same path at the same speed: no dispersion; the same path twice as slow: every
+    match has |log speed ratio| = log 2 and the same direction; fewer than 2: an error."""
+    from emds_lab.learning import Demonstration
+    from emds_lab.learning.metrics import speed_dispersion
+
+    t = np.linspace(0.0, 1.0, 101)
+    pos = np.column_stack([np.cos(2.0 * t), np.sin(2.0 * t)])
+    vel = np.column_stack([-2.0 * np.sin(2.0 * t), 2.0 * np.cos(2.0 * t)])
+    fast = Demonstration.from_arrays(t, pos, vel)
+    same = speed_dispersion([fast, fast])
+    assert same["log_speed_ratio_median"] == 0.0 and same["angle_deg_median"] < 1e-6
+    slow = Demonstration.from_arrays(2.0 * t, pos, 0.5 * vel)
+    half = speed_dispersion([fast, slow])
+    assert half["log_speed_ratio_median"] == pytest.approx(np.log(2.0), rel=1e-12)
+    assert half["log_speed_ratio_mean"] == pytest.approx(np.log(2.0), rel=1e-12)
+    assert half["angle_deg_median"] < 1e-6
+    # estimated velocities where a demonstration has none
+    est = speed_dispersion([Demonstration.from_arrays(t, pos), slow])
+    assert est["log_speed_ratio_median"] == pytest.approx(np.log(2.0), rel=1e-3)
+    with pytest.raises(ValueError, match="at least 2 demonstrations, got 1"):
+        speed_dispersion([fast])

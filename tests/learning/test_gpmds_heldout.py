@@ -73,6 +73,35 @@ def test_a_weaker_guard_keeps_a_map_that_traps_starts(loop, monkeypatch):
     assert _converged_fraction(model, demos) < 1.0  # measured 0.98
 
 
+class _PlainOD:
+    """The same original dynamics, not a LearnedOD: the guard freezes nothing for it."""
+
+    def __init__(self, od):
+        self._od, self.dim, self.attractor = od, od.dim, od.attractor
+
+    def __call__(self, X):
+        return self._od(X)
+
+
+@pytest.mark.parametrize("fixed", [True, False], ids=["trapping_map", "default_fit"])
+def test_guard_freezing_converged_starts_changes_no_verdict(loop, fixed):
+    """The guard stops integrating a start once it is within min(identity radius, 1 % of
+    the extent) of the attractor (the OD's invariant ball; see ``_rollout_miss``). Its
+    verdict and the farthest miss are those of integrating every start to the end: on a
+    map that traps starts (fixed hyper-parameters, no validation; measured miss 0.04 m)
+    and on the default fit."""
+    demos, (X, V, g), _, od = loop
+    kw = (dict(length_scale=0.1 * np.sqrt(np.mean(np.sum((X - od.attractor) ** 2, axis=1))),
+               signal_std=1.0, noise_std=0.3, validate=False) if fixed else {})
+    model = GPMDS(od, **kw).fit(X, V, g)
+    frozen = model._rollout_miss(X, V, g)
+    model.od = _PlainOD(od)
+    full = model._rollout_miss(X, V, g)
+    assert frozen == pytest.approx(full, rel=1e-9, abs=0.0)
+    if fixed:
+        assert full > 0.0
+
+
 def test_artifact_without_target_form_loads_as_the_angle_form(loop, tmp_path):
     """Artifacts written before the complex form hold angle-form GPs: read them as such."""
     _, (X, V, g), (Xt, _, _), od = loop
