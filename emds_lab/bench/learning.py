@@ -101,12 +101,13 @@ _K_GRID = (20, 40, 80, 160, 320, 640, 1280)
 
 
 def population_floor(shape: str, test, unit: float = 1.0) -> dict:
-    """The best any first-order autonomous field can do on the test points of ``shape``:
-    the velocity error (units of the demos) of ``E[xdot | x]`` under the benchmark's own
-    generator, estimated by distance-weighted k-nearest-neighbour regression on 700 fresh
-    demonstrations (seeds ``_POPULATION_SEEDS``, never the benchmark's), k chosen from
-    ``_K_GRID`` on 70 others (``_VALIDATION_SEEDS``). Not a stable DS and not learnable from
-    4 demonstrations: an upper bound on the cut a learner can be expected to reach."""
+    """The best a first-order autonomous field that has not seen the test demonstrations
+    can be expected to do on the test points of ``shape``: the velocity error (units of
+    the demos) of ``E[xdot | x]`` under the benchmark's own generator, estimated by
+    distance-weighted k-nearest-neighbour regression on 700 fresh demonstrations (seeds
+    ``_POPULATION_SEEDS``, never the benchmark's), k chosen from ``_K_GRID`` on 70 others
+    (``_VALIDATION_SEEDS``). Not a stable DS and not learnable from 4 demonstrations: an
+    upper bound on the cut a learner can be expected to reach."""
     knn = _population_model(shape, unit)
     Xt, Vt, _ = stack_demonstrations(test)
     return {"population": _rmse(knn.predict(Xt), Vt), "population_k": knn.n_neighbors,

@@ -93,6 +93,8 @@ from ._od_base import LearnedOD, check_points, check_xy, sampling_step, standard
 from .artifacts import ArtifactError, check_param
 from .gp import IncrementalGP
 from .metrics import relative_velocity_error
+from .seds import SEDS
+from .stable_linear import StableLinearDS
 from .targets import reshaping_targets
 
 log = logging.getLogger(__name__)
@@ -393,11 +395,11 @@ class GPMDS(BaseEstimator):
 
         A start that comes within ``min(identity radius, 1 % of the extent)`` of the
         attractor is taken as converged and no longer integrated (measured on the
-        benchmark's loop: the guard's time from 1.3 to 0.3 s): that ball lies inside
-        the identity ball, where the field is the OD's, and both learned ODs decrease
-        ``|x - x*|`` (``V = |z|^2`` with isotropically scaled z, see ``seds``,
-        ``stable_linear``), so the ball is invariant and the start converges. For another
-        OD nothing is frozen early."""
+        benchmark's loop: the guard's time from 1.3 to 0.7 s): that ball lies inside
+        the identity ball, where the field is the OD's, and SEDS and StableLinearDS
+        decrease ``|x - x*|`` (``V = |z|^2`` with z = (x - x*) / L, L a scalar; see
+        ``seds``, ``stable_linear``), so the ball is invariant and the start converges.
+        For any other OD nothing is frozen."""
         dt = sampling_step(X, V, groups)
         if not dt:
             return 0.0
@@ -413,7 +415,7 @@ class GPMDS(BaseEstimator):
         P, x_star = starts, np.asarray(self.od.attractor, dtype=float)
         field = self.as_emds().velocity_at_h  # = predict, without its per-call checks
         frozen = (min(self.identity_radius_, 0.01 * extent)
-                  if isinstance(self.od, LearnedOD) else 0.0)
+                  if isinstance(self.od, (SEDS, StableLinearDS)) else 0.0)
         for k in range(int(np.ceil(10 * duration / step))):
             k1 = field(P, 1.0)
             k2 = field(P + 0.5 * step * k1, 1.0)
