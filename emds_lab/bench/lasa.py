@@ -84,8 +84,8 @@ def summarise(shapes: dict[str, dict]) -> dict[str, Any]:
         # the median over shapes of the median |log speed ratio| at one place (the
         # synthetic benchmark's shapes: see emds-lab-bench learning)
         "speed_dispersion_median": float(np.median([
-            v["speed_dispersion"]["log_speed_ratio_median"] for v in shapes.values()
-            if "speed_dispersion" in v])) if shapes else None,
+            v["speed_dispersion"]["log_speed_ratio_median"] for v in shapes.values()]))
+        if shapes else None,
         "fit_under_2s": sum(s < 2.0 for s in slow.values()),
         "fit_s_max": max(slow.values()) if slow else None,
     }

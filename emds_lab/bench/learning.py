@@ -55,6 +55,11 @@ _FLOOR_RMSE = ("gpr_train", "gpr_all", "population")  # floor entries that are v
 UNITS = {"mm": 1.0, "m": 1e-3}
 
 
+def _rmse(P: np.ndarray, V: np.ndarray) -> float:
+    """Velocity RMSE: the root of the mean squared norm of the difference."""
+    return float(np.sqrt(np.mean(np.sum((P - V) ** 2, axis=1))))
+
+
 def _fit_models(train) -> dict:
     X, V, g = stack_demonstrations(train)
     out = {}
@@ -90,7 +95,7 @@ def _regression_floor(train, demos, test) -> dict:
         gpr = GaussianProcessRegressor(kernel).fit(np.round(X[::2] / xs, 9),
                                                    np.round(V[::2] / vs, 9))
         P = gpr.predict(Xt / xs) * vs
-        out[name] = float(np.sqrt(np.mean(np.sum((P - Vt) ** 2, axis=1))))
+        out[name] = _rmse(P, Vt)
     return out
 
 
@@ -112,10 +117,6 @@ def population_floor(shape: str, test, unit: float = 1.0) -> dict:
     Xt, Vt, _ = stack_demonstrations(test)
     return {"population": _rmse(knn.predict(Xt), Vt), "population_k": knn.n_neighbors,
             "population_n_demos": 7 * len(_POPULATION_SEEDS)}
-
-
-def _rmse(P: np.ndarray, V: np.ndarray) -> float:
-    return float(np.sqrt(np.mean(np.sum((P - V) ** 2, axis=1))))
 
 
 @functools.lru_cache(maxsize=8)
@@ -159,7 +160,7 @@ def _evaluate(model, fit_s, test, all_pos, starts01, horizon_steps, dt, unit) ->
     dist = np.linalg.norm(end - model.od.attractor if isinstance(model, GPMDS)
                           else end - model.attractor, axis=1)
     to_m = 1e-3 / unit
-    return {"velocity_rmse": float(np.sqrt(np.mean(np.sum((P - Vt) ** 2, axis=1)))) * to_m,
+    return {"velocity_rmse": _rmse(P, Vt) * to_m,
             "direction_error": float(np.mean(np.abs(1.0 - cos))),
             "dtw": float(np.mean(dtw)) * to_m,
             "converged": float(np.mean(dist < 0.01 * extent)),

@@ -28,11 +28,13 @@ def _load() -> list[float]:
 
 
 def _seed_range(text: str) -> tuple[int, int]:
-    """``FIRST:STOP`` as a pair of ints with FIRST < STOP."""
+    """``FIRST:STOP`` as a pair of ints with 0 <= FIRST < STOP (numpy seeds are >= 0)."""
     try:
         first, stop = (int(part) for part in text.split(":"))
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r}: expected FIRST:STOP, e.g. 6000:6050") from None
+    if first < 0:
+        raise argparse.ArgumentTypeError(f"{text!r}: seeds are non-negative integers")
     if not first < stop:
         raise argparse.ArgumentTypeError(f"{text!r}: FIRST must be less than STOP")
     return first, stop

@@ -424,9 +424,9 @@ class GPMDS(BaseEstimator):
             P = P + (step / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
             if not np.all(np.isfinite(P)):
                 return float("inf")
-            P = P[np.linalg.norm(P - x_star, axis=1) >= frozen]
-            if not len(P) or (k % 20 == 0 and np.all(
-                    np.linalg.norm(P - x_star, axis=1) < 0.01 * extent)):
+            dist = np.linalg.norm(P - x_star, axis=1)
+            P, dist = P[dist >= frozen], dist[dist >= frozen]
+            if not len(P) or (k % 20 == 0 and np.all(dist < 0.01 * extent)):
                 return 0.0
         dist = np.linalg.norm(P - x_star, axis=1)
         missed = dist[dist >= 0.01 * extent]

@@ -128,9 +128,15 @@ def speed_dispersion(demos: Sequence, min_speed_fraction: float = 0.2) -> dict[s
 
     from .demonstrations import estimate_velocities
 
+    if not 0.0 < min_speed_fraction < 1.0:
+        raise ValueError(f"min_speed_fraction must be in (0, 1), got {min_speed_fraction!r}")
     demos = [d if d.vel is not None else estimate_velocities(d) for d in demos]
     if len(demos) < 2:
         raise ValueError(f"speed_dispersion needs at least 2 demonstrations, got {len(demos)}")
+    dims = sorted({d.pos.shape[1] for d in demos})
+    if len(dims) > 1:
+        raise ValueError(f"speed_dispersion: the demonstrations have dimensions {dims}; "
+                         "expected one")
     speeds = [np.linalg.norm(d.vel, axis=1) for d in demos]
     trees = [cKDTree(d.pos) for d in demos]
     ratios, angles = [], []
@@ -146,6 +152,10 @@ def speed_dispersion(demos: Sequence, min_speed_fraction: float = 0.2) -> dict[s
             cos = np.sum(a.vel[keep][ok] * b.vel[k][ok], axis=1) / (sa * sb)
             angles.append(np.arccos(np.clip(cos, -1.0, 1.0)))
     r, ang = np.concatenate(ratios), np.concatenate(angles)
+    if not r.size:
+        raise ValueError("speed_dispersion: no two demonstrations move faster than "
+                         f"{min_speed_fraction} of their top speed at a shared place "
+                         "(demonstrations at rest?)")
     return {"log_speed_ratio_median": float(np.median(r)),
             "log_speed_ratio_mean": float(np.mean(r)),
             "angle_deg_median": float(np.degrees(np.median(ang)))}

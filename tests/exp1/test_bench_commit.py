@@ -92,6 +92,9 @@ def test_check_against_names_the_trials_whose_outcome_differs(tmp_path):
     (["drill", "--seeds", "0:5"], "takes no --seeds"),
     (["commit", "--seeds", "5:5"], "FIRST must be less than STOP"),
     (["commit", "--seeds", "a:b"], "expected FIRST:STOP"),
+    (["learning_draws", "--seeds=-5:3"], "seeds are non-negative integers"),
+    (["learning_draws", "--seeds", "nan:3"], "expected FIRST:STOP"),
+    (["learning_draws", "--check-csv", "x.csv"], "takes no --check-csv"),
 ])
 def test_bench_cli_refuses_a_range_it_cannot_use_before_running_anything(argv, words, capsys):
     with pytest.raises(SystemExit) as err:

@@ -77,12 +77,3 @@ def test_learning_draws_quick_repeats_the_protocol_on_a_fresh_draw():
     assert summary["seds_gpmds_velocity_cut"]["median"] == cut
     assert summary["velocity_cut_ge_30pct"] == int(cut >= 0.3)
 
-
-def test_learning_draws_takes_seeds_but_not_a_check_csv(capsys):
-    import pytest
-
-    from emds_lab.cli.bench import main
-
-    with pytest.raises(SystemExit) as err:
-        main(["learning_draws", "--check-csv", "x.csv"])
-    assert err.value.code == 2 and "takes no --check-csv" in capsys.readouterr().err

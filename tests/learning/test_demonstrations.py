@@ -168,3 +168,11 @@ def test_speed_dispersion_measures_speed_and_direction_at_one_place():
     assert est["log_speed_ratio_median"] == pytest.approx(np.log(2.0), rel=1e-3)
     with pytest.raises(ValueError, match="at least 2 demonstrations, got 1"):
         speed_dispersion([fast])
+    with pytest.raises(ValueError, match=r"min_speed_fraction must be in \(0, 1\), got -0.1"):
+        speed_dispersion([fast, slow], min_speed_fraction=-0.1)
+    at_rest = Demonstration.from_arrays(t, pos, np.zeros_like(vel))
+    with pytest.raises(ValueError, match="demonstrations at rest"):
+        speed_dispersion([at_rest, at_rest])
+    flat = Demonstration.from_arrays(t, np.column_stack([pos, t]), np.column_stack([vel, t]))
+    with pytest.raises(ValueError, match=r"dimensions \[2, 3\]; expected one"):
+        speed_dispersion([fast, flat])
