@@ -8,7 +8,8 @@ demonstrations 0-3 and test on 4-6, default hyper-parameters only, the models ``
 ``seds``, ``seds_gpmds`` and ``linear_gpmds``, in mm and in m. Per shape: held-out velocity
 RMSE, mean ``|1 - cos|``, DTW of rollouts from the held-out starts, the fraction of 100
 random starts (the data's box doubled) that converge, fit CPU time, the regression floor
-(plain GP regression from the training demonstrations, and in-sample on all 7), and what
+(plain GP regression from the training demonstrations, and in-sample on all 7; the
+k-nearest-neighbour average of the training demonstrations), and what
 the fit chose, and the demonstrations' ``speed_dispersion`` (how differently they move
 through one place, the same figure as :mod:`.learning`'s). ``summary`` counts the shapes
 that meet each of the issue's targets. Needs
@@ -24,7 +25,7 @@ from threadpoolctl import threadpool_limits
 
 from emds_lab.learning.metrics import speed_dispersion
 
-from .learning import MODELS, UNITS, _regression_floor, _rel, fit_and_evaluate
+from .learning import _FLOOR_RMSE, MODELS, UNITS, _regression_floor, _rel, fit_and_evaluate
 
 _QUICK = ("Sshape",)
 
@@ -48,7 +49,8 @@ def _shape(name: str, n_starts: int = 100, every: int = 5) -> dict[str, Any]:
                 "linear_gpmds_validation": models["linear_gpmds"][0].validation_.get("chosen")}
             if unit_name == "m":
                 floor = _regression_floor(train, demos, test)
-                per_unit["floor"] = {k: v * 1e-3 / unit for k, v in floor.items()}
+                per_unit["floor"] = {k: v * 1e-3 / unit if k in _FLOOR_RMSE else v
+                                     for k, v in floor.items()}
                 per_unit["dispersion"] = speed_dispersion(demos)
     mm, m = per_unit["mm"], per_unit["m"]
     diff = max(_rel(mm[k][f], m[k][f]) for k in MODELS
@@ -58,6 +60,7 @@ def _shape(name: str, n_starts: int = 100, every: int = 5) -> dict[str, Any]:
             "speed_dispersion": per_unit["dispersion"],
             "seds_gpmds_velocity_cut": 1.0 - gp["velocity_rmse"] / seds["velocity_rmse"],
             "gpr_train_velocity_cut": 1.0 - per_unit["floor"]["gpr_train"] / seds["velocity_rmse"],
+            "knn_train_velocity_cut": 1.0 - per_unit["floor"]["knn_train"] / seds["velocity_rmse"],
             "seds_gpmds_dtw_ratio": gp["dtw"] / seds["dtw"]}
 
 
@@ -74,6 +77,8 @@ def summarise(shapes: dict[str, dict]) -> dict[str, Any]:
         "velocity_cut_ge_30pct": sum(c >= 0.3 for c in cuts.values()),
         "velocity_cut_le_0": sorted(k for k, c in cuts.items() if c <= 0.0),
         "gpr_train_cut_ge_30pct": sum(v["gpr_train_velocity_cut"] >= 0.3
+                                      for v in shapes.values()),
+        "knn_train_cut_ge_30pct": sum(v["knn_train_velocity_cut"] >= 0.3
                                       for v in shapes.values()),
         "dtw_not_worse": sum(v["seds_gpmds_dtw_ratio"] <= 1.0 + 1e-9 for v in shapes.values()),
         "dtw_ratio_median": float(np.median([v["seds_gpmds_dtw_ratio"]

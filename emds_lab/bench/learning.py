@@ -16,7 +16,9 @@ demonstrations 0-3 and test on 4-6, with default hyper-parameters only, for the 
 - ``regression_floor``: held-out velocity RMSE (m/s) of plain GP regression of velocity
   on position, fitted on the training demonstrations (``gpr_train``) and, in-sample, on
   all 7 (``gpr_all``): how far any smooth autonomous field can go on these test points
-  (the time warping gives one place different speeds in different demonstrations), and
+  (the time warping gives one place different speeds in different demonstrations);
+  ``knn_train``: the k-nearest-neighbour average of the training demonstrations
+  (:func:`knn_floor`), what the same 4 demonstrations give a plain local average; and
   ``population``: the error of ``E[xdot | x]`` under the generator itself, estimated from
   700 fresh demonstrations (:func:`population_floor`), the most any first-order autonomous
   field could cut, however many demonstrations it had (``targets``:
@@ -51,7 +53,8 @@ from emds_lab.learning.synthetic import SHAPES, handwriting_demonstrations
 from . import learning_cost
 
 MODELS = ("linear", "seds", "seds_gpmds", "linear_gpmds")
-_FLOOR_RMSE = ("gpr_train", "gpr_all", "population")  # floor entries that are velocities
+_FLOOR_RMSE = ("gpr_train", "gpr_all", "knn_train", "population")  # entries in m/s
+_KNN_GRID = (5, 10, 20, 40)  # k of the training demonstrations' local average (knn_train)
 UNITS = {"mm": 1.0, "m": 1e-3}
 
 
@@ -82,7 +85,8 @@ def _regression_floor(train, demos, test) -> dict:
     demonstrations (an unconstrained, not stable, learner: what the data allow), and
     ``gpr_all`` fitted on all demonstrations including the test ones (in-sample: an
     optimistic floor of any smooth autonomous field on the test points, set by the time
-    warping and noise that make the speed at one place differ between demonstrations)."""
+    warping and noise that make the speed at one place differ between demonstrations);
+    and ``knn_train`` (k in ``knn_train_k``) of :func:`knn_floor`."""
     from sklearn.gaussian_process import GaussianProcessRegressor
     from sklearn.gaussian_process.kernels import RBF, ConstantKernel, WhiteKernel
 
@@ -96,7 +100,28 @@ def _regression_floor(train, demos, test) -> dict:
                                                    np.round(V[::2] / vs, 9))
         P = gpr.predict(Xt / xs) * vs
         out[name] = _rmse(P, Vt)
+    out["knn_train"], out["knn_train_k"] = knn_floor(train, test)
     return out
+
+
+def knn_floor(train, test) -> tuple[float, int]:
+    """``(held-out velocity RMSE, k)`` of the plainest local average: the mean velocity of
+    the k training points nearest in position (scikit-learn ``KNeighborsRegressor``), k
+    from ``_KNN_GRID`` by leave-one-demonstration-out RMSE on the training demonstrations.
+    Not a stable DS: what the same training demonstrations give a learner that averages
+    them where they pass, with no model of the field between them."""
+    from sklearn.neighbors import KNeighborsRegressor
+
+    X, V, g = stack_demonstrations(train)
+    Xt, Vt, _ = stack_demonstrations(test)
+    ids = list(dict.fromkeys(g.tolist()))
+
+    def lodo(k):
+        return np.mean([_rmse(KNeighborsRegressor(k).fit(X[g != i], V[g != i])
+                              .predict(X[g == i]), V[g == i]) for i in ids])
+
+    k = min(_KNN_GRID, key=lodo) if len(ids) >= 2 else _KNN_GRID[1]
+    return _rmse(KNeighborsRegressor(k).fit(X, V).predict(Xt), Vt), int(k)
 
 
 # the population floor: demonstrations from seeds apart from the benchmark's (seed 0)
@@ -237,6 +262,8 @@ def _targets(shapes: dict) -> dict:
             # on all of them): what any learner could reach on this data
             "gpr_train_velocity_cut": 1.0 - floor["gpr_train"] / m["seds"]["velocity_rmse"],
             "gpr_all_velocity_cut": 1.0 - floor["gpr_all"] / m["seds"]["velocity_rmse"],
+            # the local average of the same training demonstrations (not a stable DS)
+            "knn_train_velocity_cut": 1.0 - floor["knn_train"] / m["seds"]["velocity_rmse"],
             # the most any first-order field could cut (E[xdot | x] from 700 demonstrations)
             **({"population_velocity_cut":
                 1.0 - floor["population"] / m["seds"]["velocity_rmse"]}

@@ -2,7 +2,8 @@
 
 ``run()`` fits SEDS (K = 3, 2-D, on the synthetic curved-field demonstrations) and
 GP-MDS on top of a linear OD with the support set forced to 100, 300 and 1000 points
-(thresholds 0 and ``max_support``), and times:
+(thresholds 0, ``max_support``, no validation; a run that keeps another number raises),
+and times:
 
 - ``*_fit_s``: one fit;
 - ``*_query_us``: one ``EMDS.velocity(x, s)`` call on a single point (what a 1 kHz
@@ -70,12 +71,18 @@ def run(quick: bool = False, blas_threads: int | None = 1) -> dict:
         out["seds_query_us"], out["seds_batch_s"] = q, b
         od = LinearDS(np.eye(2), np.zeros(2))
         for n in sizes:
+            # validate=False: the support set is forced, not judged (with the default
+            # guards the 300- and 1000-point maps were refused and the figures measured
+            # a model with no support point)
             model = GPMDS(od, length_scale=0.1, noise_std=0.1, speed_threshold=0.0,
-                          angle_threshold=0.0, max_support=n)
+                          angle_threshold=0.0, max_support=n, validate=False)
             t0 = time.perf_counter()
             model.fit(X, Xdot, groups)
             out[f"gpmds_{n}_fit_s"] = time.perf_counter() - t0
             out[f"gpmds_{n}_support"] = model.n_support_
+            if model.n_support_ != n:
+                raise RuntimeError(f"learning_cost: GP-MDS kept {model.n_support_} support "
+                                   f"points, not the {n} this figure is for")
             q, b = _query_cost(model.as_emds(), n_query, n_batch, rng)
             out[f"gpmds_{n}_query_us"], out[f"gpmds_{n}_batch_s"] = q, b
     return out

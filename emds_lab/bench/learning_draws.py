@@ -5,10 +5,11 @@ learners were developed on. This draws each shape's 7 demonstrations again from 
 never used in development (``--seeds``, default 100:110), in metres, and repeats the same
 protocol (fit on demonstrations 0-3, test on 4-6, defaults only, 100 random starts): per
 draw the held-out velocity RMSE, DTW, convergence and fit time of every model, the cut
-SEDS + GP-MDS makes in SEDS's velocity error, and the cuts of the two bounds of
-:mod:`.learning` (plain GP regression from the training demonstrations; ``E[xdot | x]``
-from 700 demonstrations of other seeds). ``summary`` gives, per shape, the median, lowest
-and highest cut and how many draws meet each target, or could (the bound's cut >= 30 %).
+SEDS + GP-MDS makes in SEDS's velocity error, and the cuts of the references of
+:mod:`.learning` (plain GP regression and the k-nearest-neighbour average of the training
+demonstrations; ``E[xdot | x]`` from 700 demonstrations of other seeds). ``summary``
+gives, per shape, the median, lowest and highest cut and how many draws meet each target,
+or could (the bound's cut >= 30 %).
 """
 
 from __future__ import annotations
@@ -30,12 +31,15 @@ def _draw(shape: str, seed: int, n_starts: int) -> dict[str, Any]:
     starts01 = np.random.default_rng(1).uniform(0.0, 1.0, (n_starts, 2))
     with threadpool_limits(limits=1, user_api="blas"):
         _, figures = fit_and_evaluate(demos, starts01, 1e-3)
-        floor = {"gpr_train": _regression_floor(demos[:4], demos, demos[4:])["gpr_train"],
+        regression = _regression_floor(demos[:4], demos, demos[4:])
+        floor = {"gpr_train": regression["gpr_train"], "knn_train": regression["knn_train"],
+                 "knn_train_k": regression["knn_train_k"],
                  "population": population_floor(shape, demos[4:], 1e-3)["population"]}
     seds = figures["seds"]["velocity_rmse"]
     return {"seed": seed, "models": figures, "floor": floor,
             "seds_gpmds_velocity_cut": 1.0 - figures["seds_gpmds"]["velocity_rmse"] / seds,
             "gpr_train_velocity_cut": 1.0 - floor["gpr_train"] / seds,
+            "knn_train_velocity_cut": 1.0 - floor["knn_train"] / seds,
             "population_velocity_cut": 1.0 - floor["population"] / seds,
             "dtw_not_worse": figures["seds_gpmds"]["dtw"] <= figures["seds"]["dtw"] * (1 + 1e-9),
             "all_converge": all(figures[k]["converged"] == 1.0 for k in MODELS),
@@ -51,8 +55,10 @@ def summarise(draws: list[dict[str, Any]]) -> dict[str, Any]:
     return {"n_draws": len(draws),
             "seds_gpmds_velocity_cut": spread("seds_gpmds_velocity_cut"),
             "gpr_train_velocity_cut": spread("gpr_train_velocity_cut"),
+            "knn_train_velocity_cut": spread("knn_train_velocity_cut"),
             "population_velocity_cut": spread("population_velocity_cut"),
             "velocity_cut_ge_30pct": sum(d["seds_gpmds_velocity_cut"] >= 0.3 for d in draws),
+            "knn_train_cut_ge_30pct": sum(d["knn_train_velocity_cut"] >= 0.3 for d in draws),
             "population_cut_ge_30pct": sum(d["population_velocity_cut"] >= 0.3 for d in draws),
             "dtw_not_worse": sum(d["dtw_not_worse"] for d in draws),
             "all_converge": sum(d["all_converge"] for d in draws),

@@ -39,7 +39,7 @@ def test_population_floor_is_below_every_learner_on_the_s_curve():
     demonstrations) is an estimate of what no first-order field can beat: it is below the
     held-out error of plain GP regression from the 4 training demonstrations and of every
     learner, and above 0 (the time warping puts several speeds at one place). Measured in mm:
-    floor 23.0, GP regression 26.8, SEDS 30.8, SEDS + GP-MDS 26.5 mm/s."""
+    floor 23.0, GP regression 26.8, SEDS 31.2, SEDS + GP-MDS 26.3 mm/s."""
     import numpy as np
 
     import emds_lab.bench.learning as bench
@@ -77,3 +77,25 @@ def test_learning_draws_quick_repeats_the_protocol_on_a_fresh_draw():
     assert summary["seds_gpmds_velocity_cut"]["median"] == cut
     assert summary["velocity_cut_ge_30pct"] == int(cut >= 0.3)
 
+
+
+def test_knn_floor_chooses_k_on_the_training_demonstrations_only():
+    """The local-average reference: k comes from leave-one-demonstration-out on the 4
+    training demonstrations (the same k whatever the test set), its error is the plain
+    k-nearest-neighbour average's, and it is above the E[xdot | x] bound."""
+    import numpy as np
+    from sklearn.neighbors import KNeighborsRegressor
+
+    import emds_lab.bench.learning as bench
+    from emds_lab.learning.demonstrations import stack_demonstrations
+    from emds_lab.learning.synthetic import handwriting_demonstrations
+
+    demos = handwriting_demonstrations("s_curve", np.random.default_rng(0))
+    err, k = bench.knn_floor(demos[:4], demos[4:])
+    assert k in bench._KNN_GRID
+    assert bench.knn_floor(demos[:4], demos[5:])[1] == k  # the test set does not choose k
+    X, V, _ = stack_demonstrations(demos[:4])
+    Xt, Vt, _ = stack_demonstrations(demos[4:])
+    P = KNeighborsRegressor(k).fit(X, V).predict(Xt)
+    assert err == np.sqrt(np.mean(np.sum((P - Vt) ** 2, axis=1)))
+    assert bench.population_floor("s_curve", demos[4:])["population"] < err

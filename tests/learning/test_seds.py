@@ -12,7 +12,7 @@ from emds_lab.learning import (
     save_model,
     stack_demonstrations,
 )
-from emds_lab.learning.seds import _Layout, _objective
+from emds_lab.learning.seds import _Layout, _objective, _objective_2d, _objective_batched
 from emds_lab.learning.synthetic import CurvedDS
 
 
@@ -32,6 +32,20 @@ def test_analytic_gradient_matches_finite_differences(d):
     f = lambda th: _objective(th, Z, Y, lay, 1e-3, 0.01, 0.5)[0]  # noqa: E731
     g = lambda th: _objective(th, Z, Y, lay, 1e-3, 0.01, 0.5)[1]  # noqa: E731
     assert check_grad(f, g, theta) < 1e-5 * max(1.0, np.linalg.norm(g(theta)))
+
+
+@pytest.mark.parametrize("K, rate_cap", [(1, 0.5), (4, 0.5), (4, 100.0)])
+def test_the_2d_objective_equals_the_batched_one(K, rate_cap):
+    """The written-out 2-D loss and gradient are the batched ones (rate cap active or not)."""
+    rng = np.random.default_rng(K)
+    lay = _Layout(K, 2)
+    Z, Y = rng.normal(size=(60, 2)), rng.normal(size=(60, 2))
+    for _ in range(5):
+        theta = rng.normal(size=lay.size)
+        J2, g2 = _objective_2d(theta, Z, Y, lay, 0.1, 0.01, rate_cap)
+        Jb, gb = _objective_batched(theta, Z, Y, lay, 0.1, 0.01, rate_cap)
+        assert J2 == pytest.approx(Jb, rel=1e-12)
+        np.testing.assert_allclose(g2, gb, rtol=1e-10, atol=1e-12 * np.abs(gb).max())
 
 
 def test_heldout_accuracy(seds_fit, split_demos):
