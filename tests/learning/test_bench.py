@@ -78,7 +78,6 @@ def test_learning_draws_quick_repeats_the_protocol_on_a_fresh_draw():
     assert summary["velocity_cut_ge_30pct"] == int(cut >= 0.3)
 
 
-
 def test_knn_floor_chooses_k_on_the_training_demonstrations_only():
     """The local-average reference: k comes from leave-one-demonstration-out on the 4
     training demonstrations (the same k whatever the test set), its error is the plain
