@@ -78,21 +78,22 @@ def _fit_models(train) -> dict:
     return out
 
 
-def _regression_floor(train, demos, test) -> dict:
+def _regression_floor(train, demos, test, in_sample: bool = True) -> dict:
     """Held-out velocity RMSE (m/s, before unit conversion) of plain GP regression of
     velocity on position (scikit-learn, RBF + white noise by marginal likelihood on
     standardised data, every 2nd point): ``gpr_train`` fitted on the training
     demonstrations (an unconstrained, not stable, learner: what the data allow), and
     ``gpr_all`` fitted on all demonstrations including the test ones (in-sample: an
     optimistic floor of any smooth autonomous field on the test points, set by the time
-    warping and noise that make the speed at one place differ between demonstrations);
-    and ``knn_train`` (k in ``knn_train_k``) of :func:`knn_floor`."""
+    warping and noise that make the speed at one place differ between demonstrations;
+    skipped when ``in_sample`` is False); and ``knn_train`` (k in ``knn_train_k``) of
+    :func:`knn_floor`."""
     from sklearn.gaussian_process import GaussianProcessRegressor
     from sklearn.gaussian_process.kernels import RBF, ConstantKernel, WhiteKernel
 
     Xt, Vt, _ = stack_demonstrations(test)
     out = {}
-    for name, fit_on in (("gpr_train", train), ("gpr_all", demos)):
+    for name, fit_on in (("gpr_train", train), ("gpr_all", demos))[:2 if in_sample else 1]:
         X, V, _ = stack_demonstrations(fit_on)
         xs, vs = float(np.std(X)), float(np.std(V))
         kernel = ConstantKernel() * RBF(0.3, (1e-3, 10.0)) + WhiteKernel(1e-2, (1e-6, 1.0))

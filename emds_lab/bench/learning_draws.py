@@ -31,7 +31,7 @@ def _draw(shape: str, seed: int, n_starts: int) -> dict[str, Any]:
     starts01 = np.random.default_rng(1).uniform(0.0, 1.0, (n_starts, 2))
     with threadpool_limits(limits=1, user_api="blas"):
         _, figures = fit_and_evaluate(demos, starts01, 1e-3)
-        regression = _regression_floor(demos[:4], demos, demos[4:])
+        regression = _regression_floor(demos[:4], demos, demos[4:], in_sample=False)
         floor = {"gpr_train": regression["gpr_train"], "knn_train": regression["knn_train"],
                  "knn_train_k": regression["knn_train_k"],
                  "population": population_floor(shape, demos[4:], 1e-3)["population"]}
