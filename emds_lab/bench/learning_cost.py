@@ -2,7 +2,8 @@
 
 ``run()`` fits SEDS (K = 3, 2-D, on the synthetic curved-field demonstrations) and
 GP-MDS on top of a linear OD with the support set forced to 100, 300 and 1000 points
-(thresholds 0, ``max_support``, no validation; a run that keeps another number raises),
+(the dense support with ``max_support``, no validation; a run that keeps another number
+raises),
 and times:
 
 - ``*_fit_s``: one fit;
@@ -73,9 +74,8 @@ def run(quick: bool = False, blas_threads: int | None = 1) -> dict:
         for n in sizes:
             # validate=False: the support set is forced, not judged (with the default
             # guards the 300- and 1000-point maps were refused and the figures measured
-            # a model with no support point)
-            model = GPMDS(od, length_scale=0.1, noise_std=0.1, speed_threshold=0.0,
-                          angle_threshold=0.0, max_support=n, validate=False)
+            # a model with no support point); the dense support (the default) of n points
+            model = GPMDS(od, length_scale=0.1, noise_std=0.1, max_support=n, validate=False)
             t0 = time.perf_counter()
             model.fit(X, Xdot, groups)
             out[f"gpmds_{n}_fit_s"] = time.perf_counter() - t0

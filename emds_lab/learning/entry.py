@@ -75,6 +75,8 @@ class GPMDSLearnConfig:
     length_scale, signal_std, noise_std, min_speed, identity_radius: numbers or "auto"
         (chosen from the data, see :class:`.GPMDS`).
     target_form: "complex" (2-D default) or "angle" (see :class:`.GPMDS`).
+    support: "dense" (default) or "sparse" (speed_threshold, angle_threshold; see
+        :class:`.GPMDS`).
     """
 
     demos: str = "???"
@@ -92,6 +94,7 @@ class GPMDSLearnConfig:
     identity_radius: Any = "auto"
     validate: bool = True
     target_form: str = "complex"
+    support: str = "dense"
     velocity_window: int = 7
     holdout: list[int] = field(default_factory=list)
     artifact: str = "gp_mds"

@@ -157,6 +157,36 @@ class IncrementalGP:
                 std[sl] = np.sqrt(np.maximum(var, 0.0))
         return (mean, std) if return_std else mean
 
+    @classmethod
+    def from_points(cls, X: np.ndarray, Y: np.ndarray, length_scale: float, signal_std: float,
+                    noise_std: float) -> "IncrementalGP":
+        """The GP on all of X (n, input_dim), Y (n, n_outputs) at once: one Cholesky
+        factorisation, O(n^3 / 3), instead of n rank-one extensions. Same model as adding the
+        points one by one, when none is in the span of the others (noise_std > 0)."""
+        X = np.asarray(X, dtype=float)
+        Y = np.asarray(Y, dtype=float)
+        gp = cls(length_scale, signal_std, noise_std, Y.shape[1], X.shape[1])
+        n = len(X)
+        if not n:
+            return gp
+        K = gp.kernel(X, X)
+        K[np.diag_indices(n)] += noise_std**2
+        try:
+            Lf = np.linalg.cholesky(K)
+        except np.linalg.LinAlgError:  # (near-)duplicate points without noise: one by one
+            for x, y in zip(X, Y):
+                gp.add(x, y, update_alpha=False)
+            gp.update_alpha()
+            return gp
+        cap = max(16, n)
+        gp._X, gp._Y = np.empty((cap, gp.input_dim)), np.empty((cap, gp.n_outputs))
+        gp._w, gp._L = np.empty((cap, gp.n_outputs)), np.zeros((cap, cap))
+        gp._X[:n], gp._Y[:n], gp._L[:n, :n] = X, Y, Lf
+        gp._w[:n] = solve_triangular(Lf, Y, lower=True, check_finite=False)
+        gp._n = n
+        gp.update_alpha()
+        return gp
+
     def get_state(self) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
         """Hyper-parameters and arrays (support set, factor, weights) for an artifact."""
         params = {"length_scale": self.length_scale, "signal_std": self.signal_std,

@@ -27,10 +27,11 @@ Hyper-parameters (``"auto"``, the default): the length scale, signal and noise s
 maximise the GP marginal likelihood of the targets (scikit-learn's optimiser, on at most
 200 points, length scale bounded to [0.02, 3] data length scales L, L the RMS distance of
 the demonstrations to the attractor). With ``validate=True`` and at least two
-demonstrations, that choice and the length scales 0.05, 0.1 and 0.2 L with the same signal
-and noise are compared by leave-demonstrations-out velocity error (at most 3 folds)
-against the OD alone; only candidates that beat the OD on held-out demonstrations are
-kept, best first. The best one is then built on all the data and accepted only if it is
+demonstrations, that choice and a grid (length scales 0.05, 0.1, 0.2 and 0.3 L times noise
+stds 0.3, 1 and 3 signal stds, the signal std of the marginal likelihood) are compared by
+leave-demonstrations-out velocity error (at most 3 folds) against the OD alone; only
+candidates that beat the OD on held-out demonstrations are kept, best first. The best
+one is then built on all the data and accepted only if it is
 better than the OD on its own training data and RK4 rollouts from the demonstrations'
 starts and 100 seeded random starts in the data's box (doubled) all reach the attractor
 (within 1 % of the data's extent, after 10 times the longest demonstration). In the 2-D
@@ -47,11 +48,23 @@ ball; 20 % keeps it and cuts the held-out velocity error by 44 %. Otherwise the 
 no support point (M = I, the OD itself). So GP-MDS is never worse than its OD on the data
 it could check. The choice (and any rejection) is in ``validation_``.
 
-Sparse selection: points are visited in demonstration order and one joins the support
-set only if the current model mispredicts it: relative speed error
+Support (``support``): ``"dense"`` (the default) puts every 2nd valid demonstration point
+in the support set (one Cholesky factorisation; ``max_support`` of them, evenly spaced,
+if that is fewer); the
+noise std then decides how closely the map follows single points. ``"sparse"`` is the
+greedy selection of Kronander et al.: points are visited in demonstration order and one
+joins the support set only if the current model mispredicts it: relative speed error
 ``|kappa_pred - kappa| / (1 + kappa)`` above ``speed_threshold``, or angle error above
-``angle_threshold`` rad (2-D: difference of the unwrapped angles; 3-D: angle between
-the predicted and the demonstrated direction).
+``angle_threshold`` rad (2-D: the angle between the predicted and the target
+``1 + p + i q``; angle form: difference of the unwrapped angles; 3-D: angle between the
+predicted and the demonstrated direction). A sparse map corrects the OD only where it is
+wrong by more than the thresholds (30 %, 17 degrees by default), more than the 13 % and 6
+degrees by which the benchmark's demonstrations differ from each other: on its development
+draws 200-209 (``emds-lab-bench learning_draws --seeds 200:210``) the dense support cut
+SEDS's held-out error by a median 24 % (corners) and 29 % (S-curve) against 23 % and 25 %,
+with the slowest fit 1.1 s against 1.6 s (S-curve, with SEDS). On the loop it follows the
+self-crossing more closely and the rollout guard refused it on all 10 draws (the sparse map
+was kept on 3). :meth:`partial_fit` always selects sparsely.
 
 Units: the length scale is chosen in units of L and ``min_speed="auto"`` is 1 % of the
 RMS demonstrated speed; the targets are unit-free. The same motion in mm or m (s or ms)
@@ -80,6 +93,7 @@ from __future__ import annotations
 
 import cmath
 import logging
+from contextlib import contextmanager
 from typing import Any
 
 import numpy as np
@@ -108,7 +122,10 @@ _IDENTITY_FRACTION = 0.05
 # converge (identity_radius="auto"): a cycle round the attractor lies inside a larger ball
 _IDENTITY_LADDER = (_IDENTITY_FRACTION, 0.1, 0.2, 0.4)
 _MIN_SPEED_FRACTION = 0.01
-_GRID = (0.05, 0.1, 0.2)  # validated length scales, in units of L
+_GRID = (0.05, 0.1, 0.2, 0.3)  # validated length scales, in units of L
+_NOISE_RATIOS = (0.3, 1.0, 3.0)  # validated noise stds, in units of the signal std
+_DENSE_STRIDE = 2  # candidates are ranked by the dense GP on every 2nd point
+_VERIFY = 3  # support="sparse": best-scored candidates (at most) built sparse on the folds
 _GUARD_STARTS = 100  # random starts of the rollout guard
 _ZERO_GRID = 120  # grid points per axis of the search for zeros of 1 + p + i q
 _ZERO_MAX = 50  # zeros whose surroundings the rollout guard starts from
@@ -125,6 +142,16 @@ def _positive(name: str, v: Any, allow_zero: bool = False) -> float:
         raise ValueError(f"{name} must be {'>= 0' if allow_zero else 'positive'} or 'auto', "
                          f"got {v!r}")
     return float(v)
+
+
+@contextmanager
+def _support(model: "GPMDS", support: str):
+    """``model.support`` set to ``support`` for the duration (candidate scoring)."""
+    saved, model.support = model.support, support
+    try:
+        yield
+    finally:
+        model.support = saved
 
 
 def check_od(od: Any, where: str = "GPMDS") -> Any:
@@ -155,9 +182,9 @@ class GPMDS(BaseEstimator):
         Squared-exponential kernel hyper-parameters (shared by all outputs); length scale
         in the units of X. "auto": by marginal likelihood (see the module docstring).
     speed_threshold : float
-        Relative speed error above which a point joins the model.
+        ``support="sparse"``: relative speed error above which a point joins the model.
     angle_threshold : float
-        Angle error (rad) above which a point joins the model.
+        ``support="sparse"``: angle error (rad) above which a point joins the model.
     min_speed : float or "auto"
         Points with ``|f(x)|`` or ``|xdot|`` below this are skipped (no direction);
         "auto": 1 % of the RMS demonstrated speed.
@@ -174,6 +201,9 @@ class GPMDS(BaseEstimator):
     target_form : {"complex", "angle"}
         2-D GP outputs: ``(p, q)`` of ``1 + p + i q = (1 + kappa) e^{i phi}`` or the
         unwrapped angle and kappa (see the module docstring); 3-D ignores it.
+    support : {"dense", "sparse"}
+        Support set of :meth:`fit`: every 2nd valid point, or the greedy selection of
+        Kronander et al. with the thresholds (see the module docstring).
 
     Attributes
     ----------
@@ -207,6 +237,7 @@ class GPMDS(BaseEstimator):
         identity_radius: float | str = AUTO,
         validate: bool = True,
         target_form: str = "complex",
+        support: str = "dense",
     ) -> None:
         self.od = od
         self.length_scale = length_scale
@@ -222,6 +253,7 @@ class GPMDS(BaseEstimator):
         self.identity_radius = identity_radius
         self.validate = validate
         self.target_form = target_form
+        self.support = support
 
     @property
     def dim(self) -> int:
@@ -243,6 +275,8 @@ class GPMDS(BaseEstimator):
         if self.target_form not in ("complex", "angle"):
             raise ValueError(f"target_form must be 'complex' or 'angle', got "
                              f"{self.target_form!r}")
+        if self.support not in ("dense", "sparse"):
+            raise ValueError(f"support must be 'dense' or 'sparse', got {self.support!r}")
         if self.max_support is not None and not int(self.max_support) >= 0:
             raise ValueError(f"max_support must be >= 0 or None, got {self.max_support}")
 
@@ -462,49 +496,88 @@ class GPMDS(BaseEstimator):
         return out
 
     def _validated(self, hp, X, V, F, Y, valid, groups) -> list[tuple[int, tuple]]:
-        """Candidates (index, hp) that beat the OD on held-out demonstrations, best first."""
+        """Candidates (index, hp) that beat the OD on held-out demonstrations, best first.
+
+        The candidates are the marginal-likelihood choice and, for each hyper-parameter
+        left "auto", a grid: length scales ``_GRID`` (units of L) times noise stds
+        ``_NOISE_RATIOS`` (units of the signal std). Each candidate's dense GP is built on
+        the other demonstrations (at most 3 folds) and scored by its velocity error on the
+        held-out ones. With ``support="dense"`` that is the model used; with ``"sparse"`` the
+        best-scored candidates (at most ``_VERIFY``) are then built by the greedy selection
+        and scored again, in that order, until one beats the OD."""
         ids = list(dict.fromkeys(groups.tolist()))
         folds = [np.isin(groups, [ids[i] for i in c])
                  for c in np.array_split(np.arange(len(ids)), min(len(ids), 3))]
         ls, sig, noise = hp
-        cands = [hp]
-        if _is_auto(self.length_scale):  # a small grid in units of L beside the ML choice
-            L = self.data_length_scale_
-            cands += [(f * L, sig, noise) for f in _GRID]
+        L = self.data_length_scale_
+        scales = [f * L for f in _GRID] if _is_auto(self.length_scale) else [ls]
+        noises = [r * sig for r in _NOISE_RATIOS] if _is_auto(self.noise_std) else [noise]
+        cands = [hp] + [(a, sig, b) for a in scales for b in noises if (a, sig, b) != hp]
         od_err = float(np.mean([relative_velocity_error(self.od, X[t], V[t]) for t in folds]))
-        results = []
-        for c in cands:
+
+        def held_out(c, support) -> float:
             errs = []
             for t in folds:
-                self._build(X[~t], V[~t], F[~t], Y[~t], valid[~t], groups[~t], c)
+                with _support(self, support):
+                    self._build(X[~t], V[~t], F[~t], Y[~t], valid[~t], groups[~t], c)
                 errs.append(relative_velocity_error(self.predict, X[t], V[t]))
-            results.append(float(np.mean(errs)))
+            return float(np.mean(errs))
+
+        dense = [held_out(c, "dense") for c in cands]
+        order = sorted(range(len(cands)), key=dense.__getitem__)
+        if self.support == "dense":
+            results = {i: dense[i] for i in order}
+        else:
+            results = {}
+            for i in order[:_VERIFY]:
+                results[i] = held_out(cands[i], "sparse")
+                if results[i] < od_err:
+                    break  # only the first candidate that beats the OD goes to the guards
         self.validation_ = {
             "od_velocity_error": od_err,
             "candidates": [{"length_scale": c[0], "signal_std": c[1], "noise_std": c[2],
-                            "velocity_error": e} for c, e in zip(cands, results)],
+                            "dense_velocity_error": e, "velocity_error": results.get(i)}
+                           for i, (c, e) in enumerate(zip(cands, dense))],
             "chosen": "od",
         }
-        log.info("GP-MDS validation: OD held-out error %.4g, candidates %s", od_err,
-                 [round(e, 4) for e in results])
-        order = sorted(range(len(cands)), key=lambda i: results[i])
-        return [(i, cands[i]) for i in order if results[i] < od_err]
+        log.info("GP-MDS validation: OD held-out error %.4g, dense %s, %s %s", od_err,
+                 [round(e, 4) for e in dense], self.support,
+                 {i: round(e, 4) for i, e in results.items()})
+        return [(i, cands[i]) for i in sorted(results, key=results.__getitem__)
+                if results[i] < od_err]
 
     def _build(self, X, V, F, Y, valid, groups, hp, max_support=None) -> None:
-        """Sparse GP on the targets Y (n, n_out) with hyper-parameters hp."""
+        """The GP on the targets Y (n, n_out) with hyper-parameters hp: on every
+        ``_DENSE_STRIDE``-th valid point (``support="dense"``) or on the points the greedy
+        selection picks (``"sparse"``)."""
         n_out = 2 if self.n_features_in_ == 2 else 4
         ls, sig, noise = hp  # the GP works on inputs in units of L (input_scale_)
-        self.gp_ = IncrementalGP(ls / self.input_scale_, sig, noise, n_out, self.n_features_in_)
-        self.n_seen_ = 0
-        self.n_skipped_ = 0
         if max_support is None:
             max_support = self.max_support
         Xin = self._fit_inputs(X)
+        if self.support == "dense":
+            self.gp_ = IncrementalGP.from_points(
+                *self._dense_points(Xin, Y, valid, max_support), ls / self.input_scale_, sig,
+                noise)
+            self.n_seen_, self.n_skipped_ = len(X), int(np.sum(~valid))
+            return
+        self.gp_ = IncrementalGP(ls / self.input_scale_, sig, noise, n_out, self.n_features_in_)
+        self.n_seen_ = 0
+        self.n_skipped_ = 0
         Fh = F / np.maximum(np.linalg.norm(F, axis=1, keepdims=True), 1e-300)
         Vh = V / np.maximum(np.linalg.norm(V, axis=1, keepdims=True), 1e-300)
         for g in dict.fromkeys(groups.tolist()):
             idx = np.flatnonzero(groups == g)
             self._select(Xin[idx], Y[idx], Fh[idx], Vh[idx], valid[idx], max_support)
+
+    @staticmethod
+    def _dense_points(Xin, Y, valid, max_support=None) -> tuple[np.ndarray, np.ndarray]:
+        """Every ``_DENSE_STRIDE``-th valid point in row order; ``max_support`` of them,
+        evenly spaced, if that is fewer."""
+        idx = np.flatnonzero(valid)[::_DENSE_STRIDE]
+        if max_support is not None and idx.size > int(max_support):
+            idx = idx[np.linspace(0, idx.size - 1, int(max_support)).round().astype(int)]
+        return Xin[idx], Y[idx]
 
     def _select(self, Xin, Y, Fh, Vh, valid, max_support) -> None:
         self.n_seen_ += len(Xin)
@@ -679,7 +752,7 @@ class GPMDS(BaseEstimator):
             "max_support": None if self.max_support is None else int(self.max_support),
             "relative_to_attractor": bool(self.relative_to_attractor),
             "identity_radius": num(self.identity_radius), "validate": bool(self.validate),
-            "target_form": str(self.target_form),
+            "target_form": str(self.target_form), "support": str(self.support),
         }
 
     def fitted_values(self) -> dict[str, Any]:
@@ -710,6 +783,7 @@ class GPMDS(BaseEstimator):
         where = cls.kind
         hp = {k: params[k] for k in cls().hyperparameters() if k in params}
         hp.setdefault("target_form", "angle")  # artifacts written before the complex form
+        hp.setdefault("support", "sparse")  # artifacts written before the dense support
         model = cls(od, **hp)
         try:
             model._check_params()

@@ -36,3 +36,11 @@ def split_demos(curved_demos):
     train = [d for i, d in enumerate(curved_demos) if i not in HOLDOUT]
     test = [curved_demos[i] for i in HOLDOUT]
     return train, test
+
+
+@pytest.fixture(scope="module")
+def train_xy(split_demos):
+    """The training demonstrations stacked: (X, Xdot, groups)."""
+    from emds_lab.learning import stack_demonstrations
+
+    return stack_demonstrations(split_demos[0])

@@ -2,7 +2,12 @@
 
 import numpy as np
 
+from emds_lab.ds import LinearDS
+
 HOLDOUT = [1, 4, 7, 10]
+
+# a stable but badly wrong original dynamics for the curved field (GP-MDS must fix it)
+WRONG_OD = LinearDS(np.diag([1.0, 2.0]), np.zeros(2))
 
 
 def circle_starts(n: int, radius: float = 1.0, phase: float = 0.1, dim: int = 2) -> np.ndarray:

@@ -18,14 +18,7 @@ from emds_lab.learning import (
     stack_demonstrations,
 )
 
-from .helpers import circle_starts
-
-WRONG_OD = LinearDS(np.diag([1.0, 2.0]), np.zeros(2))
-
-
-@pytest.fixture(scope="module")
-def train_xy(split_demos):
-    return stack_demonstrations(split_demos[0])
+from .helpers import WRONG_OD, circle_starts
 
 
 @pytest.fixture(scope="module")
@@ -33,7 +26,7 @@ def gpmds(train_xy):
     X, Xdot, groups = train_xy
     # validate=False: the mechanics of the map (the held-out check is tested elsewhere)
     return GPMDS(WRONG_OD, length_scale=0.1, signal_std=1.0, noise_std=0.1, speed_threshold=0.1,
-                 angle_threshold=0.1, validate=False).fit(
+                 angle_threshold=0.1, validate=False, support="sparse").fit(
         X, Xdot, groups)
 
 
@@ -104,7 +97,8 @@ def test_partial_fit_is_incremental(split_demos):
     train = split_demos[0]
     X, Xdot, groups = stack_demonstrations(train)
     first = groups < 4
-    fixed = dict(length_scale=0.1, signal_std=1.0, noise_std=0.1, min_speed=1e-3, validate=False)
+    fixed = dict(length_scale=0.1, signal_std=1.0, noise_std=0.1, min_speed=1e-3, validate=False,
+                 support="sparse")  # partial_fit selects sparsely: compare with the same
     full = GPMDS(WRONG_OD, **fixed).fit(X, Xdot, groups)
     inc = GPMDS(WRONG_OD, **fixed).fit(X[first], Xdot[first], groups[first])
     n_first, L_first = inc.n_support_, inc.gp_.L_.copy()

@@ -68,7 +68,9 @@ def test_a_weaker_guard_keeps_a_map_that_traps_starts(loop, monkeypatch):
     monkeypatch.setattr(gpmds_module, "_GUARD_STARTS", 16)
     monkeypatch.setattr(gpmds_module, "_GUARD_TRIES", 4)
     monkeypatch.setattr(gpmds_module, "_IDENTITY_LADDER", (gpmds_module._IDENTITY_FRACTION,))
-    model = GPMDS(od).fit(X, V, g)
+    # the sparse map of the hyper-parameters the former validation chose
+    model = GPMDS(od, support="sparse", length_scale=0.011945207142952843,
+                  signal_std=2.4447545051872557, noise_std=0.6583116088407603).fit(X, V, g)
     assert model.n_support_ > 0, model.validation_
     assert _converged_fraction(model, demos) < 1.0  # measured 0.98
 

@@ -44,12 +44,29 @@ def sshape():
     return demos, od, GPMDS(od).fit(X, V, g)
 
 
-def test_gpmds_grows_the_identity_ball_until_no_start_circles_the_attractor(sshape):
-    """With the 5 % identity ball every candidate map let random starts circle the
+# The sparse map (``support="sparse"``) with the hyper-parameters the former validation
+# chose (length scales 0.05-0.2 L at the marginal likelihood's noise), on which the guard's
+# identity ladder and its starts round the zeros were found; the default dense map's
+# rollouts converge with the 5 % ball on the S shape.
+SSHAPE_SPARSE = dict(support="sparse", length_scale=0.0035585516181396975,
+                     signal_std=1.3890196106991177, noise_std=0.9581895462304149)
+SNAKE_SPARSE = dict(support="sparse", length_scale=0.0015280290616254708,
+                    signal_std=3.805078324571892, noise_std=0.43527448561971704)
+
+
+@pytest.fixture(scope="module")
+def sshape_sparse(sshape):
+    demos, od, _ = sshape
+    X, V, g = stack_demonstrations(demos[:4])
+    return demos, od, GPMDS(od, **SSHAPE_SPARSE).fit(X, V, g)
+
+
+def test_gpmds_grows_the_identity_ball_until_no_start_circles_the_attractor(sshape_sparse):
+    """With the 5 % identity ball every candidate sparse map let random starts circle the
     attractor about 9 mm away (0.26 L; measured: 21 of 104 starts), and GP-MDS used to fall
     back to the OD (no support point, held-out error unchanged). The ball grown to 20 % of
     L breaks the cycle; the map is kept."""
-    demos, od, gp = sshape
+    demos, od, gp = sshape_sparse
     L = gp.data_length_scale_
     assert gp.validation_["chosen"] != "od" and gp.n_support_ > 0, gp.validation_
     assert gp.identity_radius_ > 0.05 * L * 1.01, gp.validation_
@@ -73,14 +90,14 @@ def test_rollouts_start_round_the_zeros_where_a_map_traps_starts(snake, monkeypa
     """LASA's Snake: without starts round the zeros of 1 + p + i q the guard's 100 random
     starts all converge and the map is kept, yet starts beside a zero 46 mm (1.5 L) from
     the attractor stop there (measured: 10 of 1,000 random starts). With them the map is
-    refused."""
+    refused. (On the sparse map of ``SNAKE_SPARSE``, where this was found.)"""
     from emds_lab.learning import gpmds as gpmds_module
 
     demos, (X, V, g), od = snake
-    gp = GPMDS(od).fit(X, V, g)
+    gp = GPMDS(od, **SNAKE_SPARSE).fit(X, V, g)
     assert gp.validation_["chosen"] == "od" and gp.n_support_ == 0, gp.validation_
     monkeypatch.setattr(gpmds_module.GPMDS, "_zero_starts", lambda self, X: np.empty((0, 2)))
-    kept = GPMDS(od).fit(X, V, g)
+    kept = GPMDS(od, **SNAKE_SPARSE).fit(X, V, g)
     assert kept.n_support_ > 0, kept.validation_
     assert _converged_fraction(kept, demos) < 1.0
     monkeypatch.undo()
@@ -95,7 +112,7 @@ def test_gpmds_on_real_data_cuts_the_held_out_error_with_no_worse_rollouts(sshap
     def rmse(f):
         return float(np.sqrt(np.mean(np.sum((f(Xt) - Vt) ** 2, axis=1))))
 
-    assert rmse(gp.predict) < 0.7 * rmse(od.predict)  # measured 0.56 x
+    assert rmse(gp.predict) < 0.7 * rmse(od.predict)  # measured 0.39 x (sparse support: 0.56 x)
 
     def dtw(f):
         return np.mean([dtw_distance(r, d.pos) for r, d in zip(reproduce(f, demos[4:]),
@@ -104,11 +121,11 @@ def test_gpmds_on_real_data_cuts_the_held_out_error_with_no_worse_rollouts(sshap
     assert dtw(gp.predict) < dtw(od.predict)
 
 
-def test_a_given_identity_radius_is_never_grown(sshape):
-    demos, od, _ = sshape
+def test_a_given_identity_radius_is_never_grown(sshape_sparse):
+    demos, od, _ = sshape_sparse
     X, V, g = stack_demonstrations(demos[:4])
     radius = 0.05 * float(np.sqrt(np.mean(np.sum((X - od.attractor) ** 2, axis=1))))  # 5 % of L
-    gp = GPMDS(od, identity_radius=radius).fit(X, V, g)
+    gp = GPMDS(od, identity_radius=radius, **SSHAPE_SPARSE).fit(X, V, g)
     assert gp.identity_radius_ == radius
     assert gp.validation_["chosen"] == "od"  # the cycle stays, so the map is refused
 
