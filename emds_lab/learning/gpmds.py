@@ -49,8 +49,8 @@ no support point (M = I, the OD itself). So GP-MDS is never worse than its OD on
 it could check. The choice (and any rejection) is in ``validation_``.
 
 Support (``support``): ``"dense"`` (the default) puts every 2nd valid demonstration point
-in the support set (one Cholesky factorisation; ``max_support`` of them, evenly spaced,
-if that is fewer); the
+in the support set (one Cholesky factorisation; at most ``max_support``, default 1,000, of
+them, evenly spaced); the
 noise std then decides how closely the map follows single points. ``"sparse"`` is the
 greedy selection of Kronander et al.: points are visited in demonstration order and one
 joins the support set only if the current model mispredicts it: relative speed error
@@ -124,7 +124,8 @@ _IDENTITY_LADDER = (_IDENTITY_FRACTION, 0.1, 0.2, 0.4)
 _MIN_SPEED_FRACTION = 0.01
 _GRID = (0.05, 0.1, 0.2, 0.3)  # validated length scales, in units of L
 _NOISE_RATIOS = (0.3, 1.0, 3.0)  # validated noise stds, in units of the signal std
-_DENSE_STRIDE = 2  # candidates are ranked by the dense GP on every 2nd point
+_DENSE_STRIDE = 2  # the dense support: every 2nd valid point ...
+_DENSE_MAX = 1000  # ... at most this many, evenly spaced (one Cholesky: O(n^3 / 3))
 _VERIFY = 3  # support="sparse": best-scored candidates (at most) built sparse on the folds
 _GUARD_STARTS = 100  # random starts of the rollout guard
 _ZERO_GRID = 120  # grid points per axis of the search for zeros of 1 + p + i q
@@ -202,8 +203,9 @@ class GPMDS(BaseEstimator):
         2-D GP outputs: ``(p, q)`` of ``1 + p + i q = (1 + kappa) e^{i phi}`` or the
         unwrapped angle and kappa (see the module docstring); 3-D ignores it.
     support : {"dense", "sparse"}
-        Support set of :meth:`fit`: every 2nd valid point, or the greedy selection of
-        Kronander et al. with the thresholds (see the module docstring).
+        Support set of :meth:`fit`: every 2nd valid point (at most ``max_support``,
+        default 1,000), or the greedy selection of Kronander et al. with the thresholds
+        (see the module docstring).
 
     Attributes
     ----------
@@ -572,11 +574,12 @@ class GPMDS(BaseEstimator):
 
     @staticmethod
     def _dense_points(Xin, Y, valid, max_support=None) -> tuple[np.ndarray, np.ndarray]:
-        """Every ``_DENSE_STRIDE``-th valid point in row order; ``max_support`` of them,
-        evenly spaced, if that is fewer."""
+        """Every ``_DENSE_STRIDE``-th valid point in row order; ``max_support`` (default
+        ``_DENSE_MAX``) of them, evenly spaced, if that is fewer."""
         idx = np.flatnonzero(valid)[::_DENSE_STRIDE]
-        if max_support is not None and idx.size > int(max_support):
-            idx = idx[np.linspace(0, idx.size - 1, int(max_support)).round().astype(int)]
+        cap = _DENSE_MAX if max_support is None else int(max_support)
+        if idx.size > cap:
+            idx = idx[np.linspace(0, idx.size - 1, cap).round().astype(int)]
         return Xin[idx], Y[idx]
 
     def _select(self, Xin, Y, Fh, Vh, valid, max_support) -> None:

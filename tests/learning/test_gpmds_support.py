@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from emds_lab.learning import GPMDS, load_model, relative_velocity_error, save_model
+from emds_lab.learning import gpmds as gpmds_module
 from emds_lab.learning.gp import IncrementalGP
 from emds_lab.learning.gpmds import _DENSE_STRIDE, _GRID, _NOISE_RATIOS
 
@@ -32,7 +33,7 @@ def test_from_points_is_the_gp_built_one_point_at_a_time():
     assert dup.n_support == 5
 
 
-def test_dense_support_is_every_second_valid_point(train_xy):
+def test_dense_support_is_every_second_valid_point(train_xy, monkeypatch):
     X, Xdot, groups = train_xy
     fixed = dict(length_scale=0.1, signal_std=1.0, noise_std=0.1, validate=False)
     dense = GPMDS(WRONG_OD, **fixed).fit(X, Xdot, groups)
@@ -44,6 +45,10 @@ def test_dense_support_is_every_second_valid_point(train_xy):
     assert capped.n_support_ == 100
     assert set(map(tuple, capped.support_)) <= set(map(tuple, dense.support_))
     assert GPMDS(WRONG_OD, max_support=0, **fixed).fit(X, Xdot, groups).n_support_ == 0
+    # without max_support the dense support stops at _DENSE_MAX points, evenly spaced
+    monkeypatch.setattr(gpmds_module, "_DENSE_MAX", 150)
+    assert GPMDS(WRONG_OD, **fixed).fit(X, Xdot, groups).n_support_ == 150
+    monkeypatch.undo()
     # the greedy selection is still there, and keeps fewer points on this easy field
     sparse = GPMDS(WRONG_OD, support="sparse", **fixed).fit(X, Xdot, groups)
     assert 0 < sparse.n_support_ < dense.n_support_
