@@ -104,6 +104,56 @@ def test_guard_freezing_converged_starts_changes_no_verdict(loop, fixed):
         assert full > 0.0
 
 
+def test_stuck_needs_every_far_start_too_slow_to_arrive():
+    stuck = GPMDS._stuck
+    P = np.array([[1.0, 0.0], [0.0, 0.5], [0.001, 0.0]])  # the last one has arrived
+    dist = np.linalg.norm(P, axis=1)
+    still = P + [[0.01, 0.0], [0.0, 0.01], [0.0, 0.0]]  # moved 0.01 in a duration
+    assert stuck(P, still, dist, 0.01, 8) == 1.0  # 9 x 0.01 cannot cover 0.49 or 0.99
+    assert stuck(P, still, dist, 0.01, 60) is None  # with 61 durations left it could
+    moving = still.copy()
+    moving[1] = [0.0, 0.7]  # one far start moved 0.2: integrate on
+    assert stuck(P, moving, dist, 0.01, 8) is None
+    assert stuck(P[2:], still[2:], dist[2:], 0.01, 8) is None  # none far: not stuck
+
+
+@pytest.mark.parametrize("case", ["loop_sparse", "snake_sparse"])
+def test_guard_stopping_at_stuck_starts_changes_no_verdict(loop, case, monkeypatch):
+    """The guard stops once every start still out is too slow to arrive (``_stuck``). On
+    maps whose starts are trapped, that gives the verdict and, to 1 %, the miss of the full
+    horizon, and the early stop does happen."""
+    if case == "loop_sparse":
+        _, (X, V, g), _, od = loop
+        L = np.sqrt(np.mean(np.sum((X - od.attractor) ** 2, axis=1)))
+        model = GPMDS(od, length_scale=0.1 * L, signal_std=1.0, noise_std=0.3, validate=False,
+                      support="sparse").fit(X, V, g)
+    else:
+        from pathlib import Path
+
+        from emds_lab.learning.lasa import lasa_demonstrations
+
+        from .test_lasa import SNAKE_SPARSE
+
+        demos = lasa_demonstrations("Snake", unit=1e-3)
+        X, V, g = stack_demonstrations(demos[:4])
+        od = load_model(Path(__file__).parent / "data" / "snake_seds.json")
+        model = GPMDS(od, validate=False, **SNAKE_SPARSE).fit(X, V, g)
+    calls = []
+    real = gpmds_module.GPMDS._stuck
+
+    def spy(*a):
+        out = real(*a)
+        calls.append(out)
+        return out
+
+    monkeypatch.setattr(gpmds_module.GPMDS, "_stuck", staticmethod(spy))
+    early = model._rollout_miss(X, V, g)
+    assert calls and calls[-1] is not None  # it stopped early
+    monkeypatch.setattr(gpmds_module.GPMDS, "_stuck", staticmethod(lambda *a: None))
+    full = model._rollout_miss(X, V, g)
+    assert full > 0.0 and early == pytest.approx(full, rel=0.01)
+
+
 def test_artifact_without_target_form_loads_as_the_angle_form(loop, tmp_path):
     """Artifacts written before the complex form hold angle-form GPs: read them as such."""
     _, (X, V, g), (Xt, _, _), od = loop
