@@ -93,7 +93,6 @@ from __future__ import annotations
 
 import cmath
 import logging
-from contextlib import contextmanager
 from typing import Any
 
 import numpy as np
@@ -143,16 +142,6 @@ def _positive(name: str, v: Any, allow_zero: bool = False) -> float:
         raise ValueError(f"{name} must be {'>= 0' if allow_zero else 'positive'} or 'auto', "
                          f"got {v!r}")
     return float(v)
-
-
-@contextmanager
-def _support(model: "GPMDS", support: str):
-    """``model.support`` set to ``support`` for the duration (candidate scoring)."""
-    saved, model.support = model.support, support
-    try:
-        yield
-    finally:
-        model.support = saved
 
 
 def check_od(od: Any, where: str = "GPMDS") -> Any:
@@ -548,8 +537,8 @@ class GPMDS(BaseEstimator):
         def held_out(c, support) -> float:
             errs = []
             for t in folds:
-                with _support(self, support):
-                    self._build(X[~t], V[~t], F[~t], Y[~t], valid[~t], groups[~t], c)
+                self._build(X[~t], V[~t], F[~t], Y[~t], valid[~t], groups[~t], c,
+                            support=support)
                 errs.append(relative_velocity_error(self.predict, X[t], V[t]))
             return float(np.mean(errs))
 
@@ -576,16 +565,16 @@ class GPMDS(BaseEstimator):
         return [(i, cands[i]) for i in sorted(results, key=results.__getitem__)
                 if results[i] < od_err]
 
-    def _build(self, X, V, F, Y, valid, groups, hp, max_support=None) -> None:
+    def _build(self, X, V, F, Y, valid, groups, hp, max_support=None, support=None) -> None:
         """The GP on the targets Y (n, n_out) with hyper-parameters hp: on every
         ``_DENSE_STRIDE``-th valid point (``support="dense"``) or on the points the greedy
-        selection picks (``"sparse"``)."""
+        selection picks (``"sparse"``); ``support`` None: ``self.support``."""
         n_out = 2 if self.n_features_in_ == 2 else 4
         ls, sig, noise = hp  # the GP works on inputs in units of L (input_scale_)
         if max_support is None:
             max_support = self.max_support
         Xin = self._fit_inputs(X)
-        if self.support == "dense":
+        if (self.support if support is None else support) == "dense":
             self.gp_ = IncrementalGP.from_points(
                 *self._dense_points(Xin, Y, valid, max_support), ls / self.input_scale_, sig,
                 noise)
