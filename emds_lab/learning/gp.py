@@ -131,6 +131,15 @@ class IncrementalGP:
                                         check_finite=False) if n else
                        np.empty((0, self.n_outputs)))
 
+    def scale_targets(self, factor: float) -> None:
+        """Multiply the targets by ``factor`` in place: the posterior mean becomes
+        ``factor`` times what it was (it is linear in Y), the variance is unchanged (it
+        does not depend on Y). Exact and O(n): ``Y``, ``L^-1 Y`` and ``alpha_`` scale."""
+        n = self._n
+        self._Y[:n] *= factor
+        self._w[:n] *= factor
+        self.alpha_ = self.alpha_ * factor
+
     def predict_one(self, x: np.ndarray) -> np.ndarray:
         """Posterior mean at one point x (input_dim,), shape (n_outputs,): :meth:`predict`
         without its batching overhead (the greedy support selection calls this per point)."""

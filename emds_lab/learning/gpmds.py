@@ -44,9 +44,20 @@ Before refusing (``identity_radius="auto"``) the identity ball is grown to 10, 2
 of L, the first r with 1.5 r (halfway through the blend from r to 2 r) beyond the farthest
 rollout that did not converge, while the training error stays below the OD's: on LASA's S
 shape every map let rollouts circle the attractor 0.26 L away and was refused with the 5 %
-ball; 20 % keeps it and cuts the held-out velocity error by 44 %. Otherwise the model keeps
-no support point (M = I, the OD itself). So GP-MDS is never worse than its OD on the data
-it could check. The choice (and any rejection) is in ``validation_``.
+ball; 20 % keeps it and cuts the held-out velocity error by 44 %. A 2-D map still refused
+whose ``1 + p + i q`` has zeros is then shrunk toward the OD, ``M = I + a (M_GP - I)``
+(the targets times a), with a 0.9 times the largest factor at which ``1 + a (p + i q)`` has
+no zero on the grid (:meth:`_zero_free_scale`), and put through the guard once more: with
+no zero there is no sink beside one and no cycle round one. Outside the identity blend and
+the kappa clamp the field is affine in a, so the held-out error is convex in it and a map
+that beat the OD held out at full strength still does. The benchmark's loop is the case:
+a map that follows the self-crossing must turn the field once round a point inside the
+loop, and there it traps starts; on development draws 200-209 every full-strength map was
+refused, and shrunk (a = 0.14-0.21) all 10 were kept, cutting SEDS's held-out error by
+9-16 % with DTW 0.74-0.99 times SEDS's. Otherwise the model keeps no support point (M =
+I, the OD itself). So GP-MDS is never worse than its OD on the data it could check. The
+choice, the factor (``output_scale``, 1 at full strength) and any rejection are in
+``validation_``. :meth:`partial_fit` adds points to a shrunk map at full strength.
 
 Support (``support``): ``"dense"`` (the default) puts every 2nd valid demonstration point
 in the support set (one Cholesky factorisation; at most ``max_support``, default 1,000, of
@@ -130,6 +141,7 @@ _GUARD_STARTS = 100  # random starts of the rollout guard
 _ZERO_GRID = 120  # grid points per axis of the search for zeros of 1 + p + i q
 _ZERO_MAX = 50  # zeros whose surroundings the rollout guard starts from
 _GUARD_TRIES = 1  # candidates (best held-out error first) put through the guards
+_ZERO_MARGIN = 0.9  # a refused map is shrunk to this fraction of its zero-free scale
 
 
 def _is_auto(v: Any) -> bool:
@@ -327,12 +339,34 @@ class GPMDS(BaseEstimator):
         every rollout converging (see the module docstring). With ``identity_radius="auto"``
         rollouts that do not converge get a larger ball: the next radius r of
         ``_IDENTITY_LADDER`` with 1.5 r (halfway through the blend from r to 2 r) beyond the
-        farthest of them. None passes: no support point (with the best candidate's, else the
-        marginal-likelihood ``hp_ml``, hyper-parameters)."""
+        farthest of them. Then, in the 2-D complex form, a map whose ``1 + p + i q`` has
+        zeros is shrunk toward the OD until it has none (:meth:`_zero_free_scale`, times
+        ``_ZERO_MARGIN``) and tried once more. None passes: no support point (with the best
+        candidate's, else the marginal-likelihood ``hp_ml``, hyper-parameters)."""
         reasons = []
         first_radius = self.identity_radius_
         ladder = [f * self.data_length_scale_ for f in _IDENTITY_LADDER] \
             if _is_auto(self.identity_radius) else []
+
+        def guard(where) -> float | None:
+            """0 if the current map passes; else the rollouts' miss (None: training error)."""
+            err = relative_velocity_error(self.predict, X, V)
+            if not err < od_err:
+                reasons.append(f"{where}: training error {err:.4g} >= the OD's {od_err:.4g}")
+                return None
+            miss = self._rollout_miss(X, V, groups)
+            if miss:
+                reasons.append(f"{where}: rollouts from random starts did not all converge "
+                               f"(the farthest ended {miss:.4g} from the attractor)")
+                log.info("GP-MDS: %s", reasons[-1])
+            return miss
+
+        def accept(index, scale) -> None:
+            self.validation_.update(chosen=index, identity_radius=self.identity_radius_,
+                                    output_scale=scale)
+            if reasons:
+                self.validation_["rejected"] = reasons
+
         for index, hp in ranked[:_GUARD_TRIES]:
             self.length_scale_, self.signal_std_, self.noise_std_ = hp
             self._build(X, V, F, Y, valid, groups, hp)
@@ -343,25 +377,26 @@ class GPMDS(BaseEstimator):
             radius = first_radius
             while radius is not None:
                 self.identity_radius_ = radius
-                where = f"candidate {index}, identity radius {radius:.4g}"
-                err = relative_velocity_error(self.predict, X, V)
-                if not err < od_err:
-                    reasons.append(f"{where}: training error {err:.4g} >= the OD's {od_err:.4g}")
-                    break  # a larger ball only brings the field closer to the OD's
-                miss = self._rollout_miss(X, V, groups)
+                miss = guard(f"candidate {index}, identity radius {radius:.4g}")
                 if miss == 0.0:
-                    self.validation_["chosen"] = index
-                    self.validation_["identity_radius"] = radius
-                    if reasons:
-                        self.validation_["rejected"] = reasons
-                    return
-                reasons.append(f"{where}: rollouts from random starts did not all converge "
-                               f"(the farthest ended {miss:.4g} from the attractor)")
-                log.info("GP-MDS: %s", reasons[-1])
+                    return accept(index, 1.0)
+                if miss is None:
+                    break  # a larger ball only brings the field closer to the OD's
                 # the blend (r to 2 r) must pass the farthest end by halfway: a cycle that far
                 # out is broken (LASA's S shape, 0.26 L: 0.2 L); one round the whole shape
                 # is not (the benchmark's loop, 0.76 L), and is not tried
                 radius = next((r for r in ladder if r > radius and 1.5 * r >= miss), None)
+            # a map whose 1 + p + i q has zeros, shrunk toward the OD until it has none
+            # (targets, so the GP mean M - I, times the factor): no zero, no sink beside one
+            # and no cycle round one. Outside the identity ball's blend and the kappa clamp
+            # the field is affine in the factor and its error convex: a map that beat the
+            # OD held out at full strength still does.
+            self.identity_radius_ = first_radius
+            factor = _ZERO_MARGIN * self._zero_free_scale(X)
+            if factor < _ZERO_MARGIN:
+                self._shrink(factor)
+                if guard(f"candidate {index}, shrunk to {factor:.3g}") == 0.0:
+                    return accept(index, factor)
         self.identity_radius_ = first_radius
         hp = ranked[0][1] if ranked else hp_ml
         self.length_scale_, self.signal_std_, self.noise_std_ = hp
@@ -370,6 +405,52 @@ class GPMDS(BaseEstimator):
         if reasons:
             self.validation_["rejected"] = reasons
         log.info("GP-MDS: no candidate accepted: no reshaping (the OD itself)")
+
+    def _grid_outputs(self, X: np.ndarray) -> tuple[list[np.ndarray], np.ndarray]:
+        """``(axes, outputs)``: the GP outputs (p, q), shape (G, G, 2), on the
+        ``_ZERO_GRID``-square grid over the data's box, doubled (2-D). Kept for the GP
+        they came from (a quarter of a refused loop fit went into recomputing them);
+        :meth:`_shrink` scales them with the targets."""
+        memo = getattr(self, "_grid", None)
+        if memo is not None and memo[0] is self.gp_ and memo[1] is self.gp_.alpha_ \
+                and memo[2] is X:
+            return memo[3], memo[4]
+        lo, hi = X.min(axis=0), X.max(axis=0)
+        axes = [np.linspace(c - h, c + h, _ZERO_GRID) for c, h in zip(0.5 * (lo + hi), hi - lo)]
+        G = np.stack(np.meshgrid(*axes), axis=-1).reshape(-1, 2)
+        Y = self._outputs(self._inputs(G)).reshape(_ZERO_GRID, _ZERO_GRID, 2)
+        self._grid = (self.gp_, self.gp_.alpha_, X, axes, Y)
+        return axes, Y
+
+    def _shrink(self, factor: float) -> None:
+        """Targets (so the GP mean, M - I) times ``factor``, the grid outputs with them."""
+        memo = getattr(self, "_grid", None)
+        fresh = memo is not None and memo[0] is self.gp_ and memo[1] is self.gp_.alpha_
+        self.gp_.scale_targets(factor)
+        if fresh:
+            self._grid = (self.gp_, self.gp_.alpha_, memo[2], memo[3], memo[4] * factor)
+
+    def _zero_free_scale(self, X: np.ndarray) -> float:
+        """Complex form: the largest a <= 1 for which ``1 + a (p + i q)`` has no zero on
+        the grid of :meth:`_zero_starts` outside the identity ball: ``1 / max(-p)`` where
+        q changes sign between neighbouring grid points (p interpolated there) and p < -1.
+        1.0 when there is no such point (or not the complex form)."""
+        if not self._complex:
+            return 1.0
+        axes, Y = self._grid_outputs(X)
+        G = np.stack(np.meshgrid(*axes), axis=-1)
+        far = np.linalg.norm(G - np.asarray(self.od.attractor, float), axis=-1) \
+            > self.identity_radius_
+        worst = 1.0
+        for sl0, sl1 in (((slice(None), slice(None, -1)), (slice(None), slice(1, None))),
+                         ((slice(None, -1), slice(None)), (slice(1, None), slice(None)))):
+            p0, q0, p1, q1 = Y[sl0][..., 0], Y[sl0][..., 1], Y[sl1][..., 0], Y[sl1][..., 1]
+            cross = (np.sign(q0) != np.sign(q1)) & far[sl0] & far[sl1]
+            t = q0[cross] / np.where(q0[cross] == q1[cross], 1.0, q0[cross] - q1[cross])
+            p = p0[cross] + t * (p1[cross] - p0[cross])
+            if p.size:
+                worst = max(worst, float(np.max(-p)))
+        return 1.0 / worst
 
     def _zero_starts(self, X: np.ndarray) -> np.ndarray:
         """Complex form: rollout starts round the zeros of ``1 + p + i q`` of index +1
@@ -386,10 +467,8 @@ class GPMDS(BaseEstimator):
         if not self._complex:
             return np.empty((0, X.shape[1]))
         lo, hi = X.min(axis=0), X.max(axis=0)
-        axes = [np.linspace(c - h, c + h, _ZERO_GRID) for c, h in zip(0.5 * (lo + hi), hi - lo)]
-        G = np.stack(np.meshgrid(*axes), axis=-1).reshape(-1, 2)
-        Y = self._outputs(self._inputs(G))
-        a = np.arctan2(Y[:, 1], 1.0 + Y[:, 0]).reshape(_ZERO_GRID, _ZERO_GRID)
+        axes, Y = self._grid_outputs(X)
+        a = np.arctan2(Y[..., 1], 1.0 + Y[..., 0])
 
         def turn(u, v):
             return np.angle(np.exp(1j * (v - u)))

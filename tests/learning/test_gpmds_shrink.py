@@ -1,0 +1,119 @@
+"""GP-MDS maps refused for the zeros of 1 + p + i q, kept shrunk toward the OD until the
+zeros are gone. On the benchmark's loop (development draws) the full-strength map follows
+the self-crossing and traps starts beside a zero inside the loop; shrunk it is kept."""
+
+import numpy as np
+import pytest
+
+from emds_lab.learning import GPMDS, SEDS, load_model, save_model, stack_demonstrations
+from emds_lab.learning import gpmds as gpmds_module
+from emds_lab.learning.gp import IncrementalGP
+from emds_lab.learning.metrics import dtw_distance, relative_velocity_error, reproduce
+from emds_lab.learning.synthetic import handwriting_demonstrations
+
+from .test_gpmds_heldout import _converged_fraction
+
+DEV_SEED = 208  # a development draw of the benchmark's loop (never a reported one)
+
+
+def _rmse(P, V):
+    return float(np.sqrt(np.mean(np.sum((P - V) ** 2, axis=1))))
+
+
+@pytest.fixture(scope="module")
+def loop_shrunk():
+    demos = handwriting_demonstrations("loop", np.random.default_rng(DEV_SEED), unit=1e-3)
+    X, V, g = stack_demonstrations(demos[:4])
+    od = SEDS().fit(X, V, g)
+    return demos, (X, V, g), od, GPMDS(od).fit(X, V, g)
+
+
+def test_scaling_the_targets_scales_the_mean_and_keeps_the_variance():
+    rng = np.random.default_rng(3)
+    X = rng.normal(size=(40, 2))
+    Y = rng.normal(size=(40, 2))
+    Q = rng.normal(size=(25, 2))
+    gp = IncrementalGP.from_points(X, Y, 0.7, 1.3, 0.2)
+    mean, std = gp.predict(Q, return_std=True)
+    gp.scale_targets(0.3)
+    mean_s, std_s = gp.predict(Q, return_std=True)
+    np.testing.assert_allclose(mean_s, 0.3 * mean, rtol=1e-12, atol=1e-15)
+    np.testing.assert_array_equal(std_s, std)
+    ref = IncrementalGP.from_points(X, 0.3 * Y, 0.7, 1.3, 0.2)  # built on the scaled targets
+    np.testing.assert_allclose(mean_s, ref.predict(Q), rtol=1e-10, atol=1e-14)
+
+
+def test_a_loop_map_refused_for_its_zeros_is_kept_shrunk(loop_shrunk):
+    """Full strength: starts trapped inside the loop, refused. Shrunk: kept, with no zero
+    left, every random start (another seed than the guard's) converging, a lower held-out
+    error and a DTW no worse than SEDS's (measured: cut 15 %, DTW 0.74 x SEDS's)."""
+    demos, (X, V, g), od, gp = loop_shrunk
+    scale = gp.validation_["output_scale"]
+    assert gp.validation_["chosen"] != "od" and gp.n_support_ > 0, gp.validation_
+    assert 0.0 < scale < 1.0, gp.validation_
+    assert any("identity radius" in r and "did not all converge" in r
+               for r in gp.validation_["rejected"]), gp.validation_["rejected"]
+    assert gp._zero_starts(X).size == 0
+    assert _converged_fraction(gp, demos) == 1.0
+    Xt, Vt, _ = stack_demonstrations(demos[4:])
+    assert _rmse(gp.predict(Xt), Vt) < 0.95 * _rmse(od.predict(Xt), Vt)
+
+    def dtw(f):
+        return np.mean([dtw_distance(r, d.pos) for r, d in zip(reproduce(f, demos[4:]),
+                                                                demos[4:])])
+
+    assert dtw(gp.predict) <= dtw(od.predict)
+
+
+def test_the_zero_free_scale_is_where_the_zeros_go(loop_shrunk):
+    """A zero of index +1 (the kind that traps) at full strength and just above the
+    zero-free scale (1.02 and 1.1 times it), none just below (0.95 and 0.9 times)."""
+    demos, (X, V, g), od, gp = loop_shrunk
+    scale = gp.validation_["output_scale"]
+    assert gp._zero_free_scale(X) == 1.0  # shrunk: no zero left
+    gp._shrink(1.0 / scale)  # back to full strength
+    current = 1.0
+    try:
+        free = gp._zero_free_scale(X)
+        np.testing.assert_allclose(free, scale / gpmds_module._ZERO_MARGIN, rtol=1e-9)
+        for f, has_zero in ((1.0 / free, True), (1.1, True), (1.02, True), (0.95, False),
+                            (0.9, False)):
+            gp._shrink(f * free / current)
+            current = f * free
+            assert (gp._zero_starts(X).size > 0) == has_zero, f
+    finally:
+        gp._shrink(scale / current)
+
+
+def test_held_out_error_is_convex_in_the_shrink(loop_shrunk):
+    """The field is affine in the factor (outside the identity blend and the kappa clamp),
+    so the held-out error is convex in it and below the OD's wherever the full map's is:
+    checked on demonstrations 4-6 at 11 factors of the full-strength map."""
+    demos, (X, V, g), od, gp = loop_shrunk
+    Xt, Vt, _ = stack_demonstrations(demos[4:])
+    scale = gp.validation_["output_scale"]
+    before = gp.predict(Xt)
+    gp._shrink(1.0 / scale)
+    errs, current = [], 1.0
+    try:
+        for a in np.linspace(0.0, 1.0, 11)[::-1]:
+            if a == 0.0:
+                errs.append(relative_velocity_error(od.predict, Xt, Vt))
+                break
+            gp._shrink(a / current)
+            current = a
+            errs.append(relative_velocity_error(gp.predict, Xt, Vt))
+    finally:
+        gp._shrink(scale / current)
+    errs = np.array(errs[::-1])  # factors 0, 0.1, ..., 1
+    assert np.all(np.diff(errs, 2) > -1e-3 * errs[0]), errs
+    assert errs[-1] < errs[0] and np.all(errs[1:] < errs[0]), errs
+    np.testing.assert_allclose(gp.predict(Xt), before, rtol=1e-9, atol=1e-15)
+
+
+def test_a_shrunk_map_reloads_bit_identical(loop_shrunk, tmp_path):
+    demos, (X, V, g), od, gp = loop_shrunk
+    back = load_model(save_model(tmp_path / "shrunk", gp))
+    Xt = stack_demonstrations(demos[4:])[0]
+    np.testing.assert_array_equal(back.predict(Xt), gp.predict(Xt))
+    assert back.validation_["output_scale"] == gp.validation_["output_scale"]
