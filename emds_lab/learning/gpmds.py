@@ -216,7 +216,9 @@ class GPMDS(BaseEstimator):
     data_length_scale_ : float
         L, the RMS distance of the training points to the attractor.
     validation_ : dict
-        Held-out velocity errors of the OD and of each candidate, and what was chosen.
+        Held-out velocity errors of the OD and of each candidate, what was chosen, the
+        identity radius and the factor the map was shrunk by (``output_scale``, 1 at full
+        strength), and the reasons for any refusal (``rejected``).
     n_features_in_ : int
     n_seen_ : int
         Points considered so far; ``n_skipped_`` of them had no direction.
