@@ -305,6 +305,8 @@ def fit_gpmds_from_config(
     report.update(fitted)
     report["validation_od_velocity_error"] = validation.get("od_velocity_error")
     report["validation_chosen"] = validation.get("chosen")
+    # the factor a kept map was shrunk by toward the OD (1: full strength; None: no map)
+    report["validation_output_scale"] = validation.get("output_scale")
     # The OD alone, side by side with the reshaped system (never-worse check).
     for name, subset in (("train", train), ("test", test)):
         report.update(reproduction_report(od, subset, od.attractor, f"od_{name}",

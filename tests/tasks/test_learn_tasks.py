@@ -25,6 +25,8 @@ def test_learn_chain_od_gpmds_hs_then_rollout(cli, tmp_path):
     assert gp["length_scale_fitted"] > 0 and gp["validation_od_velocity_error"] > 0
     assert gp["train_velocity_error"] <= gp["od_train_velocity_error"] + 1e-12
     assert (gp["n_support"] > 0) == (gp["validation_chosen"] != "od")
+    scale = gp["validation_output_scale"]
+    assert (scale is None) if gp["validation_chosen"] == "od" else (0.0 < scale <= 1.0)
     assert runs["learn_hs"]["train_rmse"] < 0.1
     hs = load_model(tmp_path / "learn_hs" / "hs.json")
     assert hs(0.05) > 0.8 and hs(0.9) < 0.2  # the teacher's falling step
