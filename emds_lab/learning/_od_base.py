@@ -28,6 +28,10 @@ def _real_2d(A, name: str) -> np.ndarray:
     return A.astype(float)
 
 
+#: Largest |value| a learner accepts: the sum of squares of a million such values is finite.
+MAX_ABS = 1e150
+
+
 def check_xy(X, Xdot, groups=None, name_x: str = "X", name_y: str = "Xdot"):
     """Validate learner inputs once, at the public boundary.
 
@@ -54,6 +58,11 @@ def check_xy(X, Xdot, groups=None, name_x: str = "X", name_y: str = "Xdot"):
         if not np.all(np.isfinite(A)):
             row = int(np.argwhere(~np.isfinite(A))[0][0])
             raise ValueError(f"{name} must be finite; row {row} holds NaN or inf")
+        if np.max(np.abs(A)) > MAX_ABS:
+            row, col = (int(i) for i in np.unravel_index(np.argmax(np.abs(A)), A.shape))
+            raise ValueError(f"{name}[{row}, {col}] = {A[row, col]:.3g}: values beyond "
+                             f"{MAX_ABS:.0e} overflow the learners' squared distances; "
+                             "rescale the data (any length and time unit gives the same field)")
     if not np.any(Xdot != 0.0):
         raise ValueError(f"{name_y} is zero everywhere: motionless demonstrations carry no "
                          "dynamics")

@@ -440,16 +440,16 @@ class GPMDS(BaseEstimator):
         if not self._complex:
             return 1.0
         axes, Y = self._grid_outputs(X)
-        G = np.stack(np.meshgrid(*axes), axis=-1)
-        far = np.linalg.norm(G - np.asarray(self.od.attractor, float), axis=-1) \
+        x_star = np.asarray(self.od.attractor, dtype=float)
+        far = np.hypot(axes[0][None, :] - x_star[0], axes[1][:, None] - x_star[1]) \
             > self.identity_radius_
         worst = 1.0
-        for sl0, sl1 in (((slice(None), slice(None, -1)), (slice(None), slice(1, None))),
-                         ((slice(None, -1), slice(None)), (slice(1, None), slice(None)))):
-            p0, q0, p1, q1 = Y[sl0][..., 0], Y[sl0][..., 1], Y[sl1][..., 0], Y[sl1][..., 1]
-            cross = (np.sign(q0) != np.sign(q1)) & far[sl0] & far[sl1]
-            t = q0[cross] / np.where(q0[cross] == q1[cross], 1.0, q0[cross] - q1[cross])
-            p = p0[cross] + t * (p1[cross] - p0[cross])
+        # neighbours along a row, then along a column; q0 and q1 differ where signs do
+        for a, b, keep in ((Y[:, :-1], Y[:, 1:], far[:, :-1] & far[:, 1:]),
+                           (Y[:-1], Y[1:], far[:-1] & far[1:])):
+            cross = (np.sign(a[..., 1]) != np.sign(b[..., 1])) & keep
+            (p0, q0), (p1, q1) = a[cross].T, b[cross].T
+            p = p0 + q0 / (q0 - q1) * (p1 - p0)
             if p.size:
                 worst = max(worst, float(np.max(-p)))
         return 1.0 / worst

@@ -159,6 +159,8 @@ def test_gpmds_clone_and_unfitted_od_error(s_curve):
     (lambda X: X.T, "transposed"),
     (lambda X: X + 1j, "complex"),
     (lambda X: np.where(np.arange(len(X))[:, None] == 3, np.nan, X), "row 3 holds NaN"),
+    (lambda X: np.where(np.arange(len(X))[:, None] == 5, 1e300, X),
+     r"\[5, 0\] = 1e\+300: values beyond 1e\+150 overflow"),
 ])
 def test_learners_validate_inputs_naming_the_argument(bad, match, s_curve):
     (X, V, g), _ = s_curve["m"]
