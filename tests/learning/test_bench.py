@@ -98,3 +98,30 @@ def test_knn_floor_chooses_k_on_the_training_demonstrations_only():
     P = KNeighborsRegressor(k).fit(X, V).predict(Xt)
     assert err == np.sqrt(np.mean(np.sum((P - Vt) ** 2, axis=1)))
     assert bench.population_floor("s_curve", demos[4:])["population"] < err
+
+
+def test_gp_benchmark_compares_the_same_means_and_restores_predict():
+    """``emds-lab-bench gp`` times the previous kernel formula against the current one: the
+    two must give the same means, and the swap must not outlive its block."""
+    import numpy as np
+
+    from emds_lab.bench import gp as bench
+    from emds_lab.learning.gp import IncrementalGP
+
+    current = IncrementalGP.predict
+    out = bench.run(quick=True)
+    json.dumps(out)
+    assert IncrementalGP.predict is current
+    for fig in out["predict"].values():
+        assert fig["now_us"] > 0 and fig["previous_us"] > 0
+        assert fig["max_rel_diff"] < 1e-12
+    rng = np.random.default_rng(3)
+    gp = IncrementalGP.from_points(rng.uniform(-1, 1, (30, 2)), rng.normal(size=(30, 2)),
+                                   0.2, 1.3, 0.1)
+    P = rng.uniform(-1.5, 1.5, (40, 2))
+    mean, std = gp.predict(P, return_std=True)
+    with bench.previous_predict():
+        assert IncrementalGP.predict is not current
+        before, before_std = gp.predict(P, return_std=True)
+    np.testing.assert_allclose(mean, before, rtol=0, atol=1e-12 * np.abs(before).max())
+    np.testing.assert_allclose(std, before_std, rtol=0, atol=1e-12)

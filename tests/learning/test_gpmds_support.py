@@ -33,6 +33,27 @@ def test_from_points_is_the_gp_built_one_point_at_a_time():
     assert dup.n_support == 5
 
 
+def test_predict_follows_every_change_of_the_support_set():
+    """predict caches the scaled support points: the cache must not outlive a change."""
+    rng = np.random.default_rng(1)
+    X, Y = rng.uniform(-1, 1, (40, 2)), rng.normal(size=(40, 2))
+    P = rng.uniform(-1.5, 1.5, (30, 2))
+
+    def fresh(n, length_scale=0.3):
+        return IncrementalGP.from_points(X[:n], Y[:n], length_scale, 1.2, 0.1)
+
+    gp = fresh(10)
+    np.testing.assert_allclose(gp.predict(P), gp.kernel(P, gp.X_) @ gp.alpha_, atol=1e-12)
+    for n in range(10, 40):  # past the first buffer growth (16, 32)
+        gp.predict(P)
+        gp.add(X[n], Y[n])
+    np.testing.assert_allclose(gp.predict(P), fresh(40).predict(P), atol=1e-9)
+    gp.length_scale = 0.5  # not done by the library, but must not give stale results
+    gp2 = IncrementalGP.from_points(X, Y, 0.5, 1.2, 0.1)
+    gp.alpha_, gp._L = gp2.alpha_, gp2._L
+    np.testing.assert_allclose(gp.predict(P), gp2.predict(P), atol=1e-12)
+
+
 def test_dense_support_is_every_second_valid_point(train_xy, monkeypatch):
     X, Xdot, groups = train_xy
     fixed = dict(length_scale=0.1, signal_std=1.0, noise_std=0.1, validate=False)
