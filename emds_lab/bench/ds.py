@@ -22,12 +22,14 @@ from emds_lab.ds import (
 )
 
 
-def _time_per_call(fn, repeat: int) -> float:
+def time_per_call(fn, repeat: int, clock=time.perf_counter) -> float:
+    """Seconds per call of ``fn`` (one warm-up call, then ``repeat`` timed ones) on
+    ``clock`` (wall time by default; ``time.process_time`` for CPU time)."""
     fn()
-    t0 = time.perf_counter()
+    t0 = clock()
     for _ in range(repeat):
         fn()
-    return (time.perf_counter() - t0) / repeat
+    return (clock() - t0) / repeat
 
 
 def _model(dim: int) -> EMDS:
@@ -50,11 +52,11 @@ def run(quick: bool = False) -> dict:
             ("", ds.velocity, ds.velocity_at_h),
             ("general_", ds.velocity_general, ds.velocity_at_h_general),
         ):
-            fig[f"{label}velocity_single_us"] = _time_per_call(
+            fig[f"{label}velocity_single_us"] = time_per_call(
                 lambda: velocity(x, 0.3), repeat) * 1e6
-            fig[f"{label}velocity_at_h_single_us"] = _time_per_call(
+            fig[f"{label}velocity_at_h_single_us"] = time_per_call(
                 lambda: velocity_at_h(x, 0.3), repeat) * 1e6
-            many = _time_per_call(lambda: velocity(X, 0.3), 5)
+            many = time_per_call(lambda: velocity(X, 0.3), 5)
             fig[f"{label}velocity_batch_s"] = many
             fig[f"{label}batch_points_per_s"] = batch / many
         for key in ("velocity_single_us", "velocity_at_h_single_us", "velocity_batch_s"):
@@ -82,9 +84,9 @@ def _exp1_approach(repeat: int) -> dict:
         previous_v = ds.velocity_at_h(x, 0.7)
     times: dict[str, list[float]] = {"now": [], "previous": []}
     for _ in range(5):
-        times["now"].append(_time_per_call(lambda: ds.velocity_at_h(x, 0.7), repeat))
+        times["now"].append(time_per_call(lambda: ds.velocity_at_h(x, 0.7), repeat))
         with previous_step_paths():
-            times["previous"].append(_time_per_call(lambda: ds.velocity_at_h(x, 0.7), repeat))
+            times["previous"].append(time_per_call(lambda: ds.velocity_at_h(x, 0.7), repeat))
     now, previous = min(times["now"]) * 1e6, min(times["previous"]) * 1e6
     return {"velocity_at_h_single_us": round(now, 2),
             "previous_velocity_at_h_single_us": round(previous, 2),

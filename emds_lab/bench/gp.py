@@ -27,6 +27,8 @@ from threadpoolctl import threadpool_limits
 
 from emds_lab.learning.gp import IncrementalGP
 
+from .ds import time_per_call
+
 
 def _previous_predict(self: IncrementalGP, X: np.ndarray, return_std: bool = False):
     """``IncrementalGP.predict`` as it was before the cached, in-place kernel."""
@@ -62,11 +64,7 @@ def previous_predict():
 
 
 def _cpu(fn, repeat: int) -> float:
-    fn()
-    c0 = time.process_time()
-    for _ in range(repeat):
-        fn()
-    return (time.process_time() - c0) / repeat
+    return time_per_call(fn, repeat, clock=time.process_time)
 
 
 def _predict_figures(quick: bool) -> dict:
