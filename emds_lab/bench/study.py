@@ -7,7 +7,7 @@ for one machinery (sweep wall time, the trials' own times, overhead, time to the
 trial's end, resume) plus ``study_300_wall_s_extrapolated``: the 300-trial study's wall time
 scaled from this one by the number of trials (the per-worker start-up is paid once either
 way, so this slightly overestimates); then the same with the previous measurement model
-(``previous``: live clone queries). Quick: 2 seeds (12 trials), no ``previous``. Dev seeds
+(``previous``: live clone queries). Quick: 1 seed (6 trials), no ``previous``. Dev seeds
 only.
 """
 
@@ -37,7 +37,7 @@ def _study(overrides: list[str], n_jobs: int | None) -> dict:
 
 def run(quick: bool = False, seeds: int = 10, n_jobs: int | None = None) -> dict:
     """The shipped config (``default``), then (not quick) ``previous``: live clone queries."""
-    seeds = 2 if quick else int(seeds)
+    seeds = 1 if quick else int(seeds)
     overrides = ["experiment=exp1", "task.stop_after_grasp=null", f"seed=range({seeds})"]
     out = {"default": _study(overrides, n_jobs)}
     if not quick:
