@@ -14,6 +14,7 @@ import sys
 
 import numpy as np
 
+from emds_lab.cli.args import ArgumentParser
 from emds_lab.tasks.errors import strict_json
 
 BENCHMARKS = ["ds", "gp", "log", "learning", "sim", "pf", "field", "trial", "rate", "reseed",
@@ -47,7 +48,7 @@ def _options(args: argparse.Namespace, name: str) -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="emds-lab-bench", description=__doc__)
+    parser = ArgumentParser(prog="emds-lab-bench", description=__doc__)
     parser.add_argument("names", nargs="*", default=[], metavar="NAME",
                         help=f"benchmarks to run (default: all of {', '.join(BENCHMARKS)})")
     parser.add_argument("--quick", action="store_true", help="smaller sizes, for a smoke test")

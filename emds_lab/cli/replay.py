@@ -26,6 +26,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import emds_lab.experiments  # noqa: F401  (registers the experiments' config schemas)
+from emds_lab.cli.args import ArgumentParser
 from emds_lab.log import LogReadError, RunLog, read_run
 
 METRICS_TOPIC = "/metrics"
@@ -33,7 +34,7 @@ METRICS_SCHEMA = "emds_lab.Metrics"
 
 
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
+    p = ArgumentParser(
         prog="emds-lab-replay",
         description="Summarise, plot or check an emds_lab run from its run.mcap "
                     "(a truncated log of a killed run is salvaged).")

@@ -16,12 +16,13 @@ import logging
 import sys
 from pathlib import Path
 
+from emds_lab.cli.args import ArgumentParser
 from emds_lab.sweep.preset import find_preset, load_preset
 from emds_lab.sweep.report import analyse, write_report
 
 
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
+    p = ArgumentParser(
         prog="emds-lab-report",
         description="Summarise the runs of an emds-lab -m sweep: report.md, summary.csv, "
                     "tests.csv and box plots. Works on partial sweeps.")

@@ -24,6 +24,7 @@ import logging
 import sys
 from pathlib import Path
 
+from emds_lab.cli.args import ArgumentParser
 from emds_lab.experiments import results as R
 
 STUDIES = ("exp1", "exp2a", "exp2b", "eq6", "fig1", "all")
@@ -41,7 +42,7 @@ numerics (see the notes at the end). Metrics are defined in the README (Experime
 
 
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="emds-lab-results", description=__doc__.splitlines()[0])
+    p = ArgumentParser(prog="emds-lab-results", description=__doc__.splitlines()[0])
     p.add_argument("study", choices=STUDIES)
     p.add_argument("--seeds", default="1000:1050", help="seed range START:STOP (half-open)")
     p.add_argument("--estimate", default="mode,mean",

@@ -17,7 +17,6 @@ timestamp (:func:`write_npz`): same runs, same bytes.
 
 from __future__ import annotations
 
-import argparse
 import hashlib
 import logging
 import subprocess
@@ -124,8 +123,10 @@ def same_head(new: Path, shipped: Path) -> bool:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m emds_lab.experiments.teachers",
-                                     description=__doc__.splitlines()[0])
+    from emds_lab.cli.args import ArgumentParser
+
+    parser = ArgumentParser(prog="python -m emds_lab.experiments.teachers",
+                            description=__doc__.splitlines()[0])
     parser.add_argument("name", choices=[*RECIPES, "all"])
     parser.add_argument("--out", type=Path, default=DATA, help="directory (default: the "
                         "package's emds_lab/data)")

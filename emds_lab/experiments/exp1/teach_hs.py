@@ -255,9 +255,9 @@ def merge_samples(
 
 def main(argv: list[str] | None = None) -> int:
     """``python -m emds_lab.experiments.exp1.teach_hs OUT.npz RUN_DIR... [--every N]``."""
-    import argparse
+    from emds_lab.cli.args import ArgumentParser
 
-    parser = argparse.ArgumentParser(description=merge_samples.__doc__.splitlines()[0])
+    parser = ArgumentParser(description=merge_samples.__doc__.splitlines()[0])
     parser.add_argument("out", type=Path)
     parser.add_argument("run_dirs", type=Path, nargs="+")
     parser.add_argument("--every", type=int, default=1)
