@@ -47,6 +47,10 @@ from emds_lab.sweep.progress import count_trials
 REPO = Path(__file__).resolve().parents[1]
 README = REPO / "README.md"
 DEFAULT_TIMEOUT = 180.0  # s, for a command not in SPECIAL
+# s, for the studies and benchmarks run smaller: a hang guard, not a speed test (`emds-lab-bench
+# --quick` took 305 s alone, 380 s beside the other pytest-xdist worker and over 600 s on a
+# machine loaded 3.5 times over)
+LONG_TIMEOUT = 1800.0
 PLACEHOLDER = re.compile(r"<[^>]*>|\.\.\.|\bSWEEP_[A-Z]\b|\bpartition=P\b")
 
 def console_scripts() -> dict[str, str]:
@@ -313,12 +317,12 @@ def run_command(command: str, ws: Workspace) -> None:
         assert composed_trials(hydra_overrides(command)) == special.full_trials
         assert composed_trials(hydra_overrides(command) + special.extra) == special.trials
         n_before = len(ws.sweeps)
-        ws.run(f"{command} {' '.join(special.extra)}", 600)
+        ws.run(f"{command} {' '.join(special.extra)}", LONG_TIMEOUT)
         sweep = ws.sweeps[n_before][1]
         assert len(list(sweep.glob("*/metrics.json"))) == special.trials, sweep
         ws.sweeps[n_before] = (command, sweep)
     elif isinstance(special, Smaller):
-        ws.stdout[command] = ws.run(f"{command} {' '.join(special.extra)}", 600).stdout
+        ws.stdout[command] = ws.run(f"{command} {' '.join(special.extra)}", LONG_TIMEOUT).stdout
     elif isinstance(special, SubsetOf):
         assert special.command in ws.stdout, f"{special.command!r} must run before {command!r}"
         results = json.loads(ws.stdout[special.command])

@@ -77,6 +77,8 @@ class GPMDSLearnConfig:
     target_form: "complex" (2-D default) or "angle" (see :class:`.GPMDS`).
     support: "dense" (default) or "sparse" (speed_threshold, angle_threshold; see
         :class:`.GPMDS`).
+    cut_width: a refused loop map scaled down near its zeros' cut, in length scales
+        (0: the whole map shrunk; see :class:`.GPMDS`).
     """
 
     demos: str = "???"
@@ -95,6 +97,7 @@ class GPMDSLearnConfig:
     validate: bool = True
     target_form: str = "complex"
     support: str = "dense"
+    cut_width: float = 1.0
     velocity_window: int = 7
     holdout: list[int] = field(default_factory=list)
     artifact: str = "gp_mds"

@@ -45,7 +45,15 @@ of L, the first r with 1.5 r (halfway through the blend from r to 2 r) beyond th
 rollout that did not converge, while the training error stays below the OD's: on LASA's S
 shape every map let rollouts circle the attractor 0.26 L away and was refused with the 5 %
 ball; 20 % keeps it and cuts the held-out velocity error by 44 %. A 2-D map still refused
-whose ``1 + p + i q`` has zeros is then shrunk toward the OD, ``M = I + a (M_GP - I)``
+whose ``1 + p + i q`` has zeros is then cut (``cut_width`` > 0, the default): a zero is
+where p = -1 and q = 0, and the zeros are joined, to each other or to the identity ball, by
+segments of the curve q = 0 along which p < -1. Scaled down near those segments only,
+``M = I + a(x) (M_GP - I)`` with ``a = a0`` on them (a0 below), rising to 1 within about
+``cut_width`` length scales, ``1 + a (p + i q)`` has no zero (where q = 0 and p < -1, a p
+>= -0.9; elsewhere q != 0 or p >= -1). On development draws 200-209 of the benchmark's loop
+the cut map passed the guard on 10 of 10 with a width of 1 length scale (0.5: 4; 2: 9 of 9)
+and cut SEDS's held-out error by 33-51 %. A map the guard still refuses is shrunk toward
+the OD as a whole, ``M = I + a (M_GP - I)``
 (the targets times a), with a 0.9 times the largest factor at which ``1 + a (p + i q)`` has
 no zero on the grid (:meth:`_zero_free_scale`), and put through the guard once more: with
 no zero there is no sink beside one and no cycle round one. Outside the identity blend and
@@ -54,10 +62,12 @@ that beat the OD held out at full strength still does. The benchmark's loop is t
 a map that follows the self-crossing must turn the field once round a point inside the
 loop, and there it traps starts; on development draws 200-209 every full-strength map was
 refused, and shrunk (a = 0.14-0.21) all 10 were kept, cutting SEDS's held-out error by
-9-16 % with DTW 0.74-0.99 times SEDS's. Otherwise the model keeps no support point (M =
-I, the OD itself). So GP-MDS is never worse than its OD on the data it could check. The
-choice, the factor (``output_scale``, 1 at full strength) and any rejection are in
-``validation_``. :meth:`partial_fit` adds points to a shrunk map at full strength.
+9-16 % with DTW 0.74-0.99 times SEDS's (the cut: 33-51 %). Otherwise the model keeps no
+support point (M = I, the OD itself). So GP-MDS is never worse than its OD on the data it
+could check. The choice, the factor (``output_scale``, 1 at full strength or cut), the
+cut (``cut``: floor, width, points) and any rejection are in ``validation_``.
+:meth:`partial_fit` adds points to a shrunk map at full strength, and keeps a cut as it
+is (its points are not recomputed).
 
 Support (``support``): ``"dense"`` (the default) puts every 2nd valid demonstration point
 in the support set (one Cholesky factorisation; at most ``max_support``, default 1,000, of
@@ -107,6 +117,7 @@ import logging
 from typing import Any
 
 import numpy as np
+from scipy.spatial import cKDTree
 from sklearn.base import BaseEstimator
 from sklearn.exceptions import NotFittedError
 from threadpoolctl import threadpool_limits
@@ -207,6 +218,14 @@ class GPMDS(BaseEstimator):
         Support set of :meth:`fit`: every 2nd valid point (at most ``max_support``,
         default 1,000), or the greedy selection of Kronander et al. with the thresholds
         (see the module docstring).
+    cut_width : float
+        2-D complex form, a map refused for the zeros of ``1 + p + i q``: w > 0 (default 1)
+        first tries scaling it down only near the segments of ``q = 0, p < -1`` that join
+        its zeros,
+        ``M = I + a(x) (M_GP - I)`` with ``a = 1 - (1 - a0) exp(-d^2 / (2 (w l)^2))``, d the
+        distance to the nearest such segment point, l the GP's length scale and a0 the
+        whole-map factor (see :meth:`_cut`); kept if the guards pass. Else, and with 0, the
+        whole map is shrunk toward the OD until it has none.
 
     Attributes
     ----------
@@ -219,6 +238,10 @@ class GPMDS(BaseEstimator):
         Held-out velocity errors of the OD and of each candidate, what was chosen, the
         identity radius and the factor the map was shrunk by (``output_scale``, 1 at full
         strength), and the reasons for any refusal (``rejected``).
+    cut_points_ : array, shape (m, 2)
+        With ``cut_width`` > 0, the points (in the map's input coordinates) near which a
+        kept map is scaled down (``cut_floor_`` there, ``cut_sigma_`` the Gaussian width);
+        empty otherwise.
     n_features_in_ : int
     n_seen_ : int
         Points considered so far; ``n_skipped_`` of them had no direction.
@@ -243,6 +266,7 @@ class GPMDS(BaseEstimator):
         validate: bool = True,
         target_form: str = "complex",
         support: str = "dense",
+        cut_width: float = 1.0,
     ) -> None:
         self.od = od
         self.length_scale = length_scale
@@ -259,6 +283,7 @@ class GPMDS(BaseEstimator):
         self.validate = validate
         self.target_form = target_form
         self.support = support
+        self.cut_width = cut_width
 
     @property
     def dim(self) -> int:
@@ -271,7 +296,7 @@ class GPMDS(BaseEstimator):
             if not _is_auto(v):
                 _positive(name, v, allow_zero=name in ("noise_std", "min_speed",
                                                        "identity_radius"))
-        for name in ("speed_threshold", "angle_threshold"):
+        for name in ("speed_threshold", "angle_threshold", "cut_width"):
             _positive(name, getattr(self, name), allow_zero=True)
         if not -1.0 < self.kappa_min <= 0.0 <= self.kappa_max:
             raise ValueError(
@@ -325,6 +350,7 @@ class GPMDS(BaseEstimator):
             # support-point decision through the last bits of the targets
             Y = np.round(self._targets(F, tg), 9)
             hp = self._marginal_likelihood(X, Y, tg.valid, L)
+            self._set_cut(np.empty((0, d)), 1.0, 1.0)
             self.validation_ = {"od_velocity_error": None, "candidates": [], "chosen": None}
             ranked = [(0, hp)]
             if self.validate and len(set(groups.tolist())) >= 2:
@@ -396,6 +422,15 @@ class GPMDS(BaseEstimator):
             self.identity_radius_ = first_radius
             factor = _ZERO_MARGIN * self._zero_free_scale(X)
             if factor < _ZERO_MARGIN:
+                if self.cut_width > 0:
+                    self._cut(X, factor)
+                    if guard(f"candidate {index}, cut to {factor:.3g} within "
+                             f"{float(self.cut_width):g} length scales") == 0.0:
+                        self.validation_["cut"] = {"floor": factor,
+                                                   "width": float(self.cut_width),
+                                                   "n_points": len(self.cut_points_)}
+                        return accept(index, 1.0)
+                    self._set_cut(np.empty((0, 2)), 1.0, 1.0)
                 self._shrink(factor)
                 if guard(f"candidate {index}, shrunk to {factor:.3g}") == 0.0:
                     return accept(index, factor)
@@ -415,13 +450,13 @@ class GPMDS(BaseEstimator):
         :meth:`_shrink` scales them with the targets."""
         memo = getattr(self, "_grid", None)
         if memo is not None and memo[0] is self.gp_ and memo[1] is self.gp_.alpha_ \
-                and memo[2] is X:
+                and memo[2] is X and memo[5] is self.cut_points_:
             return memo[3], memo[4]
         lo, hi = X.min(axis=0), X.max(axis=0)
         axes = [np.linspace(c - h, c + h, _ZERO_GRID) for c, h in zip(0.5 * (lo + hi), hi - lo)]
         G = np.stack(np.meshgrid(*axes), axis=-1).reshape(-1, 2)
         Y = self._outputs(self._inputs(G)).reshape(_ZERO_GRID, _ZERO_GRID, 2)
-        self._grid = (self.gp_, self.gp_.alpha_, X, axes, Y)
+        self._grid = (self.gp_, self.gp_.alpha_, X, axes, Y, self.cut_points_)
         return axes, Y
 
     def _shrink(self, factor: float) -> None:
@@ -430,7 +465,8 @@ class GPMDS(BaseEstimator):
         fresh = memo is not None and memo[0] is self.gp_ and memo[1] is self.gp_.alpha_
         self.gp_.scale_targets(factor)
         if fresh:
-            self._grid = (self.gp_, self.gp_.alpha_, memo[2], memo[3], memo[4] * factor)
+            self._grid = (self.gp_, self.gp_.alpha_, memo[2], memo[3], memo[4] * factor,
+                          memo[5])
 
     def _zero_free_scale(self, X: np.ndarray) -> float:
         """Complex form: the largest a <= 1 for which ``1 + a (p + i q)`` has no zero on
@@ -439,20 +475,58 @@ class GPMDS(BaseEstimator):
         1.0 when there is no such point (or not the complex form)."""
         if not self._complex:
             return 1.0
+        _, p = self._crossings(X)
+        return 1.0 / max(1.0, float(np.max(-p))) if p.size else 1.0
+
+    def _crossings(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(points, p)``: where q changes sign between neighbouring points of the grid of
+        :meth:`_grid_outputs` with p < -1 there (p and the position interpolated), outside
+        the identity ball; points in world coordinates, shape (m, 2). The segments of
+        ``q = 0, p < -1`` these sample join the zeros of ``1 + p + i q`` (where p = -1)
+        to each other or to the identity ball."""
         axes, Y = self._grid_outputs(X)
         x_star = np.asarray(self.od.attractor, dtype=float)
-        far = np.hypot(axes[0][None, :] - x_star[0], axes[1][:, None] - x_star[1]) \
-            > self.identity_radius_
-        worst = 1.0
-        # neighbours along a row, then along a column; q0 and q1 differ where signs do
-        for a, b, keep in ((Y[:, :-1], Y[:, 1:], far[:, :-1] & far[:, 1:]),
-                           (Y[:-1], Y[1:], far[:-1] & far[1:])):
-            cross = (np.sign(a[..., 1]) != np.sign(b[..., 1])) & keep
+        points, values = [], []
+        # neighbours along a row (x varies), then along a column (y varies)
+        for a, b, along_x in ((Y[:, :-1], Y[:, 1:], True), (Y[:-1], Y[1:], False)):
+            cross = np.sign(a[..., 1]) != np.sign(b[..., 1])
+            row, col = np.nonzero(cross)
             (p0, q0), (p1, q1) = a[cross].T, b[cross].T
-            p = p0 + q0 / (q0 - q1) * (p1 - p0)
-            if p.size:
-                worst = max(worst, float(np.max(-p)))
-        return 1.0 / worst
+            t = q0 / (q0 - q1)
+            if along_x:
+                xy = np.column_stack([axes[0][col] + t * (axes[0][col + 1] - axes[0][col]),
+                                      axes[1][row]])
+            else:
+                xy = np.column_stack([axes[0][col],
+                                      axes[1][row] + t * (axes[1][row + 1] - axes[1][row])])
+            p = p0 + t * (p1 - p0)
+            keep = (p < -1.0) & (np.linalg.norm(xy - x_star, axis=1) > self.identity_radius_)
+            points.append(xy[keep])
+            values.append(p[keep])
+        return np.vstack(points), np.concatenate(values)
+
+    def _cut(self, X: np.ndarray, floor: float) -> None:
+        """Scale the map down to ``floor`` near :meth:`_crossings` (``cut_width`` length
+        scales wide): ``1 + a (p + i q)`` can vanish only where q = 0 and a p = -1, and
+        on those points a = ``floor`` < 1 / max(-p). Measured on the benchmark's loop
+        (development draws): the whole-map shrink kept 13-16 % of SEDS's error, the cut
+        with 8 length scales 38-48 % where it passed the guard."""
+        points, _ = self._crossings(X)
+        self._set_cut(self._inputs(points), floor, float(self.cut_width) * self.length_scale_)
+
+    def _set_cut(self, points: np.ndarray, floor: float, sigma: float) -> None:
+        self.cut_points_ = np.asarray(points, dtype=float).reshape(-1, self.n_features_in_)
+        self.cut_floor_, self.cut_sigma_ = float(floor), float(sigma)
+        self._cut_tree = cKDTree(self.cut_points_) if len(self.cut_points_) else None
+        self._grid = None
+
+    def _cut_factor(self, Xin: np.ndarray) -> np.ndarray | None:
+        """a(x) of the cut (see ``cut_width``) at map inputs Xin (n, 2); None: no cut."""
+        tree = getattr(self, "_cut_tree", None)
+        if tree is None:
+            return None
+        d, _ = tree.query(Xin)
+        return 1.0 - (1.0 - self.cut_floor_) * np.exp(-0.5 * (d / self.cut_sigma_) ** 2)
 
     def _zero_starts(self, X: np.ndarray) -> np.ndarray:
         """Complex form: rollout starts round the zeros of ``1 + p + i q`` of index +1
@@ -764,7 +838,9 @@ class GPMDS(BaseEstimator):
 
     def _outputs(self, X: np.ndarray) -> np.ndarray:
         self._check_fitted()
-        return self.gp_.predict(self._gp_inputs(X))
+        Y = self.gp_.predict(self._gp_inputs(X))
+        a = self._cut_factor(X)
+        return Y if a is None else Y * a[:, None]
 
     @property
     def _complex(self) -> bool:
@@ -854,6 +930,7 @@ class GPMDS(BaseEstimator):
             "relative_to_attractor": bool(self.relative_to_attractor),
             "identity_radius": num(self.identity_radius), "validate": bool(self.validate),
             "target_form": str(self.target_form), "support": str(self.support),
+            "cut_width": float(self.cut_width),
         }
 
     def fitted_values(self) -> dict[str, Any]:
@@ -874,8 +951,11 @@ class GPMDS(BaseEstimator):
         gp_params, gp_arrays = self.gp_.get_state()
         params = self.hyperparameters()
         params.update(self.fitted_values())
-        params.update({"gp": gp_params, "n_seen": self.n_seen_, "n_skipped": self.n_skipped_})
-        return self.kind, params, {f"gp.{k}": v for k, v in gp_arrays.items()}
+        params.update({"gp": gp_params, "n_seen": self.n_seen_, "n_skipped": self.n_skipped_,
+                       "cut_floor": self.cut_floor_, "cut_sigma": self.cut_sigma_})
+        arrays = {f"gp.{k}": v for k, v in gp_arrays.items()}
+        arrays["cut_points"] = self.cut_points_
+        return self.kind, params, arrays
 
     @classmethod
     def from_state(cls, od, params: dict[str, Any], arrays: dict[str, np.ndarray]) -> "GPMDS":
@@ -913,4 +993,16 @@ class GPMDS(BaseEstimator):
         model.validation_ = params.get("validation")
         model.n_seen_ = int(params.get("n_seen", 0))
         model.n_skipped_ = int(params.get("n_skipped", 0))
+        # the cut (artifacts written before it have none)
+        d = model.n_features_in_
+        points = np.asarray(arrays.get("cut_points", np.empty((0, d))), dtype=float)
+        if points.ndim != 2 or points.shape[1] != d or not np.all(np.isfinite(points)):
+            raise ArtifactError(f"{where}: array 'cut_points' has shape {points.shape}, expected "
+                                f"(m, {d}) finite", None, "cut_points")
+        floor = check_param(params, "cut_floor", where, 1.0)
+        sigma = check_param(params, "cut_sigma", where, 1.0)
+        if len(points) and not floor <= 1.0:
+            raise ArtifactError(f"{where}: param 'cut_floor' = {floor}, expected in (0, 1]",
+                                None, "cut_floor")
+        model._set_cut(points, floor, sigma)
         return model

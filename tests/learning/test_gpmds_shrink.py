@@ -1,6 +1,8 @@
-"""GP-MDS maps refused for the zeros of 1 + p + i q, kept shrunk toward the OD until the
-zeros are gone. On the benchmark's loop (development draws) the full-strength map follows
-the self-crossing and traps starts beside a zero inside the loop; shrunk it is kept."""
+"""GP-MDS maps refused for the zeros of 1 + p + i q: cut near the segments of q = 0, p < -1
+that join the zeros (the default), or shrunk toward the OD as a whole until the zeros are
+gone (``cut_width=0``, and when the cut map is refused too). On the benchmark's loop
+(development draws) the full-strength map follows the self-crossing and traps starts
+beside a zero inside the loop; cut or shrunk it is kept."""
 
 import numpy as np
 import pytest
@@ -21,11 +23,26 @@ def _rmse(P, V):
 
 
 @pytest.fixture(scope="module")
-def loop_shrunk():
+def loop_fit():
     demos = handwriting_demonstrations("loop", np.random.default_rng(DEV_SEED), unit=1e-3)
     X, V, g = stack_demonstrations(demos[:4])
-    od = SEDS().fit(X, V, g)
+    return demos, (X, V, g), SEDS().fit(X, V, g)
+
+
+@pytest.fixture(scope="module")
+def loop_shrunk(loop_fit):
+    demos, (X, V, g), od = loop_fit
+    return demos, (X, V, g), od, GPMDS(od, cut_width=0.0).fit(X, V, g)
+
+
+@pytest.fixture(scope="module")
+def loop_cut(loop_fit):
+    demos, (X, V, g), od = loop_fit
     return demos, (X, V, g), od, GPMDS(od).fit(X, V, g)
+
+
+def _dtw(f, demos):
+    return np.mean([dtw_distance(r, d.pos) for r, d in zip(reproduce(f, demos), demos)])
 
 
 def test_scaling_the_targets_scales_the_mean_and_keeps_the_variance():
@@ -58,11 +75,53 @@ def test_a_loop_map_refused_for_its_zeros_is_kept_shrunk(loop_shrunk):
     Xt, Vt, _ = stack_demonstrations(demos[4:])
     assert _rmse(gp.predict(Xt), Vt) < 0.95 * _rmse(od.predict(Xt), Vt)
 
-    def dtw(f):
-        return np.mean([dtw_distance(r, d.pos) for r, d in zip(reproduce(f, demos[4:]),
-                                                                demos[4:])])
+    assert _dtw(gp.predict, demos[4:]) <= _dtw(od.predict, demos[4:])
 
-    assert dtw(gp.predict) <= dtw(od.predict)
+
+def test_a_loop_map_refused_for_its_zeros_is_kept_cut(loop_cut, loop_shrunk):
+    """The default: the full-strength map is refused (starts trapped inside the loop), cut
+    near the segments of q = 0, p < -1 it is kept with no zero left, every random start
+    (another seed than the guard's) converging and a DTW no worse than SEDS's; it cuts
+    SEDS's held-out error by more than 30 % and more than the shrunk map (measured: 48 %
+    and 15 %)."""
+    demos, (X, V, g), od, gp = loop_cut
+    cut = gp.validation_["cut"]
+    assert gp.validation_["chosen"] != "od" and gp.validation_["output_scale"] == 1.0
+    assert 0.0 < cut["floor"] < 1.0 and cut["n_points"] == len(gp.cut_points_) > 0, cut
+    assert any("identity radius" in r and "did not all converge" in r
+               for r in gp.validation_["rejected"]), gp.validation_["rejected"]
+    assert gp._zero_starts(X).size == 0
+    assert _converged_fraction(gp, demos) == 1.0
+    Xt, Vt, _ = stack_demonstrations(demos[4:])
+    err = _rmse(gp.predict(Xt), Vt)
+    assert err < 0.7 * _rmse(od.predict(Xt), Vt)
+    assert err < 0.8 * _rmse(loop_shrunk[3].predict(Xt), Vt)
+    assert _dtw(gp.predict, demos[4:]) <= _dtw(od.predict, demos[4:])
+
+
+def test_the_cut_keeps_q_and_scales_p_to_the_floor_on_the_cut(loop_cut):
+    """a(x) is the floor on the cut's points and 1 far from them (the map at full strength
+    there); q keeps its sign everywhere (a > 0), so a zero could only sit where q = 0, and
+    there p a > -1 (the floor is 0.9 / max(-p) on the grid's crossings; measured at the
+    points themselves: p a >= -0.9002)."""
+    demos, (X, V, g), od, gp = loop_cut
+    floor, C = gp.cut_floor_, gp.cut_points_
+    np.testing.assert_allclose(gp._cut_factor(C), floor, rtol=1e-12)
+    far = C + 30.0 * gp.cut_sigma_
+    far = far[np.min(np.linalg.norm(far[:, None] - C[None], axis=2), axis=1) > 8 * gp.cut_sigma_]
+    assert far.size and np.all(gp._cut_factor(far) > 1.0 - 1e-12)
+    full = gp.gp_.predict(gp._gp_inputs(C))
+    np.testing.assert_allclose(gp._outputs(C), floor * full, rtol=1e-12)
+    assert np.all(floor * full[:, 0] > -0.95)
+
+
+def test_a_cut_map_reloads_bit_identical(loop_cut, tmp_path):
+    demos, (X, V, g), od, gp = loop_cut
+    back = load_model(save_model(tmp_path / "cut", gp))
+    Xt = stack_demonstrations(demos[4:])[0]
+    np.testing.assert_array_equal(back.predict(Xt), gp.predict(Xt))
+    np.testing.assert_array_equal(back.cut_points_, gp.cut_points_)
+    assert back.validation_["cut"] == gp.validation_["cut"]
 
 
 def test_the_zero_free_scale_is_where_the_zeros_go(loop_shrunk):

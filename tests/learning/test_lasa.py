@@ -90,18 +90,19 @@ def test_rollouts_start_round_the_zeros_where_a_map_traps_starts(snake, monkeypa
     """LASA's Snake: without starts round the zeros of 1 + p + i q the guard's 100 random
     starts all converge and the map is kept, yet starts beside a zero 46 mm (1.5 L) from
     the attractor stop there (measured: 10 of 1,000 random starts). With them the map is
-    refused at full strength and kept only shrunk until no zero is left (measured: to
-    0.58). (On the sparse map of ``SNAKE_SPARSE``, where this was found.)"""
+    refused at full strength and, with the whole-map shrink (``cut_width=0``), kept only
+    shrunk until no zero is left (measured: to 0.58). (On the sparse map of
+    ``SNAKE_SPARSE``, where this was found.)"""
     from emds_lab.learning import gpmds as gpmds_module
 
     demos, (X, V, g), od = snake
-    gp = GPMDS(od, **SNAKE_SPARSE).fit(X, V, g)
+    gp = GPMDS(od, cut_width=0.0, **SNAKE_SPARSE).fit(X, V, g)
     assert gp.validation_["chosen"] != "od" and gp.n_support_ > 0, gp.validation_
     assert gp.validation_["output_scale"] < 1.0 and gp._zero_starts(X).size == 0
     assert any("identity radius" in r for r in gp.validation_["rejected"])
     assert _converged_fraction(gp, demos) == 1.0
     monkeypatch.setattr(gpmds_module.GPMDS, "_zero_starts", lambda self, X: np.empty((0, 2)))
-    kept = GPMDS(od, **SNAKE_SPARSE).fit(X, V, g)
+    kept = GPMDS(od, cut_width=0.0, **SNAKE_SPARSE).fit(X, V, g)
     assert kept.n_support_ > 0 and kept.validation_["output_scale"] == 1.0, kept.validation_
     assert _converged_fraction(kept, demos) < 1.0
     monkeypatch.undo()
@@ -129,7 +130,7 @@ def test_a_given_identity_radius_is_never_grown(sshape_sparse):
     demos, od, _ = sshape_sparse
     X, V, g = stack_demonstrations(demos[:4])
     radius = 0.05 * float(np.sqrt(np.mean(np.sum((X - od.attractor) ** 2, axis=1))))  # 5 % of L
-    gp = GPMDS(od, identity_radius=radius, **SSHAPE_SPARSE).fit(X, V, g)
+    gp = GPMDS(od, identity_radius=radius, cut_width=0.0, **SSHAPE_SPARSE).fit(X, V, g)
     assert gp.identity_radius_ == radius
     # the cycle stays at full strength; the map is kept only shrunk (measured: to 0.12)
     assert gp.validation_["chosen"] != "od" and gp.validation_["output_scale"] < 0.5
