@@ -49,8 +49,9 @@ whose ``1 + p + i q`` has zeros is then cut (``cut_width`` > 0, the default): a 
 where p = -1 and q = 0, and the zeros are joined, to each other or to the identity ball, by
 segments of the curve q = 0 along which p < -1. Scaled down near those segments only,
 ``M = I + a(x) (M_GP - I)`` with ``a = a0`` on them (a0 below), rising to 1 within about
-``cut_width`` length scales, ``1 + a (p + i q)`` has no zero (where q = 0 and p < -1, a p
->= -0.9; elsewhere q != 0 or p >= -1). On development draws 200-209 of the benchmark's loop
+``cut_width`` length scales, ``1 + a (p + i q)`` has no zero (where q = 0 and p < -1,
+a p > -1: a0 is 0.9 / max(-p) over the grid's crossings; elsewhere q != 0 or p >= -1).
+On development draws 200-209 of the benchmark's loop
 the cut map passed the guard on 10 of 10 with a width of 1 length scale (0.5: 4; 2: 9 of 9)
 and cut SEDS's held-out error by 33-51 %. A map the guard still refuses is shrunk toward
 the OD as a whole, ``M = I + a (M_GP - I)``
@@ -508,9 +509,9 @@ class GPMDS(BaseEstimator):
     def _cut(self, X: np.ndarray, floor: float) -> None:
         """Scale the map down to ``floor`` near :meth:`_crossings` (``cut_width`` length
         scales wide): ``1 + a (p + i q)`` can vanish only where q = 0 and a p = -1, and
-        on those points a = ``floor`` < 1 / max(-p). Measured on the benchmark's loop
-        (development draws): the whole-map shrink kept 13-16 % of SEDS's error, the cut
-        with 8 length scales 38-48 % where it passed the guard."""
+        on those points a = ``floor``, 0.9 / max(-p) over them. Measured on the benchmark's
+        loop (development draws 200-209): the whole-map shrink cut SEDS's held-out error by
+        9-16 %, the cut with 1 length scale by 33-51 % (kept on 10 of 10)."""
         points, _ = self._crossings(X)
         self._set_cut(self._inputs(points), floor, float(self.cut_width) * self.length_scale_)
 
