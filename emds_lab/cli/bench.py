@@ -17,8 +17,9 @@ import numpy as np
 from emds_lab.cli.args import ArgumentParser
 from emds_lab.tasks.errors import strict_json
 
-BENCHMARKS = ["ds", "gp", "log", "learning", "sim", "pf", "field", "trial", "rate", "reseed",
-              "drill", "stop", "commit", "lasa", "learning_draws", "sweep", "study", "startup"]
+BENCHMARKS = ["ds", "gp", "fit", "log", "learning", "sim", "pf", "field", "trial", "rate",
+              "reseed", "drill", "stop", "commit", "lasa", "learning_draws", "sweep", "study",
+              "startup"]
 #: The benchmarks that take ``--seeds`` / ``--check-csv`` (passed to their ``run``).
 RANGE_OPTIONS = {"commit": ("seeds", "check_csv"), "learning_draws": ("seeds",)}
 

@@ -44,8 +44,10 @@ Before refusing (``identity_radius="auto"``) the identity ball is grown to 10, 2
 of L, the first r with 1.5 r (halfway through the blend from r to 2 r) beyond the farthest
 rollout that did not converge, while the training error stays below the OD's: on LASA's S
 shape every map let rollouts circle the attractor 0.26 L away and was refused with the 5 %
-ball; 20 % keeps it and cuts the held-out velocity error by 44 %. A 2-D map still refused
-whose ``1 + p + i q`` has zeros is then cut (``cut_width`` > 0, the default): a zero is
+ball; 20 % keeps it and cuts the held-out velocity error by 44 %. A 2-D map whose
+``1 + p + i q`` has zeros outside the identity ball is cut before the guard sees it
+(``cut_width`` > 0, the default), so no map is kept at full strength with a zero, where
+the rotation is undefined and the field's direction jumps: a zero is
 where p = -1 and q = 0, and the zeros are joined, to each other or to the identity ball, by
 segments of the curve q = 0 along which p < -1. Scaled down near those segments only,
 ``M = I + a(x) (M_GP - I)`` with ``a = a0`` on them (a0 below), rising to 1 within about
@@ -53,10 +55,16 @@ segments of the curve q = 0 along which p < -1. Scaled down near those segments 
 a p > -1: a0 is 0.9 / max(-p) over the grid's crossings; elsewhere q != 0 or p >= -1).
 On development draws 200-209 of the benchmark's loop
 the cut map passed the guard on 10 of 10 with a width of 1 length scale (0.5: 4; 2: 9 of 9)
-and cut SEDS's held-out error by 33-51 %. A map the guard still refuses is shrunk toward
-the OD as a whole, ``M = I + a (M_GP - I)``
-(the targets times a), with a 0.9 times the largest factor at which ``1 + a (p + i q)`` has
-no zero on the grid (:meth:`_zero_free_scale`), and put through the guard once more: with
+and cut SEDS's held-out error by 33-51 %. Cutting before the first guard, not after a
+refusal at full strength, spares the refused guard, which ran the whole horizon because
+starts circled instead of stopping (the loop's GP-MDS fit on seed 0: 1.95 -> 0.71 s of CPU,
+the same map; ``emds-lab-bench fit``). On the development draws 200-209 of corners and
+the S-curve, 6 of the 39 maps kept at full strength (on SEDS and on the linear OD) had
+zeros (``tests/learning/test_gpmds_shrink.py``: one of them); they are now cut. A map
+the guard refuses (cut, or with zeros at full strength when ``cut_width=0``) is shrunk
+toward the OD as a whole, ``M = I + a (M_GP - I)`` (the targets times a), with a 0.9
+times the largest factor at which ``1 + a (p + i q)`` has no zero on the grid
+(:meth:`_zero_free_scale`), and put through the guard once more: with
 no zero there is no sink beside one and no cycle round one. Outside the identity blend and
 the kappa clamp the field is affine in a, so the held-out error is convex in it and a map
 that beat the OD held out at full strength still does. The benchmark's loop is the case:
@@ -220,13 +228,14 @@ class GPMDS(BaseEstimator):
         default 1,000), or the greedy selection of Kronander et al. with the thresholds
         (see the module docstring).
     cut_width : float
-        2-D complex form, a map refused for the zeros of ``1 + p + i q``: w > 0 (default 1)
-        first tries scaling it down only near the segments of ``q = 0, p < -1`` that join
-        its zeros,
+        2-D complex form, a map with zeros of ``1 + p + i q`` outside the identity ball:
+        w > 0 (default 1) scales it down, before the guards see it, only near the segments
+        of ``q = 0, p < -1`` that join its zeros,
         ``M = I + a(x) (M_GP - I)`` with ``a = 1 - (1 - a0) exp(-d^2 / (2 (w l)^2))``, d the
         distance to the nearest such segment point, l the GP's length scale and a0 the
-        whole-map factor (see :meth:`_cut`); kept if the guards pass. Else, and with 0, the
-        whole map is shrunk toward the OD until it has none.
+        whole-map factor (see :meth:`_cut`); kept if the guards pass. With 0 the map is
+        tried at full strength (round 13). Refused either way, the whole map is shrunk
+        toward the OD until it has none.
 
     Attributes
     ----------
@@ -368,10 +377,13 @@ class GPMDS(BaseEstimator):
         every rollout converging (see the module docstring). With ``identity_radius="auto"``
         rollouts that do not converge get a larger ball: the next radius r of
         ``_IDENTITY_LADDER`` with 1.5 r (halfway through the blend from r to 2 r) beyond the
-        farthest of them. Then, in the 2-D complex form, a map whose ``1 + p + i q`` has
-        zeros is shrunk toward the OD until it has none (:meth:`_zero_free_scale`, times
-        ``_ZERO_MARGIN``) and tried once more. None passes: no support point (with the best
-        candidate's, else the marginal-likelihood ``hp_ml``, hyper-parameters)."""
+        farthest of them. In the 2-D complex form a map whose ``1 + p + i q`` has zeros
+        outside the identity ball is cut (:meth:`_cut`; ``cut_width`` > 0) before it is
+        tried, so no map with a zero is kept at full strength; refused (cut, or at full
+        strength with ``cut_width=0``), it is shrunk toward the OD until it has none
+        (:meth:`_zero_free_scale`, times ``_ZERO_MARGIN``) and tried once more. None
+        passes: no support point (with the best candidate's, else the marginal-likelihood
+        ``hp_ml``, hyper-parameters)."""
         reasons = []
         first_radius = self.identity_radius_
         ladder = [f * self.data_length_scale_ for f in _IDENTITY_LADDER] \
@@ -403,11 +415,27 @@ class GPMDS(BaseEstimator):
                 self.validation_["chosen"] = index if self.validate else None
                 return
             od_err = relative_velocity_error(self.od, X, V)
+            self.identity_radius_ = first_radius
+            # a 2-D map whose 1 + p + i q has zeros (outside the identity ball) is cut
+            # before the guard sees it: round a zero the rotation is undefined, the field's
+            # direction turns once round the point, and it can trap starts there or let
+            # them circle it (every full-strength map of the benchmark's loop did). With
+            # cut_width=0 such a map is tried at full strength, then shrunk (round 13).
+            factor = _ZERO_MARGIN * self._zero_free_scale(X)
+            cut = factor < _ZERO_MARGIN and self.cut_width > 0
+            where = f"candidate {index}"
+            if cut:
+                self._cut(X, factor)
+                where += f", cut to {factor:.3g} within {float(self.cut_width):g} length scales"
             radius = first_radius
             while radius is not None:
                 self.identity_radius_ = radius
-                miss = guard(f"candidate {index}, identity radius {radius:.4g}")
+                miss = guard(f"{where}, identity radius {radius:.4g}")
                 if miss == 0.0:
+                    if cut:
+                        self.validation_["cut"] = {"floor": factor,
+                                                   "width": float(self.cut_width),
+                                                   "n_points": len(self.cut_points_)}
                     return accept(index, 1.0)
                 if miss is None:
                     break  # a larger ball only brings the field closer to the OD's
@@ -415,23 +443,15 @@ class GPMDS(BaseEstimator):
                 # out is broken (LASA's S shape, 0.26 L: 0.2 L); one round the whole shape
                 # is not (the benchmark's loop, 0.76 L), and is not tried
                 radius = next((r for r in ladder if r > radius and 1.5 * r >= miss), None)
-            # a map whose 1 + p + i q has zeros, shrunk toward the OD until it has none
+            # refused (cut or not): shrunk toward the OD as a whole until it has no zero
             # (targets, so the GP mean M - I, times the factor): no zero, no sink beside one
             # and no cycle round one. Outside the identity ball's blend and the kappa clamp
             # the field is affine in the factor and its error convex: a map that beat the
             # OD held out at full strength still does.
             self.identity_radius_ = first_radius
-            factor = _ZERO_MARGIN * self._zero_free_scale(X)
+            if cut:
+                self._set_cut(np.empty((0, 2)), 1.0, 1.0)
             if factor < _ZERO_MARGIN:
-                if self.cut_width > 0:
-                    self._cut(X, factor)
-                    if guard(f"candidate {index}, cut to {factor:.3g} within "
-                             f"{float(self.cut_width):g} length scales") == 0.0:
-                        self.validation_["cut"] = {"floor": factor,
-                                                   "width": float(self.cut_width),
-                                                   "n_points": len(self.cut_points_)}
-                        return accept(index, 1.0)
-                    self._set_cut(np.empty((0, 2)), 1.0, 1.0)
                 self._shrink(factor)
                 if guard(f"candidate {index}, shrunk to {factor:.3g}") == 0.0:
                     return accept(index, factor)

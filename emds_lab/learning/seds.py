@@ -24,8 +24,9 @@ rollout at that step cannot blow up), minimised with ``scipy.optimize.minimize``
 (priors as soft-max logits, ``Sigma_k = C_k C_k^T`` with log-diagonal Cholesky
 factors). Bounds keep the numerics sound for any K on any finite data: the
 Cholesky diagonals stay in ``[sqrt(reg_covar), 10]`` L (no singular covariance)
-and the means within the data's bounding box grown by L. Initialisation: a
-scikit-learn ``GaussianMixture`` over ``[z; xdot]``, whose regression matrices
+and the means within the data's bounding box grown by L. Initialisation: a Gaussian
+mixture over ``[z; xdot]`` (scikit-learn's ``GaussianMixture`` EM, run by
+:func:`._gmm.gaussian_mixture`: the same mixture, 2x faster), whose regression matrices
 ``Sigma_xdot,z Sigma_zz^-1`` are projected onto the stable set. The number of
 components comes from ``n_components`` or, when it is None, from held-out
 demonstrations: for K in 1..``max_components``, the mean normalised velocity error
@@ -42,9 +43,9 @@ from typing import Any
 
 import numpy as np
 from scipy.optimize import minimize
-from sklearn.mixture import GaussianMixture
 from threadpoolctl import threadpool_limits
 
+from ._gmm import gaussian_mixture
 from ._od_base import (
     LearnedOD,
     attractor_from,
@@ -198,24 +199,24 @@ def _objective_2d(theta, Z, Y, lay: _Layout, margin: float, scale: float, rate_c
     U1 = (z1[None, :] - mu[:, 1:] - b[:, None] * U0) * ic[:, None]
     logpi = w - _lse(w)
     l = (logpi - Cp[:, 0] - Cp[:, 2] - np.log(2 * np.pi))[:, None] - 0.5 * (U0 * U0 + U1 * U1)
-    e = np.exp(l - np.max(l, axis=0))
-    g = e / np.sum(e, axis=0)  # responsibilities (K, n)
+    e = np.exp(l - l.max(axis=0))
+    g = e / e.sum(axis=0)  # responsibilities (K, n)
     AZ0 = A00[:, None] * z0 + A01[:, None] * z1  # A_k z_n
     AZ1 = A10[:, None] * z0 + A11[:, None] * z1
-    R0 = np.sum(g * AZ0, axis=0) - Y[:, 0]
-    R1 = np.sum(g * AZ1, axis=0) - Y[:, 1]
+    R0 = (g * AZ0).sum(axis=0) - Y[:, 0]
+    R1 = (g * AZ1).sum(axis=0) - Y[:, 1]
     J = scale * float(R0 @ R0 + R1 @ R1)
     norms = np.sqrt(A00 * A00 + A01 * A01 + A10 * A10 + A11 * A11)
     excess = np.maximum(norms - rate_cap, 0.0) / rate_cap
-    J += float(np.sum(excess**2))
+    J += float((excess**2).sum())
     dg = (2.0 * scale) * (AZ0 * R0 + AZ1 * R1)
-    dl = g * (dg - np.sum(g * dg, axis=0))
+    dl = g * (dg - (g * dg).sum(axis=0))
     gw = dl.sum(axis=1)
     dU0, dU1 = dl * U0, dl * U1
     s0, s1 = dU0.sum(axis=1), dU1.sum(axis=1)
-    M00 = np.sum(dU0 * U0, axis=1) - gw  # sum_n dl u u^T - gw I
-    M10 = np.sum(dU1 * U0, axis=1)
-    M11 = np.sum(dU1 * U1, axis=1) - gw
+    M00 = (dU0 * U0).sum(axis=1) - gw  # sum_n dl u u^T - gw I
+    M10 = (dU1 * U0).sum(axis=1)
+    M11 = (dU1 * U1).sum(axis=1) - gw
     gR0, gR1 = (2.0 * scale) * (g * R0), (2.0 * scale) * (g * R1)
     pen = 2.0 * excess / (rate_cap * np.maximum(norms, 1e-300))
     G00, G01 = gR0 @ z0 + pen * A00, gR0 @ z1 + pen * A01  # dJ/dA_k
@@ -223,12 +224,14 @@ def _objective_2d(theta, Z, Y, lay: _Layout, margin: float, scale: float, rate_c
     H00, H01, H11 = 2.0 * G00, G01 + G10, 2.0 * G11  # G + G^T
     grad = np.empty_like(theta)
     grad[lay.slices["w"]] = gw
-    grad[lay.slices["mu"]] = np.column_stack([s0 * ia - b * s1 * ia * ic, s1 * ic]).ravel()
-    grad[lay.slices["C"]] = np.column_stack([(M00 * ia - b * M10 * ia * ic) * a, M10 * ic,
-                                             M11 * ic * c]).ravel()  # log-diagonal chain
-    grad[lay.slices["L"]] = -np.column_stack([H00 * l00 + H01 * l10, H00 * l01 + H01 * l11,
-                                              H01 * l00 + H11 * l10,
-                                              H01 * l01 + H11 * l11]).ravel()
+    g_mu = grad[lay.slices["mu"]].reshape(K, 2)  # views: the columns of each block
+    g_mu[:, 0], g_mu[:, 1] = s0 * ia - b * s1 * ia * ic, s1 * ic
+    g_C = grad[lay.slices["C"]].reshape(K, 3)
+    g_C[:, 0] = (M00 * ia - b * M10 * ia * ic) * a  # log-diagonal chain rule
+    g_C[:, 1], g_C[:, 2] = M10 * ic, M11 * ic * c
+    g_L = grad[lay.slices["L"]].reshape(K, 4)
+    g_L[:, 0], g_L[:, 1] = -(H00 * l00 + H01 * l10), -(H00 * l01 + H01 * l11)
+    g_L[:, 2], g_L[:, 3] = -(H01 * l00 + H11 * l10), -(H01 * l01 + H11 * l11)
     grad[lay.slices["S"]] = G10 - G01
     return J, grad
 
@@ -285,7 +288,7 @@ class SEDS(LearnedOD):
     random_state : int, optional
         Seed for the initialisation (or pass ``rng`` to :meth:`fit`).
     n_init : int
-        Initialisations of the final fit (``GaussianMixture`` starts); each runs a short
+        Initialisations of the final fit (Gaussian-mixture starts); each runs a short
         optimisation and the lowest training loss is continued to ``max_iter``.
 
     Attributes
@@ -366,7 +369,7 @@ class SEDS(LearnedOD):
             raise ValueError(f"max_components must be >= 1, got {self.max_components}")
         # The products here are tiny (d <= 3): multi-threaded BLAS only adds overhead (10x
         # slower fits were measured on a loaded 2-core machine).
-        # KMeans (the GaussianMixture initialisation) runs OpenMP threads: limited too
+        # KMeans (the mixtures' initialisation) runs OpenMP threads: limited too
         # (one thread: 3-30x faster KMeans on the shared machine, same result).
         with threadpool_limits(limits=1):
             return self._fit(X, Xdot, groups, rng)
@@ -466,16 +469,16 @@ class SEDS(LearnedOD):
     def _initial_theta(self, Z, Y, lay: _Layout, m_std: float,
                        rng: np.random.Generator) -> np.ndarray:
         K, d = lay.K, lay.d
-        gm = GaussianMixture(K, covariance_type="full", reg_covar=float(self.reg_covar),
-                             random_state=int(rng.integers(2**31 - 1))).fit(np.hstack([Z, Y]))
+        weights, means, covariances = gaussian_mixture(
+            np.hstack([Z, Y]), K, float(self.reg_covar), int(rng.integers(2**31 - 1)))
         theta = np.zeros(lay.size)
-        w = np.log(np.maximum(gm.weights_, 1e-12))
-        mu = gm.means_[:, :d]
+        w = np.log(np.maximum(weights, 1e-12))
+        mu = means[:, :d]
         Cp = np.empty((K, len(lay.tril[0])))
         Lp = np.empty((K, d, d))
         Sp = np.empty((K, len(lay.stril[0])))
         for k in range(K):
-            cov = gm.covariances_[k]
+            cov = covariances[k]
             Sxx, Syx = cov[:d, :d], cov[d:, :d]
             C = np.linalg.cholesky(Sxx + float(self.reg_covar) * np.eye(d))
             C[np.diag_indices(d)] = np.log(np.diag(C))

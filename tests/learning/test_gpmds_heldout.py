@@ -61,15 +61,16 @@ def test_kept_maps_let_every_random_start_converge(loop):
 
 def test_a_weaker_guard_keeps_a_map_that_traps_starts(loop, monkeypatch):
     """The previous test can fail: with the former guard (16 random starts, every candidate
-    tried, the identity ball never grown, no starts round the zeros of 1 + p + i q) a
-    loop-following map is kept and some starts circulate forever."""
+    tried, the identity ball never grown, no starts round the zeros of 1 + p + i q, no
+    cut of the map's zeros) a loop-following map is kept and some starts circulate
+    forever."""
     demos, (X, V, g), _, od = loop
     monkeypatch.setattr(gpmds_module.GPMDS, "_zero_starts", lambda self, X: np.empty((0, 2)))
     monkeypatch.setattr(gpmds_module, "_GUARD_STARTS", 16)
     monkeypatch.setattr(gpmds_module, "_GUARD_TRIES", 4)
     monkeypatch.setattr(gpmds_module, "_IDENTITY_LADDER", (gpmds_module._IDENTITY_FRACTION,))
     # the sparse map of the hyper-parameters the former validation chose
-    model = GPMDS(od, support="sparse", length_scale=0.011945207142952843,
+    model = GPMDS(od, support="sparse", cut_width=0.0, length_scale=0.011945207142952843,
                   signal_std=2.4447545051872557, noise_std=0.6583116088407603).fit(X, V, g)
     assert model.n_support_ > 0, model.validation_
     assert _converged_fraction(model, demos) < 1.0  # measured 0.98

@@ -1,8 +1,9 @@
-"""GP-MDS maps refused for the zeros of 1 + p + i q: cut near the segments of q = 0, p < -1
-that join the zeros (the default), or shrunk toward the OD as a whole until the zeros are
-gone (``cut_width=0``, and when the cut map is refused too). On the benchmark's loop
-(development draws) the full-strength map follows the self-crossing and traps starts
-beside a zero inside the loop; cut or shrunk it is kept."""
+"""GP-MDS maps with zeros of 1 + p + i q: cut near the segments of q = 0, p < -1 that join
+the zeros before the guard sees them (the default), or tried at full strength and, refused,
+shrunk toward the OD as a whole until the zeros are gone (``cut_width=0``, and when the cut
+map is refused too). On the benchmark's loop (development draws) the full-strength map
+follows the self-crossing and traps starts beside a zero inside the loop; cut or shrunk it
+is kept."""
 
 import numpy as np
 import pytest
@@ -78,18 +79,18 @@ def test_a_loop_map_refused_for_its_zeros_is_kept_shrunk(loop_shrunk):
     assert _dtw(gp.predict, demos[4:]) <= _dtw(od.predict, demos[4:])
 
 
-def test_a_loop_map_refused_for_its_zeros_is_kept_cut(loop_cut, loop_shrunk):
-    """The default: the full-strength map is refused (starts trapped inside the loop), cut
-    near the segments of q = 0, p < -1 it is kept with no zero left, every random start
-    (another seed than the guard's) converging and a DTW no worse than SEDS's; it cuts
-    SEDS's held-out error by more than 30 % and more than the shrunk map (measured: 48 %
-    and 15 %)."""
+def test_a_loop_map_with_zeros_is_cut_before_the_guard_and_kept(loop_cut, loop_shrunk):
+    """The default: the map has zeros (with ``cut_width=0`` its full-strength form traps
+    starts inside the loop and is refused, see above), so it is cut near the segments of
+    q = 0, p < -1 before the guard sees it, and kept at the first guard (nothing
+    rejected) with no zero left, every random start (another seed than the guard's)
+    converging and a DTW no worse than SEDS's; it cuts SEDS's held-out error by more than
+    30 % and more than the shrunk map (measured: 48 % and 15 %)."""
     demos, (X, V, g), od, gp = loop_cut
     cut = gp.validation_["cut"]
     assert gp.validation_["chosen"] != "od" and gp.validation_["output_scale"] == 1.0
     assert 0.0 < cut["floor"] < 1.0 and cut["n_points"] == len(gp.cut_points_) > 0, cut
-    assert any("identity radius" in r and "did not all converge" in r
-               for r in gp.validation_["rejected"]), gp.validation_["rejected"]
+    assert "rejected" not in gp.validation_, gp.validation_["rejected"]
     assert gp._zero_starts(X).size == 0
     assert _converged_fraction(gp, demos) == 1.0
     Xt, Vt, _ = stack_demonstrations(demos[4:])
@@ -176,3 +177,25 @@ def test_a_shrunk_map_reloads_bit_identical(loop_shrunk, tmp_path):
     Xt = stack_demonstrations(demos[4:])[0]
     np.testing.assert_array_equal(back.predict(Xt), gp.predict(Xt))
     assert back.validation_["output_scale"] == gp.validation_["output_scale"]
+
+
+def test_a_map_with_a_zero_is_cut_even_where_the_guard_would_keep_it():
+    """S-curve development draw 204, linear OD: the full-strength map has a zero of index
+    +1 outside the identity ball, yet every start of the guard converges (with
+    ``cut_width=0`` it is kept at full strength, zero and all). By default it is cut
+    first: kept with no zero left, still well below the OD's held-out error (measured:
+    the cut map 72 %, the full-strength one 72 %)."""
+    from emds_lab.learning import StableLinearDS
+
+    demos = handwriting_demonstrations("s_curve", np.random.default_rng(204), unit=1e-3)
+    X, V, g = stack_demonstrations(demos[:4])
+    Xt, Vt, _ = stack_demonstrations(demos[4:])
+    od = StableLinearDS().fit(X, V, g)
+    full = GPMDS(od, cut_width=0.0).fit(X, V, g)
+    assert full.validation_["output_scale"] == 1.0 and "cut" not in full.validation_
+    assert full._zero_starts(X).size > 0  # kept with its zero
+    gp = GPMDS(od).fit(X, V, g)
+    assert "cut" in gp.validation_ and "rejected" not in gp.validation_, gp.validation_
+    assert gp._zero_starts(X).size == 0
+    od_err = _rmse(od.predict(Xt), Vt)
+    assert _rmse(gp.predict(Xt), Vt) < 0.5 * od_err

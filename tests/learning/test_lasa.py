@@ -58,7 +58,9 @@ SNAKE_SPARSE = dict(support="sparse", length_scale=0.0015280290616254708,
 def sshape_sparse(sshape):
     demos, od, _ = sshape
     X, V, g = stack_demonstrations(demos[:4])
-    return demos, od, GPMDS(od, **SSHAPE_SPARSE).fit(X, V, g)
+    # cut_width=0: at full strength, as when the ladder was found (this map has zeros of
+    # 1 + p + i q; by default it is cut first, and the cut map passes with the 5 % ball)
+    return demos, od, GPMDS(od, cut_width=0.0, **SSHAPE_SPARSE).fit(X, V, g)
 
 
 def test_gpmds_grows_the_identity_ball_until_no_start_circles_the_attractor(sshape_sparse):

@@ -1,0 +1,239 @@
+"""``emds-lab-bench fit``: this round's two fit-time changes against what they replaced.
+
+- ``mixture``: SEDS's initialisations (:func:`emds_lab.learning._gmm.gaussian_mixture`)
+  against scikit-learn's ``GaussianMixture`` on the inputs SEDS gives them (the
+  standardised ``[z; xdot]`` of the learning benchmark's shapes, seed 0, in m: the 150
+  points of a selection fold and all 800), K = 1..6: CPU microseconds per call (medians
+  of alternations), ``speedup`` and ``identical`` (weights, means and covariances equal
+  to the last bit);
+- ``seds_fit``: the whole SEDS fit per shape with either mixture (3 alternations, the
+  smallest CPU time of each), ``speedup`` and ``same_model`` (equal parameters);
+- ``gpmds_fit``: GP-MDS on that SEDS with this round's guard order (a map with zeros of
+  ``1 + p + i q`` is cut before the guard sees it) against round 14's
+  (:func:`_previous_fit_first_accepted`: guarded at full strength first, cut only if
+  refused), 3 alternations: CPU seconds, ``speedup``, ``same_model`` (same support set,
+  predictions equal to 1e-12 of the largest velocity) and how each was kept.
+
+Process CPU time, one BLAS thread; the two versions alternate in one process, because the
+shared machine's speed moves by up to 1.5x between runs minutes apart.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import time
+
+import numpy as np
+from threadpoolctl import threadpool_limits
+
+from emds_lab.learning import gpmds as gm
+from emds_lab.learning import seds as seds_module
+from emds_lab.learning._gmm import gaussian_mixture
+
+
+def _sklearn_mixture(X, n_components, reg_covar, seed):
+    """``gaussian_mixture``'s contract through scikit-learn's ``GaussianMixture``."""
+    from sklearn.mixture import GaussianMixture
+
+    gm_ = GaussianMixture(n_components, covariance_type="full", reg_covar=reg_covar,
+                          random_state=seed).fit(X)
+    return gm_.weights_, gm_.means_, gm_.covariances_
+
+
+@contextlib.contextmanager
+def sklearn_mixture():
+    """Within the block SEDS starts from scikit-learn's ``GaussianMixture``."""
+    now = seds_module.gaussian_mixture
+    seds_module.gaussian_mixture = _sklearn_mixture
+    try:
+        yield
+    finally:
+        seds_module.gaussian_mixture = now
+
+
+def _previous_fit_first_accepted(self, ranked, hp_ml, X, V, F, Y, valid, groups) -> None:
+    """``GPMDS._fit_first_accepted`` of round 14 (commit 5e85506), verbatim: every
+    candidate is put through the guard at full strength first, and cut only if refused."""
+    reasons = []
+    first_radius = self.identity_radius_
+    ladder = [f * self.data_length_scale_ for f in gm._IDENTITY_LADDER] \
+        if gm._is_auto(self.identity_radius) else []
+
+    def guard(where) -> float | None:
+        """0 if the current map passes; else the rollouts' miss (None: training error)."""
+        err = gm.relative_velocity_error(self.predict, X, V)
+        if not err < od_err:
+            reasons.append(f"{where}: training error {err:.4g} >= the OD's {od_err:.4g}")
+            return None
+        miss = self._rollout_miss(X, V, groups)
+        if miss:
+            reasons.append(f"{where}: rollouts from random starts did not all converge "
+                           f"(the farthest ended {miss:.4g} from the attractor)")
+            gm.log.info("GP-MDS: %s", reasons[-1])
+        return miss
+
+    def accept(index, scale) -> None:
+        self.validation_.update(chosen=index, identity_radius=self.identity_radius_,
+                                output_scale=scale)
+        if reasons:
+            self.validation_["rejected"] = reasons
+
+    for index, hp in ranked[:gm._GUARD_TRIES]:
+        self.length_scale_, self.signal_std_, self.noise_std_ = hp
+        self._build(X, V, F, Y, valid, groups, hp)
+        if not (self.validate and self.n_support_):
+            self.validation_["chosen"] = index if self.validate else None
+            return
+        od_err = gm.relative_velocity_error(self.od, X, V)
+        radius = first_radius
+        while radius is not None:
+            self.identity_radius_ = radius
+            miss = guard(f"candidate {index}, identity radius {radius:.4g}")
+            if miss == 0.0:
+                return accept(index, 1.0)
+            if miss is None:
+                break  # a larger ball only brings the field closer to the OD's
+            # the blend (r to 2 r) must pass the farthest end by halfway: a cycle that far
+            # out is broken (LASA's S shape, 0.26 L: 0.2 L); one round the whole shape
+            # is not (the benchmark's loop, 0.76 L), and is not tried
+            radius = next((r for r in ladder if r > radius and 1.5 * r >= miss), None)
+        # a map whose 1 + p + i q has zeros, shrunk toward the OD until it has none
+        # (targets, so the GP mean M - I, times the factor): no zero, no sink beside one
+        # and no cycle round one. Outside the identity ball's blend and the kappa clamp
+        # the field is affine in the factor and its error convex: a map that beat the
+        # OD held out at full strength still does.
+        self.identity_radius_ = first_radius
+        factor = gm._ZERO_MARGIN * self._zero_free_scale(X)
+        if factor < gm._ZERO_MARGIN:
+            if self.cut_width > 0:
+                self._cut(X, factor)
+                if guard(f"candidate {index}, cut to {factor:.3g} within "
+                         f"{float(self.cut_width):g} length scales") == 0.0:
+                    self.validation_["cut"] = {"floor": factor,
+                                               "width": float(self.cut_width),
+                                               "n_points": len(self.cut_points_)}
+                    return accept(index, 1.0)
+                self._set_cut(np.empty((0, 2)), 1.0, 1.0)
+            self._shrink(factor)
+            if guard(f"candidate {index}, shrunk to {factor:.3g}") == 0.0:
+                return accept(index, factor)
+    self.identity_radius_ = first_radius
+    hp = ranked[0][1] if ranked else hp_ml
+    self.length_scale_, self.signal_std_, self.noise_std_ = hp
+    self._build(X, V, F, Y, valid, groups, hp, max_support=0)
+    self.validation_["chosen"] = "od"
+    if reasons:
+        self.validation_["rejected"] = reasons
+    gm.log.info("GP-MDS: no candidate accepted: no reshaping (the OD itself)")
+
+
+@contextlib.contextmanager
+def previous_guard_order():
+    """Within the block GP-MDS tries maps at full strength before cutting them (round 14)."""
+    now = gm.GPMDS._fit_first_accepted
+    gm.GPMDS._fit_first_accepted = _previous_fit_first_accepted
+    try:
+        yield
+    finally:
+        gm.GPMDS._fit_first_accepted = now
+
+
+def _demos(shape: str):
+    from emds_lab.learning.demonstrations import stack_demonstrations
+    from emds_lab.learning.synthetic import handwriting_demonstrations
+
+    demos = handwriting_demonstrations(shape, np.random.default_rng(0), unit=1e-3)
+    return stack_demonstrations(demos[:4]), np.vstack([d.pos for d in demos[4:]])
+
+
+def _mixture_inputs(shape: str) -> np.ndarray:
+    """The standardised ``[z; xdot]`` SEDS fits its mixtures to (see ``seds``)."""
+    from emds_lab.learning._od_base import attractor_from, data_scales, standardise
+
+    (X, V, g), _ = _demos(shape)
+    Z = X - attractor_from(None, X, g)
+    Ls, T = data_scales(Z, V)
+    return np.hstack([standardise(Z, Ls), standardise(V, Ls / T)])
+
+
+def _mixture_figures(shapes, quick: bool) -> dict:
+    out = {}
+    rounds = 2 if quick else 7
+    for shape in shapes:
+        full = _mixture_inputs(shape)
+        for n in ((150,) if quick else (150, len(full))):
+            Zy = full[:: max(1, len(full) // n)][:n]
+            for K in ((2, 4) if quick else range(1, 7)):
+                ours, theirs = gaussian_mixture(Zy, K, 1e-6, 7), _sklearn_mixture(Zy, K, 1e-6, 7)
+                times: dict[str, list[float]] = {"now": [], "sklearn": []}
+                for _ in range(rounds):
+                    for label, fn in (("now", gaussian_mixture), ("sklearn", _sklearn_mixture)):
+                        c0 = time.process_time()
+                        for seed in range(5):
+                            fn(Zy, K, 1e-6, seed)
+                        times[label].append((time.process_time() - c0) / 5)
+                now, sk = np.median(times["now"]), np.median(times["sklearn"])
+                out[f"{shape}_n{n}_K{K}"] = {
+                    "now_us": now * 1e6, "sklearn_us": sk * 1e6, "speedup": sk / now,
+                    "identical": all(np.array_equal(a, b) for a, b in zip(ours, theirs))}
+    speedups = [v["speedup"] for v in out.values()]
+    return {"cases": out, "median_speedup": float(np.median(speedups)),
+            "all_identical": all(v["identical"] for v in out.values())}
+
+
+def _same(a, b, P) -> bool:
+    pa, pb = a.predict(P), b.predict(P)
+    return bool(np.array_equal(a.support_, b.support_)
+                and float(np.max(np.abs(pa - pb))) <= 1e-12 * np.max(np.abs(pa)))
+
+
+def _kept(model) -> str:
+    v = model.validation_
+    if v.get("chosen") == "od":
+        return "od"
+    if "cut" in v:
+        return "cut"
+    return "shrunk" if v.get("output_scale", 1.0) < 1.0 else "full"
+
+
+def _fit_figures(shapes, rounds: int) -> dict:
+    seds_out, gp_out = {}, {}
+    for shape in shapes:
+        (X, V, g), P = _demos(shape)
+        times: dict[str, list[float]] = {"now": [], "previous": []}
+        models = {}
+        for _ in range(rounds):
+            for label in ("now", "previous"):
+                with sklearn_mixture() if label == "previous" else contextlib.nullcontext():
+                    c0 = time.process_time()
+                    models[label] = seds_module.SEDS().fit(X, V, g)
+                    times[label].append(time.process_time() - c0)
+        a, b = models["now"], models["previous"]
+        same = all(np.array_equal(getattr(a, k), getattr(b, k))
+                   for k in ("priors_", "means_", "covariances_", "A_"))
+        seds_out[shape] = {"now_s": min(times["now"]), "sklearn_s": min(times["previous"]),
+                           "speedup": min(times["previous"]) / min(times["now"]),
+                           "same_model": bool(same), "n_components": a.n_components_}
+        od = a
+        times = {"now": [], "previous": []}
+        for _ in range(rounds):
+            for label in ("now", "previous"):
+                with previous_guard_order() if label == "previous" else contextlib.nullcontext():
+                    c0 = time.process_time()
+                    models[label] = gm.GPMDS(od).fit(X, V, g)
+                    times[label].append(time.process_time() - c0)
+        gp_out[shape] = {"now_s": min(times["now"]), "previous_s": min(times["previous"]),
+                         "speedup": min(times["previous"]) / min(times["now"]),
+                         "same_model": _same(models["now"], models["previous"], P),
+                         "kept_now": _kept(models["now"]),
+                         "kept_previous": _kept(models["previous"])}
+    return {"seds_fit": seds_out, "gpmds_fit": gp_out}
+
+
+def run(quick: bool = False, blas_threads: int | None = 1) -> dict:
+    """Figures (JSON-able dict); ``quick``: one shape, fewer cases, one round of fits."""
+    shapes = ["s_curve"] if quick else ["loop", "corners", "s_curve"]
+    with threadpool_limits(limits=blas_threads):
+        out: dict = {"quick": quick, "mixture": _mixture_figures(shapes, quick)}
+        out.update(_fit_figures(shapes, 1 if quick else 3))
+    return out
