@@ -1,4 +1,4 @@
-"""``emds-lab-bench fit``: this round's two fit-time changes against what they replaced.
+"""``emds-lab-bench fit``: this round's fit-time changes against what they replaced.
 
 - ``mixture``: SEDS's initialisations (:func:`emds_lab.learning._gmm.gaussian_mixture`)
   against scikit-learn's ``GaussianMixture`` on the inputs SEDS gives them (the
@@ -8,6 +8,10 @@
   to the last bit);
 - ``seds_fit``: the whole SEDS fit per shape with either mixture (3 alternations, the
   smallest CPU time of each), ``speedup`` and ``same_model`` (equal parameters);
+- ``guard``: the rollout guard of the kept GP-MDS map per shape, freezing starts within
+  the identity radius (this round) against within ``min(identity radius, 1 % of the
+  data's extent)`` (round 14, :func:`previous_frozen_radius`), 3 alternations: CPU
+  seconds, ``speedup`` and both verdicts (the farthest miss, 0 when every start converged);
 - ``gpmds_fit``: GP-MDS on that SEDS with this round's guard order (a map with zeros of
   ``1 + p + i q`` is cut before the guard sees it) against round 14's
   (:func:`_previous_fit_first_accepted`: guarded at full strength first, cut only if
@@ -138,6 +142,24 @@ def previous_guard_order():
         gm.GPMDS._fit_first_accepted = now
 
 
+def _previous_frozen_radius(self, extent: float) -> float:
+    """``GPMDS._frozen_radius`` of round 14: only starts already within the guard's 1 %."""
+    if isinstance(self.od, (gm.SEDS, gm.StableLinearDS)):
+        return min(self.identity_radius_, 0.01 * extent)
+    return 0.0
+
+
+@contextlib.contextmanager
+def previous_frozen_radius():
+    """Within the block the rollout guard freezes starts as in round 14."""
+    now = gm.GPMDS._frozen_radius
+    gm.GPMDS._frozen_radius = _previous_frozen_radius
+    try:
+        yield
+    finally:
+        gm.GPMDS._frozen_radius = now
+
+
 def _demos(shape: str):
     from emds_lab.learning.demonstrations import stack_demonstrations
     from emds_lab.learning.synthetic import handwriting_demonstrations
@@ -197,7 +219,7 @@ def _kept(model) -> str:
 
 
 def _fit_figures(shapes, rounds: int) -> dict:
-    seds_out, gp_out = {}, {}
+    seds_out, gp_out, guard_out = {}, {}, {}
     for shape in shapes:
         (X, V, g), P = _demos(shape)
         times: dict[str, list[float]] = {"now": [], "previous": []}
@@ -222,12 +244,26 @@ def _fit_figures(shapes, rounds: int) -> dict:
                     c0 = time.process_time()
                     models[label] = gm.GPMDS(od).fit(X, V, g)
                     times[label].append(time.process_time() - c0)
+        kept = models["now"]
+        guard_times: dict[str, list[float]] = {"now": [], "previous": []}
+        miss = {}
+        for _ in range(rounds):
+            for label in ("now", "previous"):
+                with previous_frozen_radius() if label == "previous" else \
+                        contextlib.nullcontext():
+                    c0 = time.process_time()
+                    miss[label] = kept._rollout_miss(X, V, g)
+                    guard_times[label].append(time.process_time() - c0)
+        guard_out[shape] = {"now_s": min(guard_times["now"]),
+                            "previous_s": min(guard_times["previous"]),
+                            "speedup": min(guard_times["previous"]) / min(guard_times["now"]),
+                            "miss_now": miss["now"], "miss_previous": miss["previous"]}
         gp_out[shape] = {"now_s": min(times["now"]), "previous_s": min(times["previous"]),
                          "speedup": min(times["previous"]) / min(times["now"]),
                          "same_model": _same(models["now"], models["previous"], P),
                          "kept_now": _kept(models["now"]),
                          "kept_previous": _kept(models["previous"])}
-    return {"seds_fit": seds_out, "gpmds_fit": gp_out}
+    return {"seds_fit": seds_out, "guard": guard_out, "gpmds_fit": gp_out}
 
 
 def run(quick: bool = False, blas_threads: int | None = 1) -> dict:

@@ -594,15 +594,17 @@ class GPMDS(BaseEstimator):
         and run 10 times the longest demonstration's duration; one converged if it ends
         within 1 % of the data's extent from the attractor. (No groups: 0.)
 
-        A start that comes within ``min(identity radius, 1 % of the extent)`` of the
-        attractor is taken as converged and no longer integrated (measured on the
-        benchmark's loop: the guard's time from 1.3 to 0.7 s): that ball lies inside
-        the identity ball, where the field is the OD's, and SEDS and StableLinearDS
-        decrease ``|x - x*|`` (``V = |z|^2`` with z = (x - x*) / L, L a scalar; see
-        ``seds``, ``stable_linear``), so the ball is invariant and the start converges.
-        For any other OD nothing is frozen. The guard also stops, refusing, once every
-        start still out moved too little over a demonstration duration to arrive in the
-        time left (:meth:`_stuck`: starts trapped at a sink; on the benchmark's loop the
+        A start that comes within the identity radius of the attractor is taken as
+        converged and no longer integrated: in that ball the field is the OD's, and SEDS
+        and StableLinearDS decrease ``|x - x*|`` at least like ``exp(-margin t)``
+        (``V = |z|^2`` with z = (x - x*) / L, L a scalar; see ``seds``,
+        ``stable_linear``), so the ball is invariant and the start converges. (Round 14
+        froze starts only within ``min(identity radius, 1 % of the extent)``, where they
+        had already converged by the guard's own measure; the identity ball is about 3
+        times larger on the benchmark's shapes: ``guard`` in ``emds-lab-bench fit``.) For
+        any other OD nothing is frozen. The guard also stops, refusing, once every start
+        still out moved too little over a demonstration duration to arrive in the time
+        left (:meth:`_stuck`: starts trapped at a sink; on the benchmark's loop the
         median SEDS + GP-MDS fit on development draws 200-209 went from 1.9 to 1.7 s)."""
         dt = sampling_step(X, V, groups)
         if not dt:
@@ -618,8 +620,7 @@ class GPMDS(BaseEstimator):
         step = max(dt, duration / 50.0)
         P, x_star = starts, np.asarray(self.od.attractor, dtype=float)
         field = self.as_emds().velocity_at_h  # = predict, without its per-call checks
-        frozen = (min(self.identity_radius_, 0.01 * extent)
-                  if isinstance(self.od, (SEDS, StableLinearDS)) else 0.0)
+        frozen = self._frozen_radius(extent)
         n_steps = int(np.ceil(10 * duration / step))
         per = max(1, int(round(duration / step)))  # steps per demonstration duration
         ids, last = np.arange(len(P)), P.copy()  # positions one duration ago, per start
@@ -644,6 +645,12 @@ class GPMDS(BaseEstimator):
         dist = np.linalg.norm(P - x_star, axis=1)
         missed = dist[dist >= 0.01 * extent]
         return float(missed.max()) if missed.size else 0.0
+
+    def _frozen_radius(self, extent: float) -> float:
+        """The guard's frozen ball (see :meth:`_rollout_miss`): the identity radius for
+        SEDS and StableLinearDS, else 0 (``extent``: the data's, unused here; round 14's
+        ``min(identity radius, 1 % of it)`` is in ``emds_lab.bench.fit``)."""
+        return self.identity_radius_ if isinstance(self.od, (SEDS, StableLinearDS)) else 0.0
 
     @staticmethod
     def _stuck(P, before, dist, tol, durations_left) -> float | None:

@@ -88,11 +88,11 @@ class _PlainOD:
 
 @pytest.mark.parametrize("fixed", [True, False], ids=["trapping_map", "default_fit"])
 def test_guard_freezing_converged_starts_changes_no_verdict(loop, fixed):
-    """The guard stops integrating a start once it is within min(identity radius, 1 % of
-    the extent) of the attractor (the OD's invariant ball; see ``_rollout_miss``). Its
-    verdict and the farthest miss are those of integrating every start to the end: on a
-    map that traps starts (fixed hyper-parameters, no validation; measured miss 0.04 m)
-    and on the default fit."""
+    """The guard stops integrating a start once it is within the identity radius of the
+    attractor (where the field is the OD's, whose balls round the attractor are
+    invariant; see ``_rollout_miss``). Its verdict and the farthest miss are those of
+    integrating every start to the end: on a map that traps starts (fixed
+    hyper-parameters, no validation; measured miss 0.04 m) and on the default fit."""
     demos, (X, V, g), _, od = loop
     kw = (dict(length_scale=0.1 * np.sqrt(np.mean(np.sum((X - od.attractor) ** 2, axis=1))),
                signal_std=1.0, noise_std=0.3, validate=False) if fixed else {})
