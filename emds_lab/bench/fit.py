@@ -45,14 +45,19 @@ def _sklearn_mixture(X, n_components, reg_covar, seed):
 
 
 @contextlib.contextmanager
-def sklearn_mixture():
-    """Within the block SEDS starts from scikit-learn's ``GaussianMixture``."""
-    now = seds_module.gaussian_mixture
-    seds_module.gaussian_mixture = _sklearn_mixture
+def _swapped(owner, name: str, value):
+    """Within the block ``owner.name`` is ``value`` (then restored)."""
+    now = getattr(owner, name)
+    setattr(owner, name, value)
     try:
         yield
     finally:
-        seds_module.gaussian_mixture = now
+        setattr(owner, name, now)
+
+
+def sklearn_mixture():
+    """Within the block SEDS starts from scikit-learn's ``GaussianMixture``."""
+    return _swapped(seds_module, "gaussian_mixture", _sklearn_mixture)
 
 
 def _previous_fit_first_accepted(self, ranked, hp_ml, X, V, F, Y, valid, groups) -> None:
@@ -131,15 +136,9 @@ def _previous_fit_first_accepted(self, ranked, hp_ml, X, V, F, Y, valid, groups)
     gm.log.info("GP-MDS: no candidate accepted: no reshaping (the OD itself)")
 
 
-@contextlib.contextmanager
 def previous_guard_order():
     """Within the block GP-MDS tries maps at full strength before cutting them (round 14)."""
-    now = gm.GPMDS._fit_first_accepted
-    gm.GPMDS._fit_first_accepted = _previous_fit_first_accepted
-    try:
-        yield
-    finally:
-        gm.GPMDS._fit_first_accepted = now
+    return _swapped(gm.GPMDS, "_fit_first_accepted", _previous_fit_first_accepted)
 
 
 def _previous_frozen_radius(self, extent: float) -> float:
@@ -149,15 +148,9 @@ def _previous_frozen_radius(self, extent: float) -> float:
     return 0.0
 
 
-@contextlib.contextmanager
 def previous_frozen_radius():
     """Within the block the rollout guard freezes starts as in round 14."""
-    now = gm.GPMDS._frozen_radius
-    gm.GPMDS._frozen_radius = _previous_frozen_radius
-    try:
-        yield
-    finally:
-        gm.GPMDS._frozen_radius = now
+    return _swapped(gm.GPMDS, "_frozen_radius", _previous_frozen_radius)
 
 
 def _demos(shape: str):

@@ -77,8 +77,9 @@ class GPMDSLearnConfig:
     target_form: "complex" (2-D default) or "angle" (see :class:`.GPMDS`).
     support: "dense" (default) or "sparse" (speed_threshold, angle_threshold; see
         :class:`.GPMDS`).
-    cut_width: a refused loop map scaled down near its zeros' cut, in length scales
-        (0: the whole map shrunk; see :class:`.GPMDS`).
+    cut_width: a 2-D map with zeros scaled down near the curve that joins them, before
+        the rollout guard, in length scales (0: tried at full strength, shrunk as a whole
+        if refused; see :class:`.GPMDS`).
     """
 
     demos: str = "???"
