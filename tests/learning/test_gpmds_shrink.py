@@ -184,7 +184,7 @@ def test_a_map_with_a_zero_is_cut_even_where_the_guard_would_keep_it():
     +1 outside the identity ball, yet every start of the guard converges (with
     ``cut_width=0`` it is kept at full strength, zero and all). By default it is cut
     first: kept with no zero left, still well below the OD's held-out error (measured:
-    the cut map 72 %, the full-strength one 72 %)."""
+    the cut map cuts it by 68 %, the full-strength one by 72 %)."""
     from emds_lab.learning import StableLinearDS
 
     demos = handwriting_demonstrations("s_curve", np.random.default_rng(204), unit=1e-3)
