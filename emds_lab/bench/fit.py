@@ -16,7 +16,13 @@
   ``1 + p + i q`` is cut before the guard sees it) against round 14's
   (:func:`_previous_fit_first_accepted`: guarded at full strength first, cut only if
   refused), 3 alternations: CPU seconds, ``speedup``, ``same_model`` (same support set,
-  predictions equal to 1e-12 of the largest velocity) and how each was kept.
+  predictions equal to 1e-12 of the largest velocity) and how each was kept;
+- ``zeros_kept_before`` (not with ``quick``): what cutting before the guard changed on the
+  development draws (seeds 200-209) whose map round 14's order kept at full strength
+  with a zero (:data:`ZERO_DRAWS`): the cut of the OD's held-out velocity error (fraction)
+  and the DTW of rollouts from the held-out starts over the OD's, with ``cut_width=0``
+  (round 14's order for these maps: guarded at full strength, kept) and by default (cut
+  first), and the zeros of index +1 left in each kept map.
 
 Process CPU time, one BLAS thread; the two versions alternate in one process, because the
 shared machine's speed moves by up to 1.5x between runs minutes apart.
@@ -259,10 +265,50 @@ def _fit_figures(shapes, rounds: int) -> dict:
     return {"seds_fit": seds_out, "guard": guard_out, "gpmds_fit": gp_out}
 
 
+#: (shape, development seed, OD) whose full-strength map passed round 14's guard with a zero
+#: of 1 + p + i q (found over seeds 200-209 of corners and the S-curve, SEDS and linear ODs)
+ZERO_DRAWS = (("corners", 204, "linear"), ("corners", 208, "seds"), ("s_curve", 202, "seds"),
+              ("s_curve", 202, "linear"), ("s_curve", 204, "linear"), ("s_curve", 206, "linear"))
+
+
+def _zero_draw_figures() -> dict:
+    from emds_lab.learning.demonstrations import stack_demonstrations
+    from emds_lab.learning.metrics import dtw_distance, reproduce
+    from emds_lab.learning.stable_linear import StableLinearDS
+    from emds_lab.learning.synthetic import handwriting_demonstrations
+
+    def rmse(f, X, V):
+        return float(np.sqrt(np.mean(np.sum((f(X) - V) ** 2, axis=1))))
+
+    out = {}
+    for shape, seed, od_name in ZERO_DRAWS:
+        demos = handwriting_demonstrations(shape, np.random.default_rng(seed), unit=1e-3)
+        (X, V, g), (Xt, Vt, _) = (stack_demonstrations(demos[:4]),
+                                  stack_demonstrations(demos[4:]))
+        od = (seds_module.SEDS if od_name == "seds" else StableLinearDS)().fit(X, V, g)
+        od_err = rmse(od.predict, Xt, Vt)
+
+        def dtw(f):
+            return float(np.mean([dtw_distance(r, d.pos)
+                                  for r, d in zip(reproduce(f, demos[4:]), demos[4:])]))
+
+        od_dtw = dtw(od.predict)
+        row = {}
+        for label, kw in (("full_strength", {"cut_width": 0.0}), ("cut_first", {})):
+            m = gm.GPMDS(od, **kw).fit(X, V, g)
+            row[label] = {"kept": _kept(m), "velocity_cut": 1.0 - rmse(m.predict, Xt, Vt) / od_err,
+                          "dtw_ratio": dtw(m.predict) / od_dtw,
+                          "zeros_left": len(m._zero_starts(X)) // 8}
+        out[f"{shape}_{seed}_{od_name}"] = row
+    return out
+
+
 def run(quick: bool = False, blas_threads: int | None = 1) -> dict:
     """Figures (JSON-able dict); ``quick``: one shape, fewer cases, one round of fits."""
     shapes = ["s_curve"] if quick else ["loop", "corners", "s_curve"]
     with threadpool_limits(limits=blas_threads):
         out: dict = {"quick": quick, "mixture": _mixture_figures(shapes, quick)}
         out.update(_fit_figures(shapes, 1 if quick else 3))
+        if not quick:
+            out["zeros_kept_before"] = _zero_draw_figures()
     return out
