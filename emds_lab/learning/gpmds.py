@@ -57,7 +57,7 @@ On development draws 200-209 of the benchmark's loop
 the cut map passed the guard on 10 of 10 with a width of 1 length scale (0.5: 4; 2: 9 of 9)
 and cut SEDS's held-out error by 33-51 %. Cutting before the first guard, not after a
 refusal at full strength, spares the refused guard, which ran the whole horizon because
-starts circled instead of stopping (the loop's GP-MDS fit on seed 0: 1.22 -> 0.62 s of CPU,
+starts circled instead of stopping (the loop's GP-MDS fit on seed 0: 1.33 -> 0.67 s of CPU,
 the same map; ``emds-lab-bench fit``). On the development draws 200-209 of corners and
 the S-curve, 6 of the 39 maps kept at full strength (on SEDS and on the linear OD) had
 zeros (``tests/learning/test_gpmds_shrink.py``: one of them); they are now cut. A map

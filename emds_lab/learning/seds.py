@@ -26,7 +26,7 @@ factors). Bounds keep the numerics sound for any K on any finite data: the
 Cholesky diagonals stay in ``[sqrt(reg_covar), 10]`` L (no singular covariance)
 and the means within the data's bounding box grown by L. Initialisation: a Gaussian
 mixture over ``[z; xdot]`` (scikit-learn's ``GaussianMixture`` EM, run by
-:func:`._gmm.gaussian_mixture`: the same mixture, 1.85x faster), whose regression matrices
+:func:`._gmm.gaussian_mixture`: the same mixture, 1.9x faster), whose regression matrices
 ``Sigma_xdot,z Sigma_zz^-1`` are projected onto the stable set. The number of
 components comes from ``n_components`` or, when it is None, from held-out
 demonstrations: for K in 1..``max_components``, the mean normalised velocity error
