@@ -1,18 +1,23 @@
-"""``emds-lab-bench fit``: this round's fit-time changes against what they replaced.
+"""``emds-lab-bench fit``: the fit-time changes of rounds 15 and 16 against what they
+replaced.
 
-- ``mixture``: SEDS's initialisations (:func:`emds_lab.learning._gmm.gaussian_mixture`)
-  against scikit-learn's ``GaussianMixture`` on the inputs SEDS gives them (the
-  standardised ``[z; xdot]`` of the learning benchmark's shapes, seed 0, in m: the 150
-  points of a selection fold and all 800), K = 1..6: CPU microseconds per call (medians
-  of alternations), ``speedup`` and ``identical`` (weights, means and covariances equal
-  to the last bit);
+- ``optimiser`` (round 16): the whole SEDS fit per shape with its L-BFGS-B driver
+  (:func:`emds_lab.learning._lbfgsb.minimize_lbfgsb`) against ``scipy.optimize.minimize``
+  (3 alternations, the smallest CPU time of each), ``speedup`` and ``same_model`` (equal
+  parameters, held-out errors per K, loss and iteration count);
+- ``mixture`` (round 15, as are the rest): SEDS's initialisations
+  (:func:`emds_lab.learning._gmm.gaussian_mixture`) against scikit-learn's
+  ``GaussianMixture`` on the inputs SEDS gives them (the standardised ``[z; xdot]`` of
+  the learning benchmark's shapes, seed 0, in m: the 150 points of a selection fold and
+  all 800), K = 1..6: CPU microseconds per call (medians of alternations), ``speedup``
+  and ``identical`` (weights, means and covariances equal to the last bit);
 - ``seds_fit``: the whole SEDS fit per shape with either mixture (3 alternations, the
-  smallest CPU time of each), ``speedup`` and ``same_model`` (equal parameters);
+  smallest CPU time of each), ``speedup`` and ``same_model`` (as in ``optimiser``);
 - ``guard``: the rollout guard of the kept GP-MDS map per shape, freezing starts within
-  the identity radius (this round) against within ``min(identity radius, 1 % of the
+  the identity radius (round 15) against within ``min(identity radius, 1 % of the
   data's extent)`` (round 14, :func:`previous_frozen_radius`), 3 alternations: CPU
   seconds, ``speedup`` and both verdicts (the farthest miss, 0 when every start converged);
-- ``gpmds_fit``: GP-MDS on that SEDS with this round's guard order (a map with zeros of
+- ``gpmds_fit``: GP-MDS on that SEDS with round 15's guard order (a map with zeros of
   ``1 + p + i q`` is cut before the guard sees it) against round 14's
   (:func:`_previous_fit_first_accepted`: guarded at full strength first, cut only if
   refused), 3 alternations: CPU seconds, ``speedup``, ``same_model`` (same support set,
@@ -64,6 +69,19 @@ def _swapped(owner, name: str, value):
 def sklearn_mixture():
     """Within the block SEDS starts from scikit-learn's ``GaussianMixture``."""
     return _swapped(seds_module, "gaussian_mixture", _sklearn_mixture)
+
+
+def _scipy_lbfgsb(fun, x0, args, bounds, maxiter, ftol):
+    """``minimize_lbfgsb``'s contract through ``scipy.optimize.minimize``."""
+    from scipy.optimize import minimize
+
+    return minimize(fun, x0, args=args, jac=True, method="L-BFGS-B", bounds=bounds,
+                    options={"maxiter": maxiter, "ftol": ftol})
+
+
+def scipy_minimize():
+    """Within the block SEDS optimises with ``scipy.optimize.minimize`` (round 15)."""
+    return _swapped(seds_module, "minimize_lbfgsb", _scipy_lbfgsb)
 
 
 def _previous_fit_first_accepted(self, ranked, hp_ml, X, V, F, Y, valid, groups) -> None:
@@ -217,6 +235,30 @@ def _kept(model) -> str:
     return "shrunk" if v.get("output_scale", 1.0) < 1.0 else "full"
 
 
+def _same_seds(a, b) -> bool:
+    return bool(all(np.array_equal(getattr(a, k), getattr(b, k))
+                    for k in ("priors_", "means_", "covariances_", "A_"))
+                and a.cv_errors_ == b.cv_errors_ and (a.loss_, a.n_iter_) == (b.loss_, b.n_iter_))
+
+
+def _optimiser_figures(shapes, rounds: int) -> dict:
+    out = {}
+    for shape in shapes:
+        (X, V, g), _ = _demos(shape)
+        times: dict[str, list[float]] = {"now": [], "scipy": []}
+        models = {}
+        for _ in range(rounds):
+            for label in ("now", "scipy"):
+                with scipy_minimize() if label == "scipy" else contextlib.nullcontext():
+                    c0 = time.process_time()
+                    models[label] = seds_module.SEDS().fit(X, V, g)
+                    times[label].append(time.process_time() - c0)
+        out[shape] = {"now_s": min(times["now"]), "scipy_s": min(times["scipy"]),
+                      "speedup": min(times["scipy"]) / min(times["now"]),
+                      "same_model": _same_seds(models["now"], models["scipy"])}
+    return out
+
+
 def _fit_figures(shapes, rounds: int) -> dict:
     seds_out, gp_out, guard_out = {}, {}, {}
     for shape in shapes:
@@ -230,11 +272,9 @@ def _fit_figures(shapes, rounds: int) -> dict:
                     models[label] = seds_module.SEDS().fit(X, V, g)
                     times[label].append(time.process_time() - c0)
         a, b = models["now"], models["previous"]
-        same = all(np.array_equal(getattr(a, k), getattr(b, k))
-                   for k in ("priors_", "means_", "covariances_", "A_"))
         seds_out[shape] = {"now_s": min(times["now"]), "sklearn_s": min(times["previous"]),
                            "speedup": min(times["previous"]) / min(times["now"]),
-                           "same_model": bool(same), "n_components": a.n_components_}
+                           "same_model": _same_seds(a, b), "n_components": a.n_components_}
         od = a
         times = {"now": [], "previous": []}
         for _ in range(rounds):
@@ -307,7 +347,9 @@ def run(quick: bool = False, blas_threads: int | None = 1) -> dict:
     """Figures (JSON-able dict); ``quick``: one shape, fewer cases, one round of fits."""
     shapes = ["s_curve"] if quick else ["loop", "corners", "s_curve"]
     with threadpool_limits(limits=blas_threads):
-        out: dict = {"quick": quick, "mixture": _mixture_figures(shapes, quick)}
+        out: dict = {"quick": quick,
+                     "optimiser": _optimiser_figures(shapes, 1 if quick else 3),
+                     "mixture": _mixture_figures(shapes, quick)}
         out.update(_fit_figures(shapes, 1 if quick else 3))
         if not quick:
             out["zeros_kept_before"] = _zero_draw_figures()
