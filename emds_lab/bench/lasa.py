@@ -7,7 +7,8 @@ the real ones, with the same protocol and figures: every shape of the dataset
 demonstrations 0-3 and test on 4-6, default hyper-parameters only, the models ``linear``,
 ``seds``, ``seds_gpmds`` and ``linear_gpmds``, in mm and in m. Per shape: held-out velocity
 RMSE, mean ``|1 - cos|``, DTW of rollouts from the held-out starts, the fraction of 100
-random starts (the data's box doubled) that converge, fit CPU time, the regression floor
+random starts (the data's box doubled) that converge, fit CPU time (the least of 3 fits,
+one with ``quick``), the regression floor
 (plain GP regression from the training demonstrations and in-sample on all 7, and the
 k-nearest-neighbour average of the training demonstrations), what the fit chose, and the
 demonstrations' ``speed_dispersion`` (how differently they move through one place, the
@@ -25,12 +26,21 @@ from threadpoolctl import threadpool_limits
 
 from emds_lab.learning.metrics import speed_dispersion
 
-from .learning import _FLOOR_RMSE, MODELS, UNITS, _regression_floor, _rel, fit_and_evaluate
+from .learning import (
+    _FLOOR_RMSE,
+    FIT_REPEATS,
+    MODELS,
+    UNITS,
+    _regression_floor,
+    _rel,
+    fit_and_evaluate,
+)
 
 _QUICK = ("Sshape",)
 
 
-def _shape(name: str, n_starts: int = 100, every: int = 5) -> dict[str, Any]:
+def _shape(name: str, n_starts: int = 100, every: int = 5,
+           repeats: int = FIT_REPEATS) -> dict[str, Any]:
     from emds_lab.learning.lasa import lasa_demonstrations
 
     per_unit: dict[str, Any] = {}
@@ -39,7 +49,7 @@ def _shape(name: str, n_starts: int = 100, every: int = 5) -> dict[str, Any]:
         for unit_name, unit in UNITS.items():
             demos = lasa_demonstrations(name, every=every, unit=unit)
             train, test = demos[:4], demos[4:]
-            models, per_unit[unit_name] = fit_and_evaluate(demos, starts01, unit)
+            models, per_unit[unit_name] = fit_and_evaluate(demos, starts01, unit, repeats)
             gp = models["seds_gpmds"][0]
             per_unit[unit_name]["_chosen"] = {
                 "seds_n_components": models["seds"][0].n_components_,
@@ -108,7 +118,7 @@ def run(quick: bool = False, jobs: int = 2) -> dict[str, Any]:
 
     n_starts, every = (20, 20) if quick else (100, 5)
     results = Parallel(n_jobs=1 if quick else jobs, backend="loky")(
-        delayed(_shape)(name, n_starts, every) for name in names)
+        delayed(_shape)(name, n_starts, every, 1 if quick else FIT_REPEATS) for name in names)
     shapes = dict(zip(names, results))
     return {"quick": quick, "n_random_starts": n_starts, "every": every, "train": [0, 1, 2, 3],
             "test": [4, 5, 6], "shapes": shapes, "summary": summarise(shapes)}

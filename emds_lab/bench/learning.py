@@ -28,7 +28,11 @@ demonstrations 0-3 and test on 4-6, with default hyper-parameters only, for the 
   same figure for the real handwriting data);
 - ``fit_s``: fit time as process CPU time (the GP-MDS rows include their OD's fit), one
   BLAS thread: CPU time, not wall time, because the shared machine is often loaded many
-  times over; ``fit_wall_s`` is the wall time.
+  times over; ``fit_wall_s`` is the wall time. Each model is fitted ``FIT_REPEATS`` = 3
+  times (one with ``quick``), to the same model; ``fit_s`` is the least CPU time and
+  ``fit_s_runs`` all of them. One run is not enough on this machine: in a single-run
+  file of round 16 the corners' SEDS + GP-MDS fit took 1.56 s in m and 2.35 s in mm,
+  the same arithmetic (the two fields agree to 2e-14).
 
 Everything is computed in mm and in m (figures converted to m); ``mm_vs_m_max_rel_diff``
 is the largest relative difference between the two. ``targets`` says whether the issue's
@@ -56,6 +60,7 @@ MODELS = ("linear", "seds", "seds_gpmds", "linear_gpmds")
 _FLOOR_RMSE = ("gpr_train", "gpr_all", "knn_train", "population")  # entries in m/s
 _KNN_GRID = (5, 10, 20, 40)  # k of the training demonstrations' local average (knn_train)
 UNITS = {"mm": 1.0, "m": 1e-3}
+FIT_REPEATS = 3  # fits per model whose least CPU time is ``fit_s`` (see the module docstring)
 
 
 def _rmse(P: np.ndarray, V: np.ndarray) -> float:
@@ -63,18 +68,32 @@ def _rmse(P: np.ndarray, V: np.ndarray) -> float:
     return float(np.sqrt(np.mean(np.sum((P - V) ** 2, axis=1))))
 
 
-def _fit_models(train) -> dict:
+def _timed(fit):
+    c0, w0 = time.process_time(), time.perf_counter()
+    model = fit()
+    return model, (time.process_time() - c0, time.perf_counter() - w0)
+
+
+def _fit_models(train, repeats: int = FIT_REPEATS) -> dict:
+    """``{name: (model, (cpu_s, wall_s, cpu_runs))}``: each OD and its GP-MDS fitted
+    ``repeats`` times, in turn; the times are those of the run with the least CPU time
+    (a GP-MDS row: its OD's fit plus its own, run by run), ``cpu_runs`` all of them. The
+    fits are deterministic: a repeat that predicts differently raises RuntimeError."""
     X, V, g = stack_demonstrations(train)
     out = {}
     for name, cls in (("linear", StableLinearDS), ("seds", SEDS)):
-        c0, w0 = time.process_time(), time.perf_counter()
-        od = cls().fit(X, V, g)
-        od_s = (time.process_time() - c0, time.perf_counter() - w0)
-        out[name] = (od, od_s)
-        c0, w0 = time.process_time(), time.perf_counter()
-        gp = GPMDS(od).fit(X, V, g)
-        out[f"{name}_gpmds"] = (gp, (od_s[0] + time.process_time() - c0,
-                                     od_s[1] + time.perf_counter() - w0))
+        runs = []
+        for _ in range(max(1, int(repeats))):
+            od, od_s = _timed(lambda: cls().fit(X, V, g))
+            gp, gp_s = _timed(lambda: GPMDS(od).fit(X, V, g))
+            runs.append((od, od_s, gp, (od_s[0] + gp_s[0], od_s[1] + gp_s[1])))
+        for r in runs[1:]:
+            for i in (0, 2):
+                if not np.array_equal(r[i].predict(X[:50]), runs[0][i].predict(X[:50])):
+                    raise RuntimeError(f"{name}: a repeated fit predicts differently")
+        for key, i in ((name, 1), (f"{name}_gpmds", 3)):
+            best = min(runs, key=lambda r: r[i][0])
+            out[key] = (runs[0][i - 1], (*best[i], [r[i][0] for r in runs]))
     return out
 
 
@@ -190,18 +209,20 @@ def _evaluate(model, fit_s, test, all_pos, starts01, horizon_steps, dt, unit) ->
             "direction_error": float(np.mean(np.abs(1.0 - cos))),
             "dtw": float(np.mean(dtw)) * to_m,
             "converged": float(np.mean(dist < 0.01 * extent)),
-            "fit_s": float(fit_s[0]), "fit_wall_s": float(fit_s[1])}
+            "fit_s": float(fit_s[0]), "fit_wall_s": float(fit_s[1]),
+            "fit_s_runs": [float(t) for t in fit_s[2]]}
 
 
-def fit_and_evaluate(demos, starts01: np.ndarray, unit: float) -> tuple[dict, dict]:
-    """Fit every model of :data:`MODELS` on demonstrations 0-3 and evaluate it on 4-6:
-    ``(models, figures per model)`` (see the module docstring; ``unit``: positions are in
-    mm times ``unit``)."""
+def fit_and_evaluate(demos, starts01: np.ndarray, unit: float,
+                     repeats: int = FIT_REPEATS) -> tuple[dict, dict]:
+    """Fit every model of :data:`MODELS` on demonstrations 0-3 (``repeats`` times, see
+    :func:`_fit_models`) and evaluate it on 4-6: ``(models, figures per model)`` (see the
+    module docstring; ``unit``: positions are in mm times ``unit``)."""
     test = demos[4:]
     all_pos = np.concatenate([d.pos for d in demos])
     dt = float(np.mean(np.diff(demos[0].t)))
     horizon = int(10 * max(d.t[-1] for d in demos) / dt)
-    models = _fit_models(demos[:4])
+    models = _fit_models(demos[:4], repeats)
     return models, {name: _evaluate(models[name][0], models[name][1], test, all_pos, starts01,
                                     horizon, dt, unit) for name in MODELS}
 
@@ -222,7 +243,8 @@ def run(quick: bool = False, blas_threads: int | None = 1) -> dict:
             for unit_name, unit in UNITS.items():
                 demos = handwriting_demonstrations(shape, np.random.default_rng(0), unit=unit)
                 train, test = demos[:4], demos[4:]
-                models, per_unit[unit_name] = fit_and_evaluate(demos, starts01, unit)
+                models, per_unit[unit_name] = fit_and_evaluate(
+                    demos, starts01, unit, 1 if quick else FIT_REPEATS)
                 if unit_name == "m":
                     floor = _regression_floor(train, demos, test)
                     if not quick:

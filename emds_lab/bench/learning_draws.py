@@ -3,7 +3,8 @@
 :mod:`.learning` measures one draw of the demonstrations per shape (seed 0), the draw the
 learners were developed on. This draws each shape's 7 demonstrations again from seeds
 never used in development (``--seeds``, default 100:110), in metres, and repeats the same
-protocol (fit on demonstrations 0-3, test on 4-6, defaults only, 100 random starts): per
+protocol (fit on demonstrations 0-3, test on 4-6, defaults only, 100 random starts, fit
+times the least of 3 fits, one with ``quick``): per
 draw the held-out velocity RMSE, DTW, convergence and fit time of every model, the cut
 SEDS + GP-MDS makes in SEDS's velocity error, and the cuts of the references of
 :mod:`.learning` (plain GP regression and the k-nearest-neighbour average of the training
@@ -21,16 +22,22 @@ from threadpoolctl import threadpool_limits
 
 from emds_lab.learning.synthetic import SHAPES, handwriting_demonstrations
 
-from .learning import MODELS, _regression_floor, fit_and_evaluate, population_floor
+from .learning import (
+    FIT_REPEATS,
+    MODELS,
+    _regression_floor,
+    fit_and_evaluate,
+    population_floor,
+)
 
 DEFAULT_SEEDS = (100, 110)
 
 
-def _draw(shape: str, seed: int, n_starts: int) -> dict[str, Any]:
+def _draw(shape: str, seed: int, n_starts: int, repeats: int = FIT_REPEATS) -> dict[str, Any]:
     demos = handwriting_demonstrations(shape, np.random.default_rng(seed), unit=1e-3)
     starts01 = np.random.default_rng(1).uniform(0.0, 1.0, (n_starts, 2))
     with threadpool_limits(limits=1, user_api="blas"):
-        _, figures = fit_and_evaluate(demos, starts01, 1e-3)
+        _, figures = fit_and_evaluate(demos, starts01, 1e-3, repeats)
         regression = _regression_floor(demos[:4], demos, demos[4:], in_sample=False)
         floor = {"gpr_train": regression["gpr_train"], "knn_train": regression["knn_train"],
                  "knn_train_k": regression["knn_train_k"],
@@ -77,7 +84,8 @@ def run(quick: bool = False, seeds: tuple[int, int] | None = None,
     n_starts = 20 if quick else 100
     work = [(shape, seed) for shape in shapes for seed in seed_list]
     results = Parallel(n_jobs=1 if quick else jobs, backend="loky")(
-        delayed(_draw)(shape, seed, n_starts) for shape, seed in work)
+        delayed(_draw)(shape, seed, n_starts, 1 if quick else FIT_REPEATS)
+        for shape, seed in work)
     draws = {shape: [r for (s, _), r in zip(work, results) if s == shape] for shape in shapes}
     return {"quick": quick, "seeds": [first, stop], "n_random_starts": n_starts,
             "draws": draws, "summary": {s: summarise(d) for s, d in draws.items()}}

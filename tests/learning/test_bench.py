@@ -50,10 +50,27 @@ def test_population_floor_is_below_every_learner_on_the_s_curve():
     assert floor["population_k"] in bench._K_GRID and floor["population_n_demos"] == 700
     gpr = bench._regression_floor(demos[:4], demos, demos[4:])["gpr_train"]
     starts01 = np.random.default_rng(1).uniform(0.0, 1.0, (4, 2))
-    _, figures = bench.fit_and_evaluate(demos, starts01, 1.0)
+    _, figures = bench.fit_and_evaluate(demos, starts01, 1.0, repeats=1)
     learners = {k: v["velocity_rmse"] * 1e3 for k, v in figures.items()}  # m/s -> mm/s
     assert 0.0 < floor["population"] < gpr, (floor, gpr)
     assert all(floor["population"] < e for e in learners.values()), (floor, learners)
+
+
+def test_fit_times_are_the_least_of_repeated_fits():
+    """Each model is fitted ``repeats`` times to the same model; ``fit_s`` is the least CPU
+    time, and a GP-MDS run includes its own OD's fit, run by run."""
+    import numpy as np
+
+    import emds_lab.bench.learning as bench
+    from emds_lab.learning.synthetic import handwriting_demonstrations
+
+    demos = handwriting_demonstrations("corners", np.random.default_rng(201), unit=1e-3)
+    models = bench._fit_models(demos[:4], repeats=2)
+    assert set(models) == set(bench.MODELS)
+    for name, (_, (cpu, wall, runs)) in models.items():
+        assert len(runs) == 2 and cpu == min(runs) and wall > 0.0, name
+    for od in ("linear", "seds"):
+        assert all(g > o for g, o in zip(models[f"{od}_gpmds"][1][2], models[od][1][2]))
 
 
 def test_learning_draws_quick_repeats_the_protocol_on_a_fresh_draw():
