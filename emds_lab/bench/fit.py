@@ -3,8 +3,10 @@ replaced.
 
 - ``optimiser`` (round 16): the whole SEDS fit per shape with its L-BFGS-B driver
   (:func:`emds_lab.learning._lbfgsb.minimize_lbfgsb`) against ``scipy.optimize.minimize``
-  (3 alternations, the smallest CPU time of each), ``speedup`` and ``same_model`` (equal
-  parameters, held-out errors per K, loss and iteration count);
+  (5 alternations, the smallest CPU time of each), ``speedup``, ``same_model`` (equal
+  parameters, held-out errors per K, loss and iteration count) and, from one more fit
+  with each, ``overhead_us_per_evaluation``: the CPU time in the optimiser but not in the
+  loss, per loss evaluation (``evaluations``);
 - ``mixture`` (round 15, as are the rest): SEDS's initialisations
   (:func:`emds_lab.learning._gmm.gaussian_mixture`) against scikit-learn's
   ``GaussianMixture`` on the inputs SEDS gives them (the standardised ``[z; xdot]`` of
@@ -241,21 +243,64 @@ def _same_seds(a, b) -> bool:
                 and a.cv_errors_ == b.cv_errors_ and (a.loss_, a.n_iter_) == (b.loss_, b.n_iter_))
 
 
+def _alternate(fit, previous, rounds: int) -> tuple[dict, dict]:
+    """``fit()`` with the code of now and within ``previous()``, alternately, ``rounds``
+    times each: ``({"now": s, "previous": s}, {"now": result, "previous": result})``, the
+    least CPU time of each and its last result."""
+    times: dict[str, list[float]] = {"now": [], "previous": []}
+    results = {}
+    for _ in range(rounds):
+        for label in ("now", "previous"):
+            with previous() if label == "previous" else contextlib.nullcontext():
+                c0 = time.process_time()
+                results[label] = fit()
+                times[label].append(time.process_time() - c0)
+    return {k: min(v) for k, v in times.items()}, results
+
+
+def _driver_overhead(fit) -> tuple[float, int]:
+    """``(microseconds per loss evaluation spent in the optimiser but not in the loss,
+    evaluations)`` over one ``fit()`` of SEDS, with whichever driver SEDS uses now."""
+    spent = {"driver": 0.0, "loss": 0.0, "n": 0}
+    loss, driver = seds_module._objective, seds_module.minimize_lbfgsb
+
+    def timed_loss(*args):
+        c0 = time.process_time()
+        try:
+            return loss(*args)
+        finally:
+            spent["loss"] += time.process_time() - c0
+            spent["n"] += 1
+
+    def timed_driver(*args, **kwargs):
+        c0 = time.process_time()
+        try:
+            return driver(*args, **kwargs)
+        finally:
+            spent["driver"] += time.process_time() - c0
+
+    with _swapped(seds_module, "_objective", timed_loss), \
+            _swapped(seds_module, "minimize_lbfgsb", timed_driver):
+        fit()
+    return 1e6 * (spent["driver"] - spent["loss"]) / spent["n"], spent["n"]
+
+
 def _optimiser_figures(shapes, rounds: int) -> dict:
     out = {}
     for shape in shapes:
         (X, V, g), _ = _demos(shape)
-        times: dict[str, list[float]] = {"now": [], "scipy": []}
-        models = {}
-        for _ in range(rounds):
-            for label in ("now", "scipy"):
-                with scipy_minimize() if label == "scipy" else contextlib.nullcontext():
-                    c0 = time.process_time()
-                    models[label] = seds_module.SEDS().fit(X, V, g)
-                    times[label].append(time.process_time() - c0)
-        out[shape] = {"now_s": min(times["now"]), "scipy_s": min(times["scipy"]),
-                      "speedup": min(times["scipy"]) / min(times["now"]),
-                      "same_model": _same_seds(models["now"], models["scipy"])}
+
+        def fit():
+            return seds_module.SEDS().fit(X, V, g)
+
+        t, m = _alternate(fit, scipy_minimize, rounds)
+        _, over = _alternate(lambda: _driver_overhead(fit), scipy_minimize, 1)
+        out[shape] = {"now_s": t["now"], "scipy_s": t["previous"],
+                      "speedup": t["previous"] / t["now"],
+                      "same_model": _same_seds(m["now"], m["previous"]),
+                      "overhead_us_per_evaluation": {"now": over["now"][0],
+                                                     "scipy": over["previous"][0]},
+                      "evaluations": over["now"][1]}
     return out
 
 
@@ -263,45 +308,23 @@ def _fit_figures(shapes, rounds: int) -> dict:
     seds_out, gp_out, guard_out = {}, {}, {}
     for shape in shapes:
         (X, V, g), P = _demos(shape)
-        times: dict[str, list[float]] = {"now": [], "previous": []}
-        models = {}
-        for _ in range(rounds):
-            for label in ("now", "previous"):
-                with sklearn_mixture() if label == "previous" else contextlib.nullcontext():
-                    c0 = time.process_time()
-                    models[label] = seds_module.SEDS().fit(X, V, g)
-                    times[label].append(time.process_time() - c0)
-        a, b = models["now"], models["previous"]
-        seds_out[shape] = {"now_s": min(times["now"]), "sklearn_s": min(times["previous"]),
-                           "speedup": min(times["previous"]) / min(times["now"]),
-                           "same_model": _same_seds(a, b), "n_components": a.n_components_}
-        od = a
-        times = {"now": [], "previous": []}
-        for _ in range(rounds):
-            for label in ("now", "previous"):
-                with previous_guard_order() if label == "previous" else contextlib.nullcontext():
-                    c0 = time.process_time()
-                    models[label] = gm.GPMDS(od).fit(X, V, g)
-                    times[label].append(time.process_time() - c0)
-        kept = models["now"]
-        guard_times: dict[str, list[float]] = {"now": [], "previous": []}
-        miss = {}
-        for _ in range(rounds):
-            for label in ("now", "previous"):
-                with previous_frozen_radius() if label == "previous" else \
-                        contextlib.nullcontext():
-                    c0 = time.process_time()
-                    miss[label] = kept._rollout_miss(X, V, g)
-                    guard_times[label].append(time.process_time() - c0)
-        guard_out[shape] = {"now_s": min(guard_times["now"]),
-                            "previous_s": min(guard_times["previous"]),
-                            "speedup": min(guard_times["previous"]) / min(guard_times["now"]),
+        t, m = _alternate(lambda: seds_module.SEDS().fit(X, V, g), sklearn_mixture, rounds)
+        seds_out[shape] = {"now_s": t["now"], "sklearn_s": t["previous"],
+                           "speedup": t["previous"] / t["now"],
+                           "same_model": _same_seds(m["now"], m["previous"]),
+                           "n_components": m["now"].n_components_}
+        od = m["now"]
+        t, m = _alternate(lambda: gm.GPMDS(od).fit(X, V, g), previous_guard_order, rounds)
+        kept = m["now"]
+        tg, miss = _alternate(lambda: kept._rollout_miss(X, V, g), previous_frozen_radius,
+                              rounds)
+        guard_out[shape] = {"now_s": tg["now"], "previous_s": tg["previous"],
+                            "speedup": tg["previous"] / tg["now"],
                             "miss_now": miss["now"], "miss_previous": miss["previous"]}
-        gp_out[shape] = {"now_s": min(times["now"]), "previous_s": min(times["previous"]),
-                         "speedup": min(times["previous"]) / min(times["now"]),
-                         "same_model": _same(models["now"], models["previous"], P),
-                         "kept_now": _kept(models["now"]),
-                         "kept_previous": _kept(models["previous"])}
+        gp_out[shape] = {"now_s": t["now"], "previous_s": t["previous"],
+                         "speedup": t["previous"] / t["now"],
+                         "same_model": _same(m["now"], m["previous"], P),
+                         "kept_now": _kept(m["now"]), "kept_previous": _kept(m["previous"])}
     return {"seds_fit": seds_out, "guard": guard_out, "gpmds_fit": gp_out}
 
 
@@ -348,7 +371,7 @@ def run(quick: bool = False, blas_threads: int | None = 1) -> dict:
     shapes = ["s_curve"] if quick else ["loop", "corners", "s_curve"]
     with threadpool_limits(limits=blas_threads):
         out: dict = {"quick": quick,
-                     "optimiser": _optimiser_figures(shapes, 1 if quick else 3),
+                     "optimiser": _optimiser_figures(shapes, 1 if quick else 5),
                      "mixture": _mixture_figures(shapes, quick)}
         out.update(_fit_figures(shapes, 1 if quick else 3))
         if not quick:
