@@ -1,10 +1,11 @@
 """L-BFGS-B, driven without ``scipy.optimize.minimize``'s per-call wrappers.
 
-A SEDS fit runs about 20 L-BFGS-B optimisations and 1,900 evaluations of a loss that takes
-about 0.4 ms. Between two evaluations ``minimize`` spends another 130-200 microseconds on
-this 2-core machine in its wrappers: ``ScalarFunction``'s copies and ``array_equal``
-checks, ``MemoizeJac``, the array-API helpers and a result object per iteration. That is
-a sixth of the fit (``optimiser`` in ``emds-lab-bench fit``).
+A SEDS fit runs 22 L-BFGS-B optimisations and about 1,900 evaluations of a loss that takes
+about 0.4 ms. Outside the loss ``minimize`` spends another 127-138 microseconds per
+evaluation on this 2-core machine in its wrappers (``ScalarFunction``'s copies and
+``array_equal`` checks, ``MemoizeJac``, the array-API helpers, a result object per
+iteration); this driver 46-52. The SEDS fit is 1.13-1.19x faster (``optimiser`` in
+``emds-lab-bench fit``).
 
 :func:`minimize_lbfgsb` runs the loop of scipy's own ``_minimize_lbfgsb`` round the same
 compiled routine (``scipy.optimize._lbfgsb.setulb``, one L-BFGS-B step per call): the same

@@ -21,7 +21,7 @@ mean squared demonstrated speed, plus a penalty on ``|A_k|_F`` above a rate cap
 (``max_rate / T`` and ``0.5 / dt`` with dt the demonstrations' sampling step, so a
 rollout at that step cannot blow up), minimised by L-BFGS-B with the analytic gradient
 (scipy's routine, driven by :func:`._lbfgsb.minimize_lbfgsb`: the iterates of
-``scipy.optimize.minimize``, 1.15x faster fits) over all mixture and expert parameters
+``scipy.optimize.minimize``, 1.13-1.19x faster fits) over all mixture and expert parameters
 (priors as soft-max logits, ``Sigma_k = C_k C_k^T`` with log-diagonal Cholesky
 factors). Bounds keep the numerics sound for any K on any finite data: the
 Cholesky diagonals stay in ``[sqrt(reg_covar), 10]`` L (no singular covariance)
