@@ -31,8 +31,9 @@ demonstrations 0-3 and test on 4-6, with default hyper-parameters only, for the 
   times over; ``fit_wall_s`` is the wall time. Each model is fitted ``FIT_REPEATS`` = 3
   times (one with ``quick``), to the same model; ``fit_s`` is the least CPU time and
   ``fit_s_runs`` all of them. One run is not enough on this machine: in a single-run
-  file of round 16 the corners' SEDS + GP-MDS fit took 1.56 s in m and 2.35 s in mm,
-  the same arithmetic (the two fields agree to 2e-14).
+  file of round 16 (``docs/bench/bench_learning_34060a6_one_fit.json``) the corners'
+  SEDS + GP-MDS fit took 1.56 s in m and 2.35 s in mm, the same arithmetic (the two
+  fields agree to 2e-14).
 
 Everything is computed in mm and in m (figures converted to m); ``mm_vs_m_max_rel_diff``
 is the largest relative difference between the two. ``targets`` says whether the issue's
