@@ -27,6 +27,7 @@ from scipy.optimize import OptimizeResult, minimize
 
 try:  # the compiled routine and its calling convention (see the module docstring)
     from scipy.optimize import _lbfgsb
+    from scipy.optimize._lbfgsb_py import status_messages, task_messages
 
     _SIGNATURE = "setulb(m,x,l,u,nbd,f,g,factr,pgtol,wa,iwa,task,lsave,isave,dsave,maxls,ln_task)"
     FAST = "".join((_lbfgsb.setulb.__doc__ or "").split("\n")[0].split()) == _SIGNATURE
@@ -36,7 +37,6 @@ except (ImportError, AttributeError):  # pragma: no cover - another scipy
 __all__ = ["FAST", "minimize_lbfgsb"]
 
 _MAXCOR, _MAXLS, _MAXFUN, _GTOL = 10, 20, 15000, 1e-5  # scipy's defaults
-_STATUS = {3: "requests f and g", 4: "CONVERGENCE", 5: "STOP"}
 
 
 def minimize_lbfgsb(fun: Callable, x0: np.ndarray, args: tuple, bounds: list[tuple],
@@ -89,7 +89,7 @@ def minimize_lbfgsb(fun: Callable, x0: np.ndarray, args: tuple, bounds: list[tup
         else:
             break
     status = 0 if task[0] == 4 else 1 if (nit >= maxiter or nfev > _MAXFUN) else 2
+    message = (f"{status_messages.get(int(task[0]), 'STOP')}: "
+               f"{task_messages.get(int(task[1]), int(task[1]))}")  # as minimize words them
     return OptimizeResult(x=x, fun=float(f), jac=g, nit=nit, nfev=nfev, status=status,
-                          success=status == 0,
-                          message=f"{_STATUS.get(int(task[0]), 'ABNORMAL')} "
-                                  f"(task {int(task[0])}, {int(task[1])})")
+                          success=status == 0, message=message)

@@ -41,6 +41,7 @@ def test_the_iterates_are_scipys(case, maxiter):
     assert np.array_equal(ours.x, ref.x)
     assert ours.fun == ref.fun
     assert (ours.nit, ours.status, ours.success) == (ref.nit, ref.status, ref.success)
+    assert ours.message == ref.message
     assert np.array_equal(ours.jac, ref.jac)
 
 
