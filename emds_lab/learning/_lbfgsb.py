@@ -77,8 +77,8 @@ def minimize_lbfgsb(fun: Callable, x0: np.ndarray, args: tuple, bounds: list[tup
                        isave, dsave, _MAXLS, ln_task)
         if task[0] == 3:  # f and g wanted at x
             if seen is None or (x != seen).any():
-                seen = x.copy()
-                f, g = fun(x.copy(), *args)
+                seen = x.copy()  # setulb moves x in place; the loss gets this copy
+                f, g = fun(seen, *args)
                 nfev += 1
         elif task[0] == 1:  # a new iterate
             nit += 1

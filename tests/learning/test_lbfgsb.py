@@ -62,11 +62,14 @@ def test_bounds_hold_and_a_start_outside_them_is_clipped():
     assert ours.status == 0 and "CONVERGENCE" in ours.message
 
 
-def test_an_empty_box_is_a_clear_error():
-    if not _lbfgsb.FAST:
-        pytest.skip("scipy.optimize.minimize checks the bounds itself")
-    with pytest.raises(ValueError, match="lower bound is greater"):
-        minimize_lbfgsb(lambda x: (0.0, 0 * x), np.zeros(2), (), [(0, 1), (2, 1)], 10, FTOL)
+def test_an_empty_box_is_a_clear_error(monkeypatch):
+    """A lower bound above its upper one is a ValueError naming the bounds, from the
+    driver and from ``minimize``, which it hands over to with another scipy."""
+    for fast in (_lbfgsb.FAST, False):
+        monkeypatch.setattr(_lbfgsb, "FAST", fast)
+        with pytest.raises(ValueError, match="(lower|upper) bound"):
+            minimize_lbfgsb(lambda x: (0.0, 0 * x), np.zeros(2), (), [(0, 1), (2, 1)], 10,
+                            FTOL)
 
 
 def test_without_the_fast_routine_it_is_minimize(monkeypatch):
