@@ -367,8 +367,10 @@ class SEDS(LearnedOD):
                 raise ValueError(f"{name} must be a positive number, got {v!r}")
         if self.n_components is not None and not int(self.n_components) >= 1:
             raise ValueError(f"n_components must be >= 1 or None, got {self.n_components}")
-        if isinstance(self.n_init, bool) or not int(self.n_init) >= 1:
-            raise ValueError(f"n_init must be an integer >= 1, got {self.n_init!r}")
+        for name in ("n_init", "max_iter"):  # counts: 0, -5, 2.5 or "x" would run silently
+            v = getattr(self, name)
+            if not (isinstance(v, (int, np.integer)) and not isinstance(v, bool) and v >= 1):
+                raise ValueError(f"{name} must be an integer >= 1, got {v!r}")
         if not int(self.max_components) >= 1:
             raise ValueError(f"max_components must be >= 1, got {self.max_components}")
         # The products here are tiny (d <= 3): multi-threaded BLAS only adds overhead (10x

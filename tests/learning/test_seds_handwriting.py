@@ -32,3 +32,12 @@ def test_n_init_is_checked(loop_train):
     X, V, g = loop_train
     with pytest.raises(ValueError, match="n_init"):
         SEDS(n_components=2, n_init=0).fit(X, V, g)
+
+
+@pytest.mark.parametrize("bad", [0, -5, 2.5, "x", True])
+def test_max_iter_is_checked(loop_train, bad):
+    """A count that is not an integer >= 1 is refused by name, not run with 1 iteration."""
+    X, V, g = loop_train
+    with pytest.raises(ValueError, match=r"max_iter must be an integer >= 1, got"):
+        SEDS(n_components=2, max_iter=bad).fit(X, V, g)
+
