@@ -1,6 +1,16 @@
-"""``emds-lab-bench fit``: the fit-time changes of rounds 15 and 16 against what they
+"""``emds-lab-bench fit``: the fit-time changes of rounds 15, 16 and 17 against what they
 replaced.
 
+- ``kernel`` (round 17): SEDS's 2-D loss and gradient compiled
+  (:func:`emds_lab.learning._seds_kernel.objective_2d`) against round 16's numpy code
+  (:func:`_numpy_objective_2d`): ``per_call`` (CPU microseconds at n = 150, K = 3 and
+  n = 800, K = 4, the least of 5 runs of 200 calls), ``seds_fit`` per shape (5
+  alternations, the least CPU time of each; the chosen K, held-out errors per K, loss and
+  the largest difference of the two fits' predictions at the held-out demonstrations'
+  points, relative to the largest velocity: the two losses differ in the last bits, so
+  the optimiser's paths part) and ``first_call_s``: the first call in a fresh process,
+  3 processes (numba's start-up and the load of the compiled code from its disk cache,
+  paid once per process);
 - ``optimiser`` (round 16): the whole SEDS fit per shape with its L-BFGS-B driver
   (:func:`emds_lab.learning._lbfgsb.minimize_lbfgsb`) against ``scipy.optimize.minimize``
   (5 alternations, the smallest CPU time of each), ``speedup``, ``same_model`` (equal
@@ -66,6 +76,69 @@ def _swapped(owner, name: str, value):
         yield
     finally:
         setattr(owner, name, now)
+
+
+def _numpy_objective_2d(theta, Z, Y, K: int, margin: float, scale: float, rate_cap: float):
+    """SEDS's 2-D loss and gradient of round 16 (commit c4a3d94, ``seds._objective_2d``),
+    verbatim but for its signature (that of :func:`emds_lab.learning._seds_kernel.objective_2d`):
+    numpy on (K, n) arrays."""
+    lay = seds_module._Layout(K, 2)
+    _lse = seds_module._lse
+    w = theta[lay.slices["w"]]
+    mu = theta[lay.slices["mu"]].reshape(K, 2)
+    Cp = theta[lay.slices["C"]].reshape(K, 3)  # tril order: (0, 0), (1, 0), (1, 1)
+    l00, l01, l10, l11 = theta[lay.slices["L"]].reshape(K, 4).T
+    s = theta[lay.slices["S"]]
+    a, b, c = np.exp(Cp[:, 0]), Cp[:, 1], np.exp(Cp[:, 2])
+    ia, ic = 1.0 / a, 1.0 / c
+    sym01 = -(l00 * l10 + l01 * l11)
+    A00, A01 = -(l00 * l00 + l01 * l01 + margin), sym01 - s
+    A10, A11 = sym01 + s, -(l10 * l10 + l11 * l11 + margin)
+    z0, z1 = Z[:, 0], Z[:, 1]
+    U0 = (z0[None, :] - mu[:, :1]) * ia[:, None]  # (K, n)
+    U1 = (z1[None, :] - mu[:, 1:] - b[:, None] * U0) * ic[:, None]
+    logpi = w - _lse(w)
+    l = (logpi - Cp[:, 0] - Cp[:, 2] - np.log(2 * np.pi))[:, None] - 0.5 * (U0 * U0 + U1 * U1)
+    e = np.exp(l - l.max(axis=0))
+    g = e / e.sum(axis=0)  # responsibilities (K, n)
+    AZ0 = A00[:, None] * z0 + A01[:, None] * z1  # A_k z_n
+    AZ1 = A10[:, None] * z0 + A11[:, None] * z1
+    R0 = (g * AZ0).sum(axis=0) - Y[:, 0]
+    R1 = (g * AZ1).sum(axis=0) - Y[:, 1]
+    J = scale * float(R0 @ R0 + R1 @ R1)
+    norms = np.sqrt(A00 * A00 + A01 * A01 + A10 * A10 + A11 * A11)
+    excess = np.maximum(norms - rate_cap, 0.0) / rate_cap
+    J += float((excess**2).sum())
+    dg = (2.0 * scale) * (AZ0 * R0 + AZ1 * R1)
+    dl = g * (dg - (g * dg).sum(axis=0))
+    gw = dl.sum(axis=1)
+    dU0, dU1 = dl * U0, dl * U1
+    s0, s1 = dU0.sum(axis=1), dU1.sum(axis=1)
+    M00 = (dU0 * U0).sum(axis=1) - gw  # sum_n dl u u^T - gw I
+    M10 = (dU1 * U0).sum(axis=1)
+    M11 = (dU1 * U1).sum(axis=1) - gw
+    gR0, gR1 = (2.0 * scale) * (g * R0), (2.0 * scale) * (g * R1)
+    pen = 2.0 * excess / (rate_cap * np.maximum(norms, 1e-300))
+    G00, G01 = gR0 @ z0 + pen * A00, gR0 @ z1 + pen * A01  # dJ/dA_k
+    G10, G11 = gR1 @ z0 + pen * A10, gR1 @ z1 + pen * A11
+    H00, H01, H11 = 2.0 * G00, G01 + G10, 2.0 * G11  # G + G^T
+    grad = np.empty_like(theta)
+    grad[lay.slices["w"]] = gw
+    g_mu = grad[lay.slices["mu"]].reshape(K, 2)  # views: the columns of each block
+    g_mu[:, 0], g_mu[:, 1] = s0 * ia - b * s1 * ia * ic, s1 * ic
+    g_C = grad[lay.slices["C"]].reshape(K, 3)
+    g_C[:, 0] = (M00 * ia - b * M10 * ia * ic) * a  # log-diagonal chain rule
+    g_C[:, 1], g_C[:, 2] = M10 * ic, M11 * ic * c
+    g_L = grad[lay.slices["L"]].reshape(K, 4)
+    g_L[:, 0], g_L[:, 1] = -(H00 * l00 + H01 * l10), -(H00 * l01 + H01 * l11)
+    g_L[:, 2], g_L[:, 3] = -(H01 * l00 + H11 * l10), -(H01 * l01 + H11 * l11)
+    grad[lay.slices["S"]] = G10 - G01
+    return J, grad
+
+
+def numpy_loss():
+    """Within the block SEDS's 2-D loss is round 16's numpy code."""
+    return _swapped(seds_module, "objective_2d", _numpy_objective_2d)
 
 
 def sklearn_mixture():
@@ -285,6 +358,59 @@ def _driver_overhead(fit) -> tuple[float, int]:
     return 1e6 * (spent["driver"] - spent["loss"]) / spent["n"], spent["n"]
 
 
+_FIRST_CALL = """
+import time, numpy as np
+from emds_lab.learning._seds_kernel import objective_2d
+c0 = time.perf_counter()
+objective_2d(np.zeros(11), np.ones((3, 2)), np.ones((3, 2)), 1, 0.1, 1.0, 1.0)
+print(time.perf_counter() - c0)
+"""
+
+
+def _kernel_figures(shapes, rounds: int) -> dict:
+    """The compiled 2-D loss against round 16's numpy loss: per call, per SEDS fit, and
+    the first call in a fresh process (numba's start-up and the on-disk cache's load)."""
+    import subprocess
+    import sys
+
+    from emds_lab.learning._seds_kernel import objective_2d
+
+    rng = np.random.default_rng(0)
+    per_call = {}
+    for n, K in ((150, 3), (800, 4)):
+        theta = rng.normal(size=seds_module._Layout(K, 2).size)
+        Z, Y = rng.normal(size=(n, 2)), rng.normal(size=(n, 2))
+        args = (theta, Z, Y, K, 0.1, 1.0 / n, 3.0)
+        times = {}
+        for label, fn in (("now", objective_2d), ("numpy", _numpy_objective_2d)):
+            fn(*args)
+            runs = []
+            for _ in range(5):
+                c0 = time.process_time()
+                for _ in range(200):
+                    fn(*args)
+                runs.append((time.process_time() - c0) / 200)
+            times[label] = 1e6 * min(runs)
+        per_call[f"n{n}_K{K}"] = {"now_us": times["now"], "numpy_us": times["numpy"],
+                                  "speedup": times["numpy"] / times["now"]}
+    fits = {}
+    for shape in shapes:
+        (X, V, g), P = _demos(shape)
+        t, m = _alternate(lambda: seds_module.SEDS().fit(X, V, g), numpy_loss, rounds)
+        a, b = m["now"], m["previous"]
+        pa, pb = a.predict(P), b.predict(P)
+        fits[shape] = {"now_s": t["now"], "numpy_s": t["previous"],
+                       "speedup": t["previous"] / t["now"],
+                       "n_components": {"now": a.n_components_, "numpy": b.n_components_},
+                       "cv_errors": {"now": a.cv_errors_, "numpy": b.cv_errors_},
+                       "loss": {"now": a.loss_, "numpy": b.loss_},
+                       "prediction_max_rel_diff": float(np.max(np.abs(pa - pb))
+                                                        / np.max(np.abs(pb)))}
+    first = [float(subprocess.run([sys.executable, "-c", _FIRST_CALL], capture_output=True,
+                                  text=True, check=True).stdout) for _ in range(3)]
+    return {"per_call": per_call, "seds_fit": fits, "first_call_s": first}
+
+
 def _optimiser_figures(shapes, rounds: int) -> dict:
     out = {}
     for shape in shapes:
@@ -371,6 +497,7 @@ def run(quick: bool = False, blas_threads: int | None = 1) -> dict:
     shapes = ["s_curve"] if quick else ["loop", "corners", "s_curve"]
     with threadpool_limits(limits=blas_threads):
         out: dict = {"quick": quick,
+                     "kernel": _kernel_figures(shapes, 1 if quick else 5),
                      "optimiser": _optimiser_figures(shapes, 1 if quick else 5),
                      "mixture": _mixture_figures(shapes, quick)}
         out.update(_fit_figures(shapes, 1 if quick else 3))

@@ -162,6 +162,7 @@ _ZERO_GRID = 120  # grid points per axis of the search for zeros of 1 + p + i q
 _ZERO_MAX = 50  # zeros whose surroundings the rollout guard starts from
 _GUARD_TRIES = 1  # candidates (best held-out error first) put through the guards
 _ZERO_MARGIN = 0.9  # a refused map is shrunk to this fraction of its zero-free scale
+_CUT_LOWERINGS = 4  # halvings of a cut's floor while the grid still sees a zero
 
 
 def _is_auto(v: Any) -> bool:
@@ -425,7 +426,7 @@ class GPMDS(BaseEstimator):
             cut = factor < _ZERO_MARGIN and self.cut_width > 0
             where = f"candidate {index}"
             if cut:
-                self._cut(X, factor)
+                factor = self._cut(X, factor)
                 where += f", cut to {factor:.3g} within {float(self.cut_width):g} length scales"
             radius = first_radius
             while radius is not None:
@@ -526,14 +527,25 @@ class GPMDS(BaseEstimator):
             values.append(p[keep])
         return np.vstack(points), np.concatenate(values)
 
-    def _cut(self, X: np.ndarray, floor: float) -> None:
+    def _cut(self, X: np.ndarray, floor: float) -> float:
         """Scale the map down to ``floor`` near :meth:`_crossings` (``cut_width`` length
-        scales wide): ``1 + a (p + i q)`` can vanish only where q = 0 and a p = -1, and
-        on those points a = ``floor``, 0.9 / max(-p) over them. Measured on the benchmark's
-        loop (development draws 200-209): the whole-map shrink cut SEDS's held-out error by
+        scales wide) and return the floor used: ``1 + a (p + i q)`` can vanish only where
+        q = 0 and a p = -1, and on those points a = ``floor``, 0.9 / max(-p) over them.
+        While the grid still sees a zero, the floor is halved (at most ``_CUT_LOWERINGS``
+        times; a zero left then is the guard's to judge). Measured on the benchmark's loop
+        (development draws 200-209): the whole-map shrink cut SEDS's held-out error by
         9-16 %, the cut with 1 length scale by 33-51 % (kept on 10 of 10)."""
         points, _ = self._crossings(X)
         self._set_cut(self._inputs(points), floor, float(self.cut_width) * self.length_scale_)
+        for _ in range(_CUT_LOWERINGS):
+            if not self._zero_starts(X).size:
+                break
+            # a zero between the grid's crossings, where a has risen above the floor: on
+            # a development draw of the loop (208) one a third of a cell from the nearest
+            # crossing, with p = -5.97 and a = 0.167 there (the floor 0.152)
+            floor *= 0.5
+            self._set_cut(self.cut_points_, floor, self.cut_sigma_)
+        return floor
 
     def _set_cut(self, points: np.ndarray, floor: float, sigma: float) -> None:
         self.cut_points_ = np.asarray(points, dtype=float).reshape(-1, self.n_features_in_)

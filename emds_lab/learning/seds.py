@@ -20,7 +20,8 @@ Objective: the SEDS *MSE* variant, mean squared velocity error normalised by the
 mean squared demonstrated speed, plus a penalty on ``|A_k|_F`` above a rate cap
 (``max_rate / T`` and ``0.5 / dt`` with dt the demonstrations' sampling step, so a
 rollout at that step cannot blow up), minimised by L-BFGS-B with the analytic gradient
-(scipy's routine, driven by :func:`._lbfgsb.minimize_lbfgsb`: the iterates of
+(in 2-D compiled, :func:`._seds_kernel.objective_2d`; scipy's routine, driven by
+:func:`._lbfgsb.minimize_lbfgsb`: the iterates of
 ``scipy.optimize.minimize``, 1.13-1.19x faster fits) over all mixture and expert parameters
 (priors as soft-max logits, ``Sigma_k = C_k C_k^T`` with log-diagonal Cholesky
 factors). Bounds keep the numerics sound for any K on any finite data: the
@@ -56,6 +57,7 @@ from ._od_base import (
     standardise,
     unit_free,
 )
+from ._seds_kernel import objective_2d
 from .artifacts import ArtifactError, check_param, check_shape
 from .stable_linear import resolve_margin
 
@@ -132,9 +134,10 @@ def _log_resp(Z: np.ndarray, w: np.ndarray, mu: np.ndarray, C: np.ndarray):
 
 def _objective(theta, Z, Y, lay: _Layout, margin: float, scale: float, rate_cap: float):
     """Normalised MSE plus the rate-cap penalty, and its gradient with respect to theta:
-    :func:`_objective_2d` in 2-D, :func:`_objective_batched` otherwise."""
+    the compiled :func:`._seds_kernel.objective_2d` in 2-D (10-25x faster than numpy on
+    these sizes), :func:`_objective_batched` otherwise."""
     if lay.d == 2:
-        return _objective_2d(theta, Z, Y, lay, margin, scale, rate_cap)
+        return objective_2d(theta, Z, Y, lay.K, margin, scale, rate_cap)
     return _objective_batched(theta, Z, Y, lay, margin, scale, rate_cap)
 
 
@@ -175,68 +178,6 @@ def _objective_batched(theta, Z, Y, lay: _Layout, margin: float, scale: float,
     grad[lay.slices["C"]] = GC[:, lay.tril[0], lay.tril[1]].ravel()
     grad[lay.slices["L"]] = gL.ravel()
     grad[lay.slices["S"]] = gS.ravel()
-    return J, grad
-
-
-def _objective_2d(theta, Z, Y, lay: _Layout, margin: float, scale: float, rate_cap: float):
-    """:func:`_objective` for d = 2, written out entry by entry on (K, n) arrays: the
-    formulas of :func:`_objective_batched` (equal to within 1e-15 relative; a test checks
-    it), half its time at n = 800, K = 6 (0.37 vs 0.80 ms per call; a SEDS fit spends most
-    of its time here).
-
-    With ``C_k = [[a, 0], [b, c]]`` (a, c the exponentiated log-diagonal),
-    ``C_k^-1 = [[1/a, 0], [-b/(a c), 1/c]]``, the whitened residuals are
-    ``u0 = e0 / a``, ``u1 = (e1 - b u0) / c``; ``A_k = -(L L^T + margin I) + [[0, -s], [s, 0]]``."""
-    K = lay.K
-    w = theta[lay.slices["w"]]
-    mu = theta[lay.slices["mu"]].reshape(K, 2)
-    Cp = theta[lay.slices["C"]].reshape(K, 3)  # tril order: (0, 0), (1, 0), (1, 1)
-    l00, l01, l10, l11 = theta[lay.slices["L"]].reshape(K, 4).T
-    s = theta[lay.slices["S"]]
-    a, b, c = np.exp(Cp[:, 0]), Cp[:, 1], np.exp(Cp[:, 2])
-    ia, ic = 1.0 / a, 1.0 / c
-    sym01 = -(l00 * l10 + l01 * l11)
-    A00, A01 = -(l00 * l00 + l01 * l01 + margin), sym01 - s
-    A10, A11 = sym01 + s, -(l10 * l10 + l11 * l11 + margin)
-    z0, z1 = Z[:, 0], Z[:, 1]
-    U0 = (z0[None, :] - mu[:, :1]) * ia[:, None]  # (K, n)
-    U1 = (z1[None, :] - mu[:, 1:] - b[:, None] * U0) * ic[:, None]
-    logpi = w - _lse(w)
-    l = (logpi - Cp[:, 0] - Cp[:, 2] - np.log(2 * np.pi))[:, None] - 0.5 * (U0 * U0 + U1 * U1)
-    e = np.exp(l - l.max(axis=0))
-    g = e / e.sum(axis=0)  # responsibilities (K, n)
-    AZ0 = A00[:, None] * z0 + A01[:, None] * z1  # A_k z_n
-    AZ1 = A10[:, None] * z0 + A11[:, None] * z1
-    R0 = (g * AZ0).sum(axis=0) - Y[:, 0]
-    R1 = (g * AZ1).sum(axis=0) - Y[:, 1]
-    J = scale * float(R0 @ R0 + R1 @ R1)
-    norms = np.sqrt(A00 * A00 + A01 * A01 + A10 * A10 + A11 * A11)
-    excess = np.maximum(norms - rate_cap, 0.0) / rate_cap
-    J += float((excess**2).sum())
-    dg = (2.0 * scale) * (AZ0 * R0 + AZ1 * R1)
-    dl = g * (dg - (g * dg).sum(axis=0))
-    gw = dl.sum(axis=1)
-    dU0, dU1 = dl * U0, dl * U1
-    s0, s1 = dU0.sum(axis=1), dU1.sum(axis=1)
-    M00 = (dU0 * U0).sum(axis=1) - gw  # sum_n dl u u^T - gw I
-    M10 = (dU1 * U0).sum(axis=1)
-    M11 = (dU1 * U1).sum(axis=1) - gw
-    gR0, gR1 = (2.0 * scale) * (g * R0), (2.0 * scale) * (g * R1)
-    pen = 2.0 * excess / (rate_cap * np.maximum(norms, 1e-300))
-    G00, G01 = gR0 @ z0 + pen * A00, gR0 @ z1 + pen * A01  # dJ/dA_k
-    G10, G11 = gR1 @ z0 + pen * A10, gR1 @ z1 + pen * A11
-    H00, H01, H11 = 2.0 * G00, G01 + G10, 2.0 * G11  # G + G^T
-    grad = np.empty_like(theta)
-    grad[lay.slices["w"]] = gw
-    g_mu = grad[lay.slices["mu"]].reshape(K, 2)  # views: the columns of each block
-    g_mu[:, 0], g_mu[:, 1] = s0 * ia - b * s1 * ia * ic, s1 * ic
-    g_C = grad[lay.slices["C"]].reshape(K, 3)
-    g_C[:, 0] = (M00 * ia - b * M10 * ia * ic) * a  # log-diagonal chain rule
-    g_C[:, 1], g_C[:, 2] = M10 * ic, M11 * ic * c
-    g_L = grad[lay.slices["L"]].reshape(K, 4)
-    g_L[:, 0], g_L[:, 1] = -(H00 * l00 + H01 * l10), -(H00 * l01 + H01 * l11)
-    g_L[:, 2], g_L[:, 3] = -(H01 * l00 + H11 * l10), -(H01 * l01 + H11 * l11)
-    grad[lay.slices["S"]] = G10 - G01
     return J, grad
 
 

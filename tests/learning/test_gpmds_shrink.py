@@ -100,6 +100,27 @@ def test_a_loop_map_with_zeros_is_cut_before_the_guard_and_kept(loop_cut, loop_s
     assert _dtw(gp.predict, demos[4:]) <= _dtw(od.predict, demos[4:])
 
 
+def test_the_cut_halves_its_floor_while_the_grid_sees_a_zero(loop_cut):
+    """Cut from a floor far too high (0.95, at which zeros are left), the floor is halved
+    until the grid sees no zero, and no further: the floor before the last halving left
+    one. (Found on this draw: the cut's a rises off the crossings, and a zero a third of
+    a cell from the nearest one survived the first floor.)"""
+    demos, (X, V, g), od, gp = loop_cut
+    kept = (gp.cut_points_, gp.cut_floor_, gp.cut_sigma_)
+    try:
+        gp._set_cut(np.empty((0, 2)), 1.0, 1.0)  # the map uncut, as the fit cuts it
+        floor = gp._cut(X, 0.95)
+        lowered = round(np.log2(0.95 / floor))
+        assert floor == pytest.approx(0.95 / 2**lowered) and lowered >= 1
+        assert lowered <= gpmds_module._CUT_LOWERINGS
+        assert gp._zero_starts(X).size == 0
+        gp._set_cut(gp.cut_points_, 2.0 * floor, gp.cut_sigma_)
+        assert gp._zero_starts(X).size > 0
+    finally:
+        gp._set_cut(*kept)
+    assert gp._zero_starts(X).size == 0
+
+
 def test_the_cut_keeps_q_and_scales_p_to_the_floor_on_the_cut(loop_cut):
     """a(x) is the floor on the cut's points and 1 far from them (the map at full strength
     there); q keeps its sign everywhere (a > 0), so a zero could only sit where q = 0, and

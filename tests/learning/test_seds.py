@@ -12,7 +12,8 @@ from emds_lab.learning import (
     save_model,
     stack_demonstrations,
 )
-from emds_lab.learning.seds import _Layout, _objective, _objective_2d, _objective_batched
+from emds_lab.learning._seds_kernel import objective_2d
+from emds_lab.learning.seds import _Layout, _objective, _objective_batched
 from emds_lab.learning.synthetic import CurvedDS
 
 
@@ -34,18 +35,22 @@ def test_analytic_gradient_matches_finite_differences(d):
     assert check_grad(f, g, theta) < 1e-5 * max(1.0, np.linalg.norm(g(theta)))
 
 
-@pytest.mark.parametrize("K, rate_cap", [(1, 0.5), (4, 0.5), (4, 100.0)])
-def test_the_2d_objective_equals_the_batched_one(K, rate_cap):
-    """The written-out 2-D loss and gradient are the batched ones (rate cap active or not)."""
-    rng = np.random.default_rng(K)
+@pytest.mark.parametrize("K, n, rate_cap", [(1, 60, 0.5), (4, 60, 0.5), (4, 60, 100.0),
+                                             (6, 3, 0.5), (2, 900, 2.0)])
+def test_the_compiled_2d_objective_equals_the_batched_one(K, n, rate_cap):
+    """The compiled 2-D loss and gradient (what ``_objective`` runs in 2-D) are the batched
+    numpy ones, rate cap active or not, for parameters near the bounds as well."""
+    rng = np.random.default_rng(K + n)
     lay = _Layout(K, 2)
-    Z, Y = rng.normal(size=(60, 2)), rng.normal(size=(60, 2))
-    for _ in range(5):
-        theta = rng.normal(size=lay.size)
-        J2, g2 = _objective_2d(theta, Z, Y, lay, 0.1, 0.01, rate_cap)
-        Jb, gb = _objective_batched(theta, Z, Y, lay, 0.1, 0.01, rate_cap)
-        assert J2 == pytest.approx(Jb, rel=1e-12)
-        np.testing.assert_allclose(g2, gb, rtol=1e-10, atol=1e-12 * np.abs(gb).max())
+    Z, Y = rng.normal(size=(n, 2)), rng.normal(size=(n, 2))
+    for spread in (0.3, 1.0, 3.0):
+        theta = spread * rng.normal(size=lay.size)
+        Jk, gk = _objective(theta, Z, Y, lay, 0.1, 1.0 / n, rate_cap)
+        Jb, gb = _objective_batched(theta, Z, Y, lay, 0.1, 1.0 / n, rate_cap)
+        assert Jk == pytest.approx(Jb, rel=1e-12)
+        np.testing.assert_allclose(gk, gb, rtol=1e-10, atol=1e-12 * np.abs(gb).max())
+    assert _objective(theta, Z, Y, lay, 0.1, 1.0 / n, rate_cap)[0] == objective_2d(
+        theta, Z, Y, K, 0.1, 1.0 / n, rate_cap)[0]  # the 2-D path is the kernel
 
 
 def test_heldout_accuracy(seds_fit, split_demos):
