@@ -8,9 +8,12 @@ replaced.
   alternations, the least CPU time of each; the chosen K, held-out errors per K, loss and
   the largest difference of the two fits' predictions at the held-out demonstrations'
   points, relative to the largest velocity: the two losses differ in the last bits, so
-  the optimiser's paths part) and ``first_call_s``: the first call in a fresh process,
-  3 processes (numba's start-up and the load of the compiled code from its disk cache,
-  paid once per process);
+  the optimiser's paths part); ``gpmds_fit`` per shape: GP-MDS on that SEDS with its GP
+  means compiled (:meth:`emds_lab.learning.gp.IncrementalGP.predict_mean`) against
+  numpy's ``predict`` (5 alternations; the same support set, how the map was kept, the
+  largest difference of predictions as above); and ``first_call_s``: the first call of
+  the loss in a fresh process, 3 processes (numba's start-up and the load of the compiled
+  code from its disk cache, paid once per process);
 - ``optimiser`` (round 16): the whole SEDS fit per shape with its L-BFGS-B driver
   (:func:`emds_lab.learning._lbfgsb.minimize_lbfgsb`) against ``scipy.optimize.minimize``
   (5 alternations, the smallest CPU time of each), ``speedup``, ``same_model`` (equal
@@ -139,6 +142,13 @@ def _numpy_objective_2d(theta, Z, Y, K: int, margin: float, scale: float, rate_c
 def numpy_loss():
     """Within the block SEDS's 2-D loss is round 16's numpy code."""
     return _swapped(seds_module, "objective_2d", _numpy_objective_2d)
+
+
+def numpy_gp_mean():
+    """Within the block GP-MDS's GP means are numpy's ``predict`` (round 16)."""
+    from emds_lab.learning.gp import IncrementalGP
+
+    return _swapped(IncrementalGP, "predict_mean", IncrementalGP.predict)
 
 
 def sklearn_mixture():
@@ -406,9 +416,23 @@ def _kernel_figures(shapes, rounds: int) -> dict:
                        "loss": {"now": a.loss_, "numpy": b.loss_},
                        "prediction_max_rel_diff": float(np.max(np.abs(pa - pb))
                                                         / np.max(np.abs(pb)))}
+    gp_fits = {}
+    for shape in shapes:
+        (X, V, g), P = _demos(shape)
+        od = seds_module.SEDS().fit(X, V, g)
+        t, m = _alternate(lambda: gm.GPMDS(od).fit(X, V, g), numpy_gp_mean, rounds)
+        a, b = m["now"], m["previous"]
+        pa, pb = a.predict(P), b.predict(P)
+        gp_fits[shape] = {"now_s": t["now"], "numpy_s": t["previous"],
+                          "speedup": t["previous"] / t["now"],
+                          "same_support": bool(np.array_equal(a.support_, b.support_)),
+                          "kept": {"now": _kept(a), "numpy": _kept(b)},
+                          "prediction_max_rel_diff": float(np.max(np.abs(pa - pb))
+                                                           / np.max(np.abs(pb)))}
     first = [float(subprocess.run([sys.executable, "-c", _FIRST_CALL], capture_output=True,
                                   text=True, check=True).stdout) for _ in range(3)]
-    return {"per_call": per_call, "seds_fit": fits, "first_call_s": first}
+    return {"per_call": per_call, "seds_fit": fits, "gpmds_fit": gp_fits,
+            "first_call_s": first}
 
 
 def _optimiser_figures(shapes, rounds: int) -> dict:

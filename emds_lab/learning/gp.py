@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 from scipy.linalg import solve_triangular
 
+from ._gp_kernel import posterior_mean
 from .artifacts import ArtifactError, check_param, check_shape
 
 __all__ = ["IncrementalGP"]
@@ -174,6 +175,23 @@ class IncrementalGP:
         D = self.X_ - x
         k = np.exp((-0.5 / self.length_scale**2) * np.einsum("ij,ij->i", D, D))
         return (self.signal_std**2 * k) @ self.alpha_
+
+    def predict_mean(self, X: np.ndarray) -> np.ndarray:
+        """Posterior mean (n, n_outputs), by the compiled loop of
+        :func:`._gp_kernel.posterior_mean`: each term's exponent from ``x / l - b``
+        directly, and the terms of support points more than sqrt(80) length scales away
+        (kernel below 4.2e-18 of the signal variance) skipped. Within 1e-13 of the terms'
+        magnitudes of the direct sum, and 1e-10 of ``predict`` (which expands the
+        squared distance; ``tests/learning/test_gp_mean.py``); 2-8x faster on GP-MDS's
+        batches (about 100 points, 400 support points; more the shorter the length
+        scale). GP-MDS calls this; ``predict`` stays numpy's, so the h_s activations of
+        the shipped experiments keep their bits."""
+        X = np.ascontiguousarray(X, dtype=float)
+        if self._n == 0:
+            return np.zeros((X.shape[0], self.n_outputs))
+        Bs, _ = self._scaled_support()
+        return posterior_mean(X, Bs, np.ascontiguousarray(self.alpha_), self.length_scale,
+                              self.signal_std**2)
 
     def predict(self, X: np.ndarray, return_std: bool = False):
         """Posterior mean (n, n_outputs) (and latent std (n,), shared by the outputs)."""

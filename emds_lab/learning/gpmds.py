@@ -878,7 +878,7 @@ class GPMDS(BaseEstimator):
 
     def _outputs(self, X: np.ndarray) -> np.ndarray:
         self._check_fitted()
-        Y = self.gp_.predict(self._gp_inputs(X))
+        Y = self.gp_.predict_mean(self._gp_inputs(X))
         a = self._cut_factor(X)
         return Y if a is None else Y * a[:, None]
 

@@ -132,7 +132,7 @@ def test_the_cut_keeps_q_and_scales_p_to_the_floor_on_the_cut(loop_cut):
     far = C + 30.0 * gp.cut_sigma_
     far = far[np.min(np.linalg.norm(far[:, None] - C[None], axis=2), axis=1) > 8 * gp.cut_sigma_]
     assert far.size and np.all(gp._cut_factor(far) > 1.0 - 1e-12)
-    full = gp.gp_.predict(gp._gp_inputs(C))
+    full = gp.gp_.predict_mean(gp._gp_inputs(C))
     np.testing.assert_allclose(gp._outputs(C), floor * full, rtol=1e-12)
     assert np.all(floor * full[:, 0] > -0.95)
 
