@@ -163,6 +163,8 @@ _ZERO_MAX = 50  # zeros whose surroundings the rollout guard starts from
 _GUARD_TRIES = 1  # candidates (best held-out error first) put through the guards
 _ZERO_MARGIN = 0.9  # a refused map is shrunk to this fraction of its zero-free scale
 _CUT_LOWERINGS = 4  # halvings of a cut's floor while the grid still sees a zero
+_GUARD_STEPS = 50.0  # the guard's RK4 steps per demonstration duration (at most one per sample)
+_HANDOFF = 2.0  # ... outside this many identity radii; inside, one per sample (1: never)
 
 
 def _is_auto(v: Any) -> bool:
@@ -617,7 +619,16 @@ class GPMDS(BaseEstimator):
         any other OD nothing is frozen. The guard also stops, refusing, once every start
         still out moved too little over a demonstration duration to arrive in the time
         left (:meth:`_stuck`: starts trapped at a sink; on the benchmark's loop the
-        median SEDS + GP-MDS fit on development draws 200-209 went from 1.9 to 1.7 s)."""
+        median SEDS + GP-MDS fit on development draws 200-209 went from 1.9 to 1.7 s).
+
+        Steps: ``duration / _GUARD_STEPS`` (at least the demonstrations' step dt) until a
+        start comes within ``_HANDOFF`` identity radii, the identity blend's outer edge;
+        from its last position outside it the start goes on at dt (one per cell of a
+        twentieth of the radius: starts that arrive together are one), and the first
+        start found stuck refuses. On the loop's draw 104 the coarse steps (4 dt) jumped
+        over a trap beside a close pair of zeros 1.6 radii from the attractor, which the
+        zero search's grid cannot resolve, and 26 of the benchmark's 100 random starts
+        (at dt) stopped there."""
         dt = sampling_step(X, V, groups)
         if not dt:
             return 0.0
@@ -629,34 +640,57 @@ class GPMDS(BaseEstimator):
         box = 0.5 * (lo + hi) + rng.uniform(-1, 1, (_GUARD_STARTS, X.shape[1])) * (hi - lo)
         starts = np.vstack([X[[np.flatnonzero(groups == g)[0] for g in ids]], box,
                             self._zero_starts(X)])
-        step = max(dt, duration / 50.0)
-        P, x_star = starts, np.asarray(self.od.attractor, dtype=float)
+        x_star = np.asarray(self.od.attractor, dtype=float)
         field = self.as_emds().velocity_at_h  # = predict, without its per-call checks
         frozen = self._frozen_radius(extent)
+        coarse = max(dt, duration / _GUARD_STEPS)
+        # coarse steps outside the identity blend (r to 2 r); the starts that reach it go
+        # on from their last position outside it at the demonstrations' step
+        miss, near = self._integrate(field, starts, x_star, coarse, duration, extent,
+                                     frozen, _HANDOFF * frozen if dt < coarse else frozen)
+        if miss or not len(near):
+            return miss
+        # starts that arrive together are one: one per cell of frozen / 20 goes on
+        _, first = np.unique(np.floor(near / (frozen / 20.0)), axis=0, return_index=True)
+        return self._integrate(field, near[np.sort(first)], x_star, dt, duration, extent,
+                               frozen, frozen, every=False)[0]
+
+    def _integrate(self, field, P, x_star, step, duration, extent, frozen, handoff,
+                   every=True):
+        """``(miss, handed)``: RK4 at ``step`` over 10 durations from the starts P; a start
+        is done once within ``frozen`` of the attractor, and handed on (its position
+        before the step, in ``handed``) once within ``handoff`` (>= ``frozen``) instead.
+        ``miss`` as in :meth:`_rollout_miss` for the starts not handed on; the
+        integration stops early when every start still out is stuck (:meth:`_stuck`), or
+        with ``every=False`` when one is."""
         n_steps = int(np.ceil(10 * duration / step))
         per = max(1, int(round(duration / step)))  # steps per demonstration duration
         ids, last = np.arange(len(P)), P.copy()  # positions one duration ago, per start
+        handed = []
         for k in range(n_steps):
             k1 = field(P, 1.0)
             k2 = field(P + 0.5 * step * k1, 1.0)
             k3 = field(P + 0.5 * step * k2, 1.0)
             k4 = field(P + step * k3, 1.0)
-            P = P + (step / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+            before, P = P, P + (step / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
             if not np.all(np.isfinite(P)):
-                return float("inf")
+                return float("inf"), before[:0]
             dist = np.linalg.norm(P - x_star, axis=1)
-            keep = dist >= frozen
+            if handoff > frozen:  # also a start that stepped over the blend: its
+                handed.append(before[dist < handoff])  # position outside it goes on
+            keep = dist >= handoff
             P, dist, ids = P[keep], dist[keep], ids[keep]
             if not len(P) or (k % 20 == 0 and np.all(dist < 0.01 * extent)):
-                return 0.0
+                return 0.0, np.vstack([before[:0]] + handed)
             if (k + 1) % per == 0:
-                stuck = self._stuck(P, last[ids], dist, 0.01 * extent, (n_steps - k - 1) / per)
+                stuck = self._stuck(P, last[ids], dist, 0.01 * extent, (n_steps - k - 1) / per,
+                                    every)
                 if stuck is not None:
-                    return stuck
+                    return stuck, before[:0]
                 last[ids] = P
         dist = np.linalg.norm(P - x_star, axis=1)
         missed = dist[dist >= 0.01 * extent]
-        return float(missed.max()) if missed.size else 0.0
+        return (float(missed.max()) if missed.size else 0.0), np.vstack([P[:0]] + handed)
 
     def _frozen_radius(self, extent: float) -> float:
         """The guard's frozen ball (see :meth:`_rollout_miss`): the identity radius for
@@ -665,7 +699,7 @@ class GPMDS(BaseEstimator):
         return self.identity_radius_ if isinstance(self.od, (SEDS, StableLinearDS)) else 0.0
 
     @staticmethod
-    def _stuck(P, before, dist, tol, durations_left) -> float | None:
+    def _stuck(P, before, dist, tol, durations_left, every=True) -> float | None:
         """The guard's verdict without the remaining steps, when it cannot change: every
         start farther than ``tol`` from the attractor moved, over the last demonstration
         duration, too little to come within ``tol`` in the ``durations_left`` at that pace
@@ -676,8 +710,9 @@ class GPMDS(BaseEstimator):
         if not np.any(out):
             return None
         moved = np.linalg.norm(P[out] - before[out], axis=1)
-        if np.all(moved * (durations_left + 1.0) < dist[out] - tol):
-            return float(dist[out].max())
+        stuck = moved * (durations_left + 1.0) < dist[out] - tol
+        if np.all(stuck) if every else np.any(stuck):
+            return float(dist[out][stuck].max())
         return None
 
     def _marginal_likelihood(self, X, Y, valid, L) -> tuple[float, float, float]:

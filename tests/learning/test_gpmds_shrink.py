@@ -220,3 +220,42 @@ def test_a_map_with_a_zero_is_cut_even_where_the_guard_would_keep_it():
     assert gp._zero_starts(X).size == 0
     od_err = _rmse(od.predict(Xt), Vt)
     assert _rmse(gp.predict(Xt), Vt) < 0.5 * od_err
+
+
+@pytest.fixture(scope="module")
+def loop_104():
+    """Loop draw 104: a reporting seed of ``learning_draws``, where a trap in the identity
+    blend was found (26 of its 100 random starts stopped 4.6 mm from the attractor)."""
+    demos = handwriting_demonstrations("loop", np.random.default_rng(104), unit=1e-3)
+    X, V, g = stack_demonstrations(demos[:4])
+    return demos, (X, V, g), SEDS().fit(X, V, g)
+
+
+def _bench_converged(gp, demos) -> float:
+    """The benchmark's check: 100 random starts (box doubled, seed 1), RK4 at the
+    demonstrations' step for 10 durations, within 1 % of the extent."""
+    from emds_lab.bench.learning import _rollout_batch
+
+    P = np.vstack([d.pos for d in demos])
+    lo, hi = P.min(axis=0), P.max(axis=0)
+    X0 = 0.5 * (lo + hi) + (2 * np.random.default_rng(1).uniform(0, 1, (100, 2)) - 1) * (hi - lo)
+    dt = float(np.median(np.diff(demos[0].t)))
+    end = _rollout_batch(gp.predict, X0, dt, 10 * max(len(d) for d in demos))
+    return float(np.mean(np.linalg.norm(end - gp.od.attractor, axis=1) < 0.01 * np.max(hi - lo)))
+
+
+def test_a_trap_in_the_identity_blend_is_seen_at_the_demonstrations_step(loop_104, monkeypatch):
+    """The guard's coarse steps (4 samples each here) jump over a trap beside a close pair
+    of zeros of 1 + p + i q 1.6 identity radii from the attractor; integrated at the
+    demonstrations' step from the blend's edge on, the starts that reach it are caught,
+    the identity ball is grown past it and every random start converges. With the
+    hand-off off (``_HANDOFF = 1``, the former guard) the map is kept with the trap."""
+    demos, (X, V, g), od = loop_104
+    gp = GPMDS(od).fit(X, V, g)
+    assert any("did not all converge" in r for r in gp.validation_.get("rejected", []))
+    assert gp.identity_radius_ >= 0.1 * gp.data_length_scale_ * (1 - 1e-12)  # the ladder's 10 %
+    assert _bench_converged(gp, demos) == 1.0
+    monkeypatch.setattr(gpmds_module, "_HANDOFF", 1.0)
+    former = GPMDS(od).fit(X, V, g)
+    assert "rejected" not in former.validation_
+    assert _bench_converged(former, demos) < 0.9
