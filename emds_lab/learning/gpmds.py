@@ -705,7 +705,9 @@ class GPMDS(BaseEstimator):
         duration, too little to come within ``tol`` in the ``durations_left`` at that pace
         (a start trapped at a sink, e.g. beside a zero of ``1 + p + i q``). Returns the
         farthest such start's distance, or None (integrate on). Only when some start
-        moves at all is the full horizon still needed."""
+        moves at all is the full horizon still needed. With ``every=False`` one stuck
+        start is enough (the guard's fine approach: the verdict is a refusal either way,
+        and the farthest stuck start's distance sizes the next identity ball)."""
         out = dist >= tol
         if not np.any(out):
             return None
