@@ -377,6 +377,12 @@ print(time.perf_counter() - c0)
 """
 
 
+def _max_rel_diff(a, b, P) -> float:
+    """The largest difference of two models' predictions at P, over b's largest."""
+    pa, pb = a.predict(P), b.predict(P)
+    return float(np.max(np.abs(pa - pb)) / np.max(np.abs(pb)))
+
+
 def _kernel_figures(shapes, rounds: int) -> dict:
     """The compiled 2-D loss against round 16's numpy loss: per call, per SEDS fit, and
     the first call in a fresh process (numba's start-up and the on-disk cache's load)."""
@@ -408,27 +414,23 @@ def _kernel_figures(shapes, rounds: int) -> dict:
         (X, V, g), P = _demos(shape)
         t, m = _alternate(lambda: seds_module.SEDS().fit(X, V, g), numpy_loss, rounds)
         a, b = m["now"], m["previous"]
-        pa, pb = a.predict(P), b.predict(P)
         fits[shape] = {"now_s": t["now"], "numpy_s": t["previous"],
                        "speedup": t["previous"] / t["now"],
                        "n_components": {"now": a.n_components_, "numpy": b.n_components_},
                        "cv_errors": {"now": a.cv_errors_, "numpy": b.cv_errors_},
                        "loss": {"now": a.loss_, "numpy": b.loss_},
-                       "prediction_max_rel_diff": float(np.max(np.abs(pa - pb))
-                                                        / np.max(np.abs(pb)))}
+                       "prediction_max_rel_diff": _max_rel_diff(a, b, P)}
     gp_fits = {}
     for shape in shapes:
         (X, V, g), P = _demos(shape)
         od = seds_module.SEDS().fit(X, V, g)
         t, m = _alternate(lambda: gm.GPMDS(od).fit(X, V, g), numpy_gp_mean, rounds)
         a, b = m["now"], m["previous"]
-        pa, pb = a.predict(P), b.predict(P)
         gp_fits[shape] = {"now_s": t["now"], "numpy_s": t["previous"],
                           "speedup": t["previous"] / t["now"],
                           "same_support": bool(np.array_equal(a.support_, b.support_)),
                           "kept": {"now": _kept(a), "numpy": _kept(b)},
-                          "prediction_max_rel_diff": float(np.max(np.abs(pa - pb))
-                                                           / np.max(np.abs(pb)))}
+                          "prediction_max_rel_diff": _max_rel_diff(a, b, P)}
     first = [float(subprocess.run([sys.executable, "-c", _FIRST_CALL], capture_output=True,
                                   text=True, check=True).stdout) for _ in range(3)]
     return {"per_call": per_call, "seds_fit": fits, "gpmds_fit": gp_fits,

@@ -184,14 +184,19 @@ class IncrementalGP:
         magnitudes of the direct sum, and 1e-10 of ``predict`` (which expands the
         squared distance; ``tests/learning/test_gp_mean.py``); 2-8x faster on GP-MDS's
         batches (about 100 points, 400 support points; more the shorter the length
-        scale). GP-MDS calls this; ``predict`` stays numpy's, so the h_s activations of
-        the shipped experiments keep their bits."""
+        scale). A point with a NaN or inf coordinate gets NaN, as from ``predict``. GP-MDS
+        calls this; ``predict`` stays numpy's, so the h_s activations of the shipped
+        experiments keep their bits."""
         X = np.ascontiguousarray(X, dtype=float)
         if self._n == 0:
             return np.zeros((X.shape[0], self.n_outputs))
         Bs, _ = self._scaled_support()
-        return posterior_mean(X, Bs, np.ascontiguousarray(self.alpha_), self.length_scale,
+        mean = posterior_mean(X, Bs, np.ascontiguousarray(self.alpha_), self.length_scale,
                               self.signal_std**2)
+        bad = ~np.isfinite(X).all(axis=1)  # the loop would skip their terms: 0, not NaN
+        if bad.any():
+            mean[bad] = np.nan
+        return mean
 
     def predict(self, X: np.ndarray, return_std: bool = False):
         """Posterior mean (n, n_outputs) (and latent std (n,), shared by the outputs)."""

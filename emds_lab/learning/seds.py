@@ -134,7 +134,7 @@ def _log_resp(Z: np.ndarray, w: np.ndarray, mu: np.ndarray, C: np.ndarray):
 
 def _objective(theta, Z, Y, lay: _Layout, margin: float, scale: float, rate_cap: float):
     """Normalised MSE plus the rate-cap penalty, and its gradient with respect to theta:
-    the compiled :func:`._seds_kernel.objective_2d` in 2-D (10-25x faster than numpy on
+    the compiled :func:`._seds_kernel.objective_2d` in 2-D (5.5-20x faster than numpy on
     these sizes), :func:`_objective_batched` otherwise."""
     if lay.d == 2:
         return objective_2d(theta, Z, Y, lay.K, margin, scale, rate_cap)

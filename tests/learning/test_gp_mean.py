@@ -66,3 +66,16 @@ def test_only_negligible_terms_are_skipped():
     inside, outside = gp.predict_mean(np.array([[0.999 * r, 0.0], [1.001 * r, 0.0]]))
     assert inside[0] > 0.0 and outside[0] == 0.0
     assert gp.predict(np.array([[1.001 * r, 0.0]]))[0, 0] < np.exp(-CUT) * gp.alpha_[0, 0]
+
+
+def test_a_non_finite_query_gets_nan_as_from_predict():
+    """The loop would skip a NaN or inf point's terms and return 0; it gets NaN, as numpy's
+    ``predict`` gives, and the finite rows are unchanged."""
+    rng = np.random.default_rng(5)
+    gp = IncrementalGP.from_points(rng.normal(size=(30, 2)), rng.normal(size=(30, 2)), 0.5,
+                                   1.0, 0.1)
+    Q = np.array([[np.nan, 0.0], [0.1, 0.2], [np.inf, 0.0], [0.0, -np.inf]])
+    out = gp.predict_mean(Q)
+    assert np.isnan(out[[0, 2, 3]]).all() and np.isnan(gp.predict(Q)[[0, 2]]).all()
+    np.testing.assert_array_equal(out[1], gp.predict_mean(Q[1:2])[0])
+    assert _off(gp, Q[1:2], out[1:2]) <= 1.0
