@@ -18,8 +18,8 @@ from emds_lab.cli.args import ArgumentParser
 from emds_lab.tasks.errors import strict_json
 
 BENCHMARKS = ["ds", "gp", "fit", "log", "learning", "sim", "pf", "field", "trial", "rate",
-              "reseed", "drill", "stop", "commit", "lasa", "learning_draws", "sweep", "study",
-              "startup"]
+              "reseed", "drill", "stop", "commit", "lasa", "learning_draws", "learning_spread",
+              "sweep", "study", "startup"]
 #: The benchmarks that take ``--seeds`` / ``--check-csv`` (passed to their ``run``).
 RANGE_OPTIONS = {"commit": ("seeds", "check_csv"), "learning_draws": ("seeds",)}
 

@@ -142,3 +142,39 @@ def test_gp_benchmark_compares_the_same_means_and_restores_predict():
         before, before_std = gp.predict(P, return_std=True)
     np.testing.assert_allclose(mean, before, rtol=0, atol=1e-12 * np.abs(before).max())
     np.testing.assert_allclose(std, before_std, rtol=0, atol=1e-12)
+
+
+def test_learning_spread_quick_measures_the_random_state_and_the_grid_in_hindsight():
+    """``learning_spread`` on the S-curve's first development draw, random states 0 and 1:
+    state 0 is the default SEDS, the hindsight build of the kept candidate reproduces the
+    kept map's held-out error (it is kept at full strength, uncut, on this draw), so the
+    best candidate's cut is at least the chosen one's, and the summary is that of the
+    draws."""
+    import numpy as np
+
+    from emds_lab.bench import learning_spread
+    from emds_lab.bench.learning import _rmse
+    from emds_lab.learning import SEDS, stack_demonstrations
+    from emds_lab.learning.synthetic import handwriting_demonstrations
+
+    out = learning_spread.run(quick=True)
+    json.dumps(out, allow_nan=False)
+    assert out["seeds"] == [200, 201] and out["random_states"] == [0, 1]
+    (draw,) = out["draws"]["s_curve"]
+    demos = handwriting_demonstrations("s_curve", np.random.default_rng(200), unit=1e-3)
+    X, V, g = stack_demonstrations(demos[:4])
+    Xt, Vt, _ = stack_demonstrations(demos[4:])
+    state0 = draw["states"][0]
+    assert state0["seds_velocity_rmse"] == _rmse(SEDS().fit(X, V, g).predict(Xt), Vt)
+    grid = draw["grid"]
+    kept = grid["candidates"][grid["chosen"]]["velocity_rmse"]
+    assert abs(1.0 - kept / state0["seds_velocity_rmse"] - grid["chosen_velocity_cut"]) < 1e-12
+    assert grid["best_velocity_cut"] >= grid["chosen_velocity_cut"]
+    assert grid["best_velocity_cut"] == 1.0 - min(
+        c["velocity_rmse"] for c in grid["candidates"]) / state0["seds_velocity_rmse"]
+    summary = out["summary"]["s_curve"]
+    errs = [s["seds_velocity_rmse"] for s in draw["states"]]
+    assert summary["seds_rmse_max_over_min"]["max"] == max(errs) / min(errs)
+    assert summary["n_fits"] == 2 and summary["fits_with_cut_ge_30pct"] == sum(
+        s["velocity_cut"] >= 0.3 for s in draw["states"])
+    assert summary["grid"]["chosen_velocity_cut_median"] == grid["chosen_velocity_cut"]
