@@ -9,7 +9,10 @@ reporting draws 100-109; fit on demonstrations 0-3, test on 4-6, defaults otherw
 - ``states``: for ``SEDS(random_state=r)``, r in :data:`STATES`, and GP-MDS on each:
   the number of components, the held-out velocity RMSE (m/s) of SEDS and of SEDS +
   GP-MDS, and the cut GP-MDS makes in SEDS's error. The random state seeds the mixture
-  starts of the selection of K and of the final fit, nothing else.
+  starts of the selection of K and of the final fit, nothing else. And
+  ``seds_mean_field_velocity_rmse``: the held-out velocity RMSE of the mean of those SEDS
+  fields (they share the attractor and ``|x - x*|^2`` decreases along each, so along
+  their mean too: a stable field, though not a SEDS).
 - ``grid`` (on the default SEDS, random state 0): the held-out cut of the map GP-MDS
   keeps (``chosen``) and, in hindsight, of each candidate of its validation (the
   marginal-likelihood choice and the grid of length scales and noise stds) built on all 4
@@ -20,7 +23,9 @@ reporting draws 100-109; fit on demonstrations 0-3, test on 4-6, defaults otherw
 
 ``summary`` per shape: how often K depends on the random state, the spread of the errors
 and cuts over the random states (the largest over the smallest error, per draw), and the
-medians of the ``grid`` cuts.
+medians of the ``grid`` cuts; per draw, over the states' mean SEDS error, the error of
+their mean field (``seds_mean_field_over_mean_rmse``) and of the default state's fit
+(``seds_state0_over_mean_rmse``).
 """
 
 from __future__ import annotations
@@ -66,12 +71,13 @@ def _draw(shape: str, seed: int, states=STATES) -> dict[str, Any]:
     demos = handwriting_demonstrations(shape, np.random.default_rng(seed), unit=1e-3)
     X, V, g = stack_demonstrations(demos[:4])
     Xt, Vt, _ = stack_demonstrations(demos[4:])
-    rows, grid = [], None
+    rows, grid, fields = [], None, []
     with threadpool_limits(limits=1, user_api="blas"):
         for r in states:
             od = SEDS(random_state=r).fit(X, V, g)
             gp = GPMDS(od).fit(X, V, g)
-            e_od, e_gp = _rmse(od.predict(Xt), Vt), _rmse(gp.predict(Xt), Vt)
+            fields.append(od.predict(Xt))
+            e_od, e_gp = _rmse(fields[-1], Vt), _rmse(gp.predict(Xt), Vt)
             rows.append({"random_state": r, "n_components": int(od.n_components_),
                          "seds_velocity_rmse": e_od, "seds_gpmds_velocity_rmse": e_gp,
                          "velocity_cut": 1.0 - e_gp / e_od})
@@ -86,7 +92,8 @@ def _draw(shape: str, seed: int, states=STATES) -> dict[str, Any]:
                         "best_velocity_cut": 1.0 - cands[best]["velocity_rmse"] / e_od,
                         "candidates": cands,
                         "knn_train_velocity_cut": 1.0 - knn / e_od, "knn_train_k": k}
-    return {"seed": seed, "states": rows, "grid": grid}
+    return {"seed": seed, "states": rows, "grid": grid,
+            "seds_mean_field_velocity_rmse": _rmse(np.mean(fields, axis=0), Vt)}
 
 
 def summarise(draws: list[dict[str, Any]]) -> dict[str, Any]:
@@ -99,6 +106,9 @@ def summarise(draws: list[dict[str, Any]]) -> dict[str, Any]:
     gp_ratio = [ratio(d, "seds_gpmds_velocity_rmse") for d in draws]
     cuts = [[s["velocity_cut"] for s in d["states"]] for d in draws]
     grid = [d["grid"] for d in draws if d["grid"] is not None]
+    state_mean = [np.mean([s["seds_velocity_rmse"] for s in d["states"]]) for d in draws]
+    mean_field = [d["seds_mean_field_velocity_rmse"] / m for d, m in zip(draws, state_mean)]
+    state0 = [d["states"][0]["seds_velocity_rmse"] / m for d, m in zip(draws, state_mean)]
 
     def med(v):
         return float(np.median(v))
@@ -109,6 +119,10 @@ def summarise(draws: list[dict[str, Any]]) -> dict[str, Any]:
             sum(len({s["n_components"] for s in d["states"]}) > 1 for d in draws),
         "seds_rmse_max_over_min": {"median": med(seds_ratio), "max": max(seds_ratio)},
         "seds_gpmds_rmse_max_over_min": {"median": med(gp_ratio), "max": max(gp_ratio)},
+        # per draw, over the mean error of the states' SEDS fits: their mean field's error
+        # and the default state's
+        "seds_mean_field_over_mean_rmse": {"median": med(mean_field), "max": max(mean_field)},
+        "seds_state0_over_mean_rmse": {"median": med(state0), "max": max(state0)},
         "velocity_cut_range": {"median": med([max(c) - min(c) for c in cuts]),
                                "max": max(max(c) - min(c) for c in cuts)},
         "velocity_cut_median_all_states": med([x for c in cuts for x in c]),

@@ -178,3 +178,8 @@ def test_learning_spread_quick_measures_the_random_state_and_the_grid_in_hindsig
     assert summary["n_fits"] == 2 and summary["fits_with_cut_ge_30pct"] == sum(
         s["velocity_cut"] >= 0.3 for s in draw["states"])
     assert summary["grid"]["chosen_velocity_cut_median"] == grid["chosen_velocity_cut"]
+    # the mean field of the two SEDS fits, and its error against theirs
+    fields = [SEDS(random_state=r).fit(X, V, g).predict(Xt) for r in (0, 1)]
+    assert draw["seds_mean_field_velocity_rmse"] == _rmse(np.mean(fields, axis=0), Vt)
+    assert summary["seds_mean_field_over_mean_rmse"]["max"] == (
+        draw["seds_mean_field_velocity_rmse"] / np.mean(errs))
