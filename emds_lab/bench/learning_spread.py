@@ -40,7 +40,6 @@ from emds_lab.learning.demonstrations import stack_demonstrations
 from emds_lab.learning.gpmds import GPMDS
 from emds_lab.learning.seds import SEDS
 from emds_lab.learning.synthetic import SHAPES, handwriting_demonstrations
-from emds_lab.learning.targets import reshaping_targets
 
 from .learning import _rmse, knn_floor
 
@@ -53,9 +52,7 @@ def _hindsight(gp: GPMDS, X, V, g, Xt, Vt) -> list[dict[str, float]]:
     strength, no cut, no guard (the kept identity radius), and its held-out RMSE on
     (Xt, Vt). On a copy: ``gp`` is not changed."""
     m = copy.deepcopy(gp)
-    F = m.od(X)
-    tg = reshaping_targets(F, V, g, m.min_speed_)
-    Y = np.round(m._targets(F, tg), 9)
+    F, tg, Y = m._training_targets(X, V, g)
     out = []
     for c in m.validation_["candidates"]:
         hp = (c["length_scale"], c["signal_std"], c["noise_std"])
@@ -106,6 +103,7 @@ def summarise(draws: list[dict[str, Any]]) -> dict[str, Any]:
     gp_ratio = [ratio(d, "seds_gpmds_velocity_rmse") for d in draws]
     cuts = [[s["velocity_cut"] for s in d["states"]] for d in draws]
     grid = [d["grid"] for d in draws if d["grid"] is not None]
+    gain = [x["best_velocity_cut"] - x["chosen_velocity_cut"] for x in grid]
     state_mean = [np.mean([s["seds_velocity_rmse"] for s in d["states"]]) for d in draws]
     mean_field = [d["seds_mean_field_velocity_rmse"] / m for d, m in zip(draws, state_mean)]
     state0 = [d["states"][0]["seds_velocity_rmse"] / m for d, m in zip(draws, state_mean)]
@@ -131,11 +129,7 @@ def summarise(draws: list[dict[str, Any]]) -> dict[str, Any]:
         "draws_with_cut_ge_30pct_for_some_state": sum(max(c) >= 0.3 for c in cuts),
         "grid": {"chosen_velocity_cut_median": med([x["chosen_velocity_cut"] for x in grid]),
                  "best_velocity_cut_median": med([x["best_velocity_cut"] for x in grid]),
-                 "best_minus_chosen": {
-                     "median": med([x["best_velocity_cut"] - x["chosen_velocity_cut"]
-                                    for x in grid]),
-                     "max": max(x["best_velocity_cut"] - x["chosen_velocity_cut"]
-                                for x in grid)},
+                 "best_minus_chosen": {"median": med(gain), "max": max(gain)},
                  "best_cut_ge_30pct": sum(x["best_velocity_cut"] >= 0.3 for x in grid),
                  "chosen_cut_ge_30pct": sum(x["chosen_velocity_cut"] >= 0.3 for x in grid),
                  "knn_train_velocity_cut_median":

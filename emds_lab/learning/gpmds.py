@@ -357,11 +357,7 @@ class GPMDS(BaseEstimator):
         self.identity_radius_ = (_IDENTITY_FRACTION * L if _is_auto(self.identity_radius)
                                  else float(self.identity_radius))
         with threadpool_limits(limits=1, user_api="blas"):
-            F = od(X)
-            tg = reshaping_targets(F, V, groups, self.min_speed_)
-            # rounded like the inputs (see _od_base.standardise): unit changes cannot flip a
-            # support-point decision through the last bits of the targets
-            Y = np.round(self._targets(F, tg), 9)
+            F, tg, Y = self._training_targets(X, V, groups)
             hp = self._marginal_likelihood(X, Y, tg.valid, L)
             self._set_cut(np.empty((0, d)), 1.0, 1.0)
             self.validation_ = {"od_velocity_error": None, "candidates": [], "chosen": None}
@@ -922,6 +918,14 @@ class GPMDS(BaseEstimator):
     @property
     def _complex(self) -> bool:
         return self.n_features_in_ == 2 and self.target_form == "complex"
+
+    def _training_targets(self, X: np.ndarray, V: np.ndarray, groups: np.ndarray):
+        """``(F, tg, Y)``: the OD's velocities at X, the reshaping targets and the GP
+        targets, rounded like the inputs (see ``_od_base.standardise``: unit changes cannot
+        flip a support-point decision through the last bits of the targets)."""
+        F = self.od(X)
+        tg = reshaping_targets(F, V, groups, self.min_speed_)
+        return F, tg, np.round(self._targets(F, tg), 9)
 
     def _targets(self, F: np.ndarray, tg, rotation: np.ndarray | None = None) -> np.ndarray:
         """GP targets (n, n_out): ``(p, q)`` (complex form, 2-D) or ``(rotation, kappa)``."""
