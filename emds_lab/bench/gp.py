@@ -15,6 +15,14 @@ one BLAS thread):
   0, in m; the linear OD and SEDS, each fitted once and reused), 3 alternations: CPU
   seconds (the smallest of the 3), ratio, and ``same_model`` (the two fits keep the same
   support set and predict the same to 1e-12 of the largest velocity).
+- ``cut``: the distances of GP-MDS's cut (the map scaled down near the crossings that join
+  its zeros) computed directly for small batches against always by the KD-tree
+  (:func:`tree_cut_distances`), on SEDS + GP-MDS on the learning benchmark's loop (seed 0,
+  in m; its map is cut): microseconds per ``_cut_factor`` call for 1, 20 and 120 query
+  points (medians of 7 alternations; 2 with ``quick``) and, not with ``quick``, the fit and
+  the rollouts from the held-out starts (``reproduce``, one point per call) with either, 3
+  alternations, CPU seconds (the smallest); ``same_bits``: equal factors, support sets,
+  predictions and rollouts.
 """
 
 from __future__ import annotations
@@ -61,6 +69,20 @@ def previous_predict():
         yield
     finally:
         IncrementalGP.predict = now
+
+
+@contextlib.contextmanager
+def tree_cut_distances():
+    """Within the block GP-MDS's cut distances always come from the KD-tree (the previous
+    path; :data:`emds_lab.learning.gpmds._CUT_DIRECT` set to 0)."""
+    from emds_lab.learning import gpmds
+
+    now = gpmds._CUT_DIRECT
+    gpmds._CUT_DIRECT = 0
+    try:
+        yield
+    finally:
+        gpmds._CUT_DIRECT = now
 
 
 def _cpu(fn, repeat: int) -> float:
@@ -124,10 +146,65 @@ def _fit_figures() -> dict:
     return out
 
 
+def _cut_figures(quick: bool) -> dict:
+    from emds_lab.learning.demonstrations import stack_demonstrations
+    from emds_lab.learning.gpmds import GPMDS
+    from emds_lab.learning.metrics import reproduce
+    from emds_lab.learning.seds import SEDS
+    from emds_lab.learning.synthetic import handwriting_demonstrations
+
+    demos = handwriting_demonstrations("loop", np.random.default_rng(0), unit=1e-3)
+    X, V, g = stack_demonstrations(demos[:4])
+    od = SEDS().fit(X, V, g)
+    model = GPMDS(od).fit(X, V, g)
+    out: dict = {"n_cut_points": len(getattr(model, "cut_points_", ()))}
+    if getattr(model, "_cut_tree", None) is None:
+        return out  # no cut on this fit: nothing to compare
+    P = np.vstack([d.pos for d in demos[4:]])
+    same = True
+    for n_query in (1, 20, 120):
+        Q = model._inputs(P[:: max(1, len(P) // n_query)][:n_query])
+        now_a = model._cut_factor(Q)
+        with tree_cut_distances():
+            tree_a = model._cut_factor(Q)
+        same = same and bool(np.array_equal(now_a, tree_a))
+        times: dict[str, list[float]] = {"now": [], "tree": []}
+        for _ in range(2 if quick else 7):
+            times["now"].append(_cpu(lambda: model._cut_factor(Q), 200))
+            with tree_cut_distances():
+                times["tree"].append(_cpu(lambda: model._cut_factor(Q), 200))
+        now, tree = np.median(times["now"]), np.median(times["tree"])
+        out[f"query_{n_query}"] = {"now_us": now * 1e6, "tree_us": tree * 1e6,
+                                   "speedup": tree / now}
+    if not quick:
+        fits: dict[str, list[float]] = {"now": [], "tree": []}
+        rollouts: dict[str, list[float]] = {"now": [], "tree": []}
+        results = {}
+        for _ in range(3):
+            for label in ("now", "tree"):
+                with tree_cut_distances() if label == "tree" else contextlib.nullcontext():
+                    c0 = time.process_time()
+                    fitted = GPMDS(od).fit(X, V, g)
+                    fits[label].append(time.process_time() - c0)
+                    c0 = time.process_time()
+                    paths = reproduce(fitted.predict, demos[4:])
+                    rollouts[label].append(time.process_time() - c0)
+                    results[label] = (fitted.support_, fitted.predict(P), paths)
+        a, b = results["now"], results["tree"]
+        same = (same and np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1])
+                and all(np.array_equal(u, v) for u, v in zip(a[2], b[2])))
+        for name, got in (("fit", fits), ("reproduce", rollouts)):
+            out[name] = {"now_s": min(got["now"]), "tree_s": min(got["tree"]),
+                         "speedup": min(got["tree"]) / min(got["now"])}
+    out["same_bits"] = bool(same)
+    return out
+
+
 def run(quick: bool = False, blas_threads: int | None = 1) -> dict:
     """Figures (JSON-able dict); ``quick``: one small support set, no fits."""
     with threadpool_limits(limits=blas_threads, user_api="blas"):
         out: dict = {"quick": quick, "predict": _predict_figures(quick)}
         if not quick:
             out["gpmds_fit"] = _fit_figures()
+        out["cut"] = _cut_figures(quick)
     return out

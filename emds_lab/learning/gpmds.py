@@ -163,6 +163,10 @@ _ZERO_MAX = 50  # zeros whose surroundings the rollout guard starts from
 _GUARD_TRIES = 1  # candidates (best held-out error first) put through the guards
 _ZERO_MARGIN = 0.9  # a refused map is shrunk to this fraction of its zero-free scale
 _CUT_LOWERINGS = 4  # halvings of a cut's floor while the grid still sees a zero
+# query points x cut points up to which the cut's distances are computed directly: a KD-tree
+# query costs about 0.1 ms whatever its size, the direct distances about 0.05 ms per 1,000
+# pairs (measured on the development machine; the same distances to the last bit)
+_CUT_DIRECT = 1000
 _GUARD_STEPS = 50.0  # the guard's RK4 steps per demonstration duration (at most one per sample)
 _HANDOFF = 2.0  # ... outside this many identity radii; inside, one per sample (1: never)
 
@@ -556,7 +560,12 @@ class GPMDS(BaseEstimator):
         tree = getattr(self, "_cut_tree", None)
         if tree is None:
             return None
-        d, _ = tree.query(Xin)
+        Xin = np.asarray(Xin, dtype=float)
+        if len(Xin) * len(self.cut_points_) <= _CUT_DIRECT:
+            D = Xin[:, None, :] - self.cut_points_[None, :, :]  # the same bits as the tree's
+            d = np.sqrt(np.min(np.sum(D * D, axis=-1), axis=1))
+        else:
+            d, _ = tree.query(Xin)
         return 1.0 - (1.0 - self.cut_floor_) * np.exp(-0.5 * (d / self.cut_sigma_) ** 2)
 
     def _zero_starts(self, X: np.ndarray) -> np.ndarray:

@@ -142,6 +142,40 @@ def test_gp_benchmark_compares_the_same_means_and_restores_predict():
         before, before_std = gp.predict(P, return_std=True)
     np.testing.assert_allclose(mean, before, rtol=0, atol=1e-12 * np.abs(before).max())
     np.testing.assert_allclose(std, before_std, rtol=0, atol=1e-12)
+    # the cut's distances: computed directly for small batches, the KD-tree's bits
+    from emds_lab.learning import gpmds
+
+    assert out["cut"]["n_cut_points"] > 0 and out["cut"]["same_bits"] is True
+    assert set(out["cut"]) >= {"query_1", "query_20", "query_120"}
+    direct = gpmds._CUT_DIRECT
+    with bench.tree_cut_distances():
+        assert gpmds._CUT_DIRECT == 0
+    assert gpmds._CUT_DIRECT == direct > 0
+
+
+def test_the_cut_factor_is_the_same_computed_directly_or_by_the_tree():
+    """GP-MDS's cut factor ``a(x)``: distances computed directly for small batches (a KD-tree
+    query costs more there) equal the tree's to the last bit, on either side of the size
+    where the two paths meet, and at a cut point itself (distance 0: the floor)."""
+    import numpy as np
+    from scipy.spatial import cKDTree
+
+    from emds_lab.learning import GPMDS, StableLinearDS, gpmds
+
+    rng = np.random.default_rng(5)
+    model = GPMDS(StableLinearDS())
+    C = rng.normal(scale=0.05, size=(40, 2))
+    model.n_features_in_ = 2
+    model._set_cut(C, 0.2, 0.01)
+    tree = cKDTree(C)
+    for n in (1, gpmds._CUT_DIRECT // len(C), gpmds._CUT_DIRECT // len(C) + 1, 300):
+        Q = rng.normal(scale=0.08, size=(n, 2))
+        Q[0] = C[7]
+        d, _ = tree.query(Q)
+        expected = 1.0 - (1.0 - 0.2) * np.exp(-0.5 * (d / 0.01) ** 2)
+        got = model._cut_factor(Q)
+        assert np.array_equal(got, expected), n
+        assert got[0] == 1.0 - (1.0 - 0.2)  # at a cut point: the floor
 
 
 def test_learning_spread_quick_measures_the_random_state_and_the_grid_in_hindsight():
