@@ -36,9 +36,12 @@ def _study(overrides: list[str], n_jobs: int | None) -> dict:
 
 
 def run(quick: bool = False, seeds: int = 10, n_jobs: int | None = None) -> dict:
-    """The shipped config (``default``), then (not quick) ``previous``: live clone queries."""
+    """The shipped config (``default``), then (not quick) ``previous``: live clone queries.
+    ``quick``: one seed (6 trials) of 10 s, the default only."""
     seeds = 1 if quick else int(seeds)
     overrides = ["experiment=exp1", "task.stop_after_grasp=null", f"seed=range({seeds})"]
+    if quick:
+        overrides.append("task.duration=10")
     out = {"default": _study(overrides, n_jobs)}
     if not quick:
         out["previous"] = _study(overrides + PREVIOUS, n_jobs)

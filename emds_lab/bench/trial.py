@@ -1,6 +1,6 @@
 """Speed of one Experiment 1 trial: the whole closed loop with MCAP logging on.
 
-Runs ``task=search_grasp`` (EMDS, cylinder, seed 0; 30 s of plant time, quick: 10 s) through
+Runs ``task=search_grasp`` (EMDS, cylinder, seed 0; 30 s of plant time, quick: 5 s) through
 :func:`emds_lab.tasks.runner.run_task` into a temporary directory and reports the wall time,
 the real-time factor (plant seconds per wall second) and the split: physics (the plant's
 ``step``), filter (the estimator's ``update``), logging (``RunLogger.write`` and the task's
@@ -313,9 +313,9 @@ def run(quick: bool = False) -> dict:
     physics rate against ``estimator.measurement=field`` and the previous implementation
     (:func:`filter_and_physics`). ``step_paths``: the per-step code against the
     previous one (:func:`previous_step_paths`). ``dt_1ms``: 1 kHz physics, once.
-    ``quick``: 10-s trials, one repeat, no ``dt_1ms``.
+    ``quick``: 5-s trials, one repeat, no ``dt_1ms``.
     """
-    duration, repeats = (10.0, 1) if quick else (30.0, 5)
+    duration, repeats = (5.0, 1) if quick else (30.0, 5)
     base = [f"task.duration={duration}"]
     modes = {"default": {}, "legacy_log": {"legacy": True}, "no_log": {"log": False}}
     trials: dict[str, list[dict[str, float]]] = {m: [] for m in modes}
