@@ -123,12 +123,13 @@ from __future__ import annotations
 
 import cmath
 import logging
+import warnings
 from typing import Any
 
 import numpy as np
 from scipy.spatial import cKDTree
 from sklearn.base import BaseEstimator
-from sklearn.exceptions import NotFittedError
+from sklearn.exceptions import ConvergenceWarning, NotFittedError
 from threadpoolctl import threadpool_limits
 
 from emds_lab.ds import EMDS, Modulation, rodrigues
@@ -723,7 +724,8 @@ class GPMDS(BaseEstimator):
         return None
 
     def _marginal_likelihood(self, X, Y, valid, L) -> tuple[float, float, float]:
-        """(length_scale, signal_std, noise_std): given ones, the rest by marginal likelihood."""
+        """(length_scale, signal_std, noise_std): given ones, the rest by marginal likelihood
+        (scikit-learn's optimiser within bounds; one at a bound is not warned about)."""
         given = [None if _is_auto(v) else float(v)
                  for v in (self.length_scale, self.signal_std, self.noise_std)]
         if all(v is not None for v in given):
@@ -744,7 +746,11 @@ class GPMDS(BaseEstimator):
                             (0.02, 3.0) if ls0 is None else "fixed")
                       + WhiteKernel(1e-2 if noise0 is None else max(noise0**2, 1e-12),
                                     (1e-4, 1.0) if noise0 is None else "fixed"))
-            gpr = GaussianProcessRegressor(kernel, normalize_y=False).fit(U, Y[idx])
+            with warnings.catch_warnings():
+                # a value at a bound of this search is no failure: it is candidate 0 of the
+                # held-out validation, which compares it with a grid (``validation_``)
+                warnings.simplefilter("ignore", ConvergenceWarning)
+                gpr = GaussianProcessRegressor(kernel, normalize_y=False).fit(U, Y[idx])
             k = gpr.kernel_
             ls = float(k.k1.k2.length_scale) * L
             sig, noise = float(np.sqrt(k.k1.k1.constant_value)), float(np.sqrt(k.k2.noise_level))

@@ -191,3 +191,28 @@ def test_partial_fit_puts_new_angles_on_the_model_branch(form):
     if form == "complex":  # atan2 of 1 + p + i q: the angle modulo 2 pi
         rot = np.mod(rot, 2.0 * np.pi)
     assert np.all((rot > 2.95) & (rot < 3.3)), rot
+
+
+def test_a_marginal_likelihood_choice_at_its_bound_is_not_warned_about():
+    """Targets that vary faster than the search's shortest length scale (0.02 L) drive the
+    marginal likelihood to that bound. scikit-learn warns there; GP-MDS does not, since the
+    choice is only candidate 0 of its validation, and it returns the bound."""
+    import warnings
+
+    from sklearn.exceptions import ConvergenceWarning
+
+    rng = np.random.default_rng(2)
+    X = rng.uniform(-1.0, 1.0, (300, 2))
+    Y = np.column_stack([np.sin(80 * X[:, 0]), np.cos(80 * X[:, 1])])
+    model = GPMDS(LinearDS(np.eye(2), np.zeros(2)))
+    model.n_features_in_ = 2
+    with warnings.catch_warnings(record=True) as inside:
+        warnings.simplefilter("always")
+        ls, _, _ = model._marginal_likelihood(X, Y, np.ones(len(X), bool), 1.0)
+    assert ls == pytest.approx(0.02, rel=1e-3)
+    assert not [w for w in inside if issubclass(w.category, ConvergenceWarning)]
+    with warnings.catch_warnings(record=True) as outside:  # the same search, scikit-learn's
+        warnings.simplefilter("always")
+        GaussianProcessRegressor(ConstantKernel(1.0, (1e-2, 1e2)) * RBF(0.3, (0.02, 3.0))
+                                 + WhiteKernel(1e-2, (1e-4, 1.0))).fit(X, Y)
+    assert [w for w in outside if issubclass(w.category, ConvergenceWarning)]
