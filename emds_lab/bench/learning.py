@@ -176,8 +176,32 @@ def _population_model(shape: str, unit: float):
 
     X, V = draw(_POPULATION_SEEDS)
     Xv, Vv = draw(_VALIDATION_SEEDS)
-    models = [KNeighborsRegressor(k, weights="distance").fit(X, V) for k in _K_GRID]
-    return min(models, key=lambda m: _rmse(m.predict(Xv), Vv))
+    # every k from one neighbour query at the largest (in chunks of 4,096 points): the same
+    # predictions, to the last bit, as one KNeighborsRegressor per k, in about half the time
+    widest = KNeighborsRegressor(max(_K_GRID), weights="distance").fit(X, V)
+    preds = {k: np.empty_like(Vv) for k in _K_GRID}
+    for a in range(0, len(Xv), 4096):
+        dist, ind = widest.kneighbors(Xv[a:a + 4096])
+        for k in _K_GRID:
+            preds[k][a:a + 4096] = _distance_weighted(np.ascontiguousarray(dist[:, :k]),
+                                                      ind[:, :k], V)
+    k = min(_K_GRID, key=lambda k: _rmse(preds[k], Vv))
+    return KNeighborsRegressor(k, weights="distance").fit(X, V)
+
+
+def _distance_weighted(dist: np.ndarray, ind: np.ndarray, V: np.ndarray) -> np.ndarray:
+    """``KNeighborsRegressor(weights="distance").predict`` from its neighbours (scikit-learn
+    1.x's arithmetic: weights 1 / d, a query on a training point takes that point's value)."""
+    with np.errstate(divide="ignore"):
+        w = 1.0 / dist
+    at_point = np.isinf(w)
+    rows = np.any(at_point, axis=1)
+    w[rows] = at_point[rows]
+    out = np.empty((len(dist), V.shape[1]))
+    denom = np.sum(w, axis=1)
+    for j in range(V.shape[1]):
+        out[:, j] = np.sum(V[ind, j] * w, axis=1) / denom
+    return out
 
 
 def _rollout_batch(field, X0: np.ndarray, dt: float, n_steps: int) -> np.ndarray:

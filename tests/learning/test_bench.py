@@ -56,6 +56,27 @@ def test_population_floor_is_below_every_learner_on_the_s_curve():
     assert all(floor["population"] < e for e in learners.values()), (floor, learners)
 
 
+def test_the_population_bound_weighs_neighbours_as_scikit_learn_does():
+    """The bound's k is chosen from one neighbour query at the largest k: the first k of
+    those neighbours, weighted by ``_distance_weighted``, give scikit-learn's
+    ``KNeighborsRegressor(k, weights="distance").predict`` to the last bit, also for a query
+    on a training point (which then takes that point's value)."""
+    import numpy as np
+    from sklearn.neighbors import KNeighborsRegressor
+
+    import emds_lab.bench.learning as bench
+
+    rng = np.random.default_rng(4)
+    X, V = rng.normal(size=(500, 2)), rng.normal(size=(500, 2))
+    Q = np.vstack([X[:3], rng.normal(size=(200, 2))])  # 3 queries on training points
+    dist, ind = KNeighborsRegressor(64).fit(X, V).kneighbors(Q)
+    for k in (1, 5, 20, 64):
+        expected = KNeighborsRegressor(k, weights="distance").fit(X, V).predict(Q)
+        got = bench._distance_weighted(np.ascontiguousarray(dist[:, :k]), ind[:, :k], V)
+        assert np.array_equal(got, expected), k
+    assert np.array_equal(got[:3], V[:3])
+
+
 def test_fit_times_are_the_least_of_repeated_fits():
     """Each model is fitted ``repeats`` times to the same model; ``fit_s`` is the least CPU
     time, and a GP-MDS run includes its own OD's fit, run by run."""
