@@ -165,8 +165,8 @@ _GUARD_TRIES = 1  # candidates (best held-out error first) put through the guard
 _ZERO_MARGIN = 0.9  # a refused map is shrunk to this fraction of its zero-free scale
 _CUT_LOWERINGS = 4  # halvings of a cut's floor while the grid still sees a zero
 # query points x cut points up to which the cut's distances are computed directly: a KD-tree
-# query costs about 0.1 ms whatever its size, the direct distances about 0.05 ms per 1,000
-# pairs (measured on the development machine; the same distances to the last bit)
+# query costs 0.1-0.15 ms up to 30 points, the direct distances about 0.045 ms plus 0.075 ms
+# per 1,000 pairs (measured on the development machine; the same distances to the last bit)
 _CUT_DIRECT = 1000
 _GUARD_STEPS = 50.0  # the guard's RK4 steps per demonstration duration (at most one per sample)
 _HANDOFF = 2.0  # ... outside this many identity radii; inside, one per sample (1: never)
