@@ -20,6 +20,9 @@ with what runs instead and why; the mapping is asserted, not assumed:
   command's config is composed with Hydra's API and the launcher checked.
 - ``SetUp``: ``pip install`` lines are run by CI itself (``.ci/run``): the line must be the
   one in ``.ci/run``; what follows ``&&`` runs unless it is ``pytest`` (this suite).
+- ``Watched``: a live run that waits for Foxglove (``log.live_wait_s``) runs as written
+  while a loopback Foxglove WebSocket client (``tests/log/test_live.py``) connects to the
+  port the run logs, subscribes, and must receive the run's messages.
 
 A command not in the table must run as written within :data:`DEFAULT_TIMEOUT` seconds and
 must not contain a placeholder; a longer new example fails with a message saying to add it
@@ -111,6 +114,11 @@ class SetUp:
     """``pip install ... && then``: the install is .ci/run's; ``then`` runs (not pytest)."""
 
 
+@dataclass
+class Watched:
+    """A live run waiting for Foxglove: a loopback client connects to the logged port."""
+
+
 SMALL_SWEEP = "task=fig1a task.plot=false seed=0,1"
 SPECIAL: dict[str, object] = {
     "pip install -e '.[test]' && emds-lab": SetUp(),
@@ -149,6 +157,7 @@ SPECIAL: dict[str, object] = {
         {"runs/<date>/<time>_fig1a": "run:fig1a"}),
     "emds-lab-replay runs/<date>/<time>_fig1a/run.mcap --check": Substitute(
         {"runs/<date>/<time>_fig1a": "run:fig1a"}),
+    "emds-lab log.live=true log.live_port=0 log.live_wait_s=30": Watched(),
     "emds-lab-bench": Smaller(["--quick"], why="every benchmark at full size takes minutes; "
                                                "--quick runs the same ones at smaller sizes"),
     "emds-lab-bench ds log pf trial": SubsetOf("emds-lab-bench"),
@@ -261,6 +270,48 @@ class Workspace:
         return proc
 
 
+def watch_live_run(command: str, ws: Workspace) -> None:
+    """Run ``command`` while a Foxglove WebSocket client connects to the port it logs (``log
+    .live_port=0``: any free port) and subscribes, which ends ``log.live_wait_s``'s wait."""
+    import asyncio
+    import threading
+    import time
+
+    from .log.test_live import EXPECTED, _watch
+
+    proc = subprocess.Popen(ws.argv(command), cwd=ws.root, env=ws.env, text=True,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    printed: list[str] = []
+    port: list[int] = []
+    logged = threading.Event()
+
+    def read(stream) -> None:  # both pipes drained, so the run never blocks on one
+        for line in stream:
+            printed.append(line)
+            found = re.search(r"connect to ws://[\d.]+:(\d+)", line)
+            if found and not port:
+                port.append(int(found.group(1)))
+                logged.set()
+
+    readers = [threading.Thread(target=read, args=(s,), daemon=True)
+               for s in (proc.stdout, proc.stderr)]
+    for reader in readers:
+        reader.start()
+    try:
+        assert logged.wait(DEFAULT_TIMEOUT), f"{command!r} logged no live URL:\n{''.join(printed)}"
+        seen = asyncio.run(_watch(port[0], proc, time.monotonic() + DEFAULT_TIMEOUT))
+        proc.wait(timeout=DEFAULT_TIMEOUT)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    for reader in readers:
+        reader.join(timeout=10)
+    assert proc.returncode == 0, f"{command!r} exit {proc.returncode}:\n{''.join(printed)[-3000:]}"
+    missing = [topic for topic in EXPECTED if not seen["messages"].get(topic)]
+    assert not missing, f"the live client got no message on {missing}: {seen['ops']}"
+
+
 def substitute(command: str, rules: dict[str, str], ws: Workspace, run: bool = True) -> str:
     """The command with its placeholders replaced (none may be left if it is to ``run``)."""
     for placeholder, rule in rules.items():
@@ -330,6 +381,8 @@ def run_command(command: str, ws: Workspace) -> None:
         assert names and all(name in results for name in names), (names, sorted(results))
     elif isinstance(special, Substitute):
         ws.run(substitute(command, special.rules, ws), special.timeout)
+    elif isinstance(special, Watched):
+        watch_live_run(command, ws)
     elif isinstance(special, ComposeOnly):
         overrides = hydra_overrides(substitute(command, special.rules, ws, run=False))
         with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
