@@ -20,9 +20,9 @@ one BLAS thread):
   (:func:`tree_cut_distances`), on SEDS + GP-MDS on the learning benchmark's loop (seed 0,
   in m; its map is cut): microseconds per ``_cut_factor`` call for 1, 20 and 120 query
   points (medians of 7 alternations; 2 with ``quick``) and, not with ``quick``, the fit and
-  the rollouts from the held-out starts (``reproduce``, one point per call) with either, 3
-  alternations, CPU seconds (the smallest); ``same_bits``: equal factors, support sets,
-  predictions and rollouts.
+  the kept map's rollouts from the held-out starts (``reproduce``, one point per call) with
+  either, 3 alternations, CPU seconds (the smallest); ``same_bits``: equal factors, support
+  sets, predictions and rollouts.
 """
 
 from __future__ import annotations
@@ -89,6 +89,22 @@ def _cpu(fn, repeat: int) -> float:
     return time_per_call(fn, repeat, clock=time.process_time)
 
 
+def _least_cpu(fn, swap, label: str, rounds: int = 3) -> tuple[dict, dict]:
+    """``fn()`` run ``rounds`` times as it is ("now") and inside ``swap()`` (``label``),
+    alternately: ``({"now_s", label + "_s", "speedup"}, {side: its last result})``, the
+    least process CPU seconds of each side and their ratio."""
+    times: dict[str, list[float]] = {"now": [], label: []}
+    results = {}
+    for _ in range(rounds):
+        for side in times:
+            with swap() if side == label else contextlib.nullcontext():
+                c0 = time.process_time()
+                results[side] = fn()
+                times[side].append(time.process_time() - c0)
+    now, other = min(times["now"]), min(times[label])
+    return {"now_s": now, f"{label}_s": other, "speedup": other / now}, results
+
+
 def _predict_figures(quick: bool) -> dict:
     rng = np.random.default_rng(0)
     out = {}
@@ -128,21 +144,11 @@ def _fit_figures() -> dict:
     out = {}
     for name, cls in (("linear", StableLinearDS), ("seds", SEDS)):
         od = cls().fit(X, V, g)
-        times: dict[str, list[float]] = {"now": [], "previous": []}
-        models = {}
-        for _ in range(3):
-            for label in ("now", "previous"):
-                with previous_predict() if label == "previous" else contextlib.nullcontext():
-                    c0 = time.process_time()
-                    models[label] = GPMDS(od).fit(X, V, g)
-                    times[label].append(time.process_time() - c0)
+        fig, models = _least_cpu(lambda: GPMDS(od).fit(X, V, g), previous_predict, "previous")
         now, previous = models["now"].predict(P), models["previous"].predict(P)
         same = (np.array_equal(models["now"].support_, models["previous"].support_)
                 and float(np.max(np.abs(now - previous))) <= 1e-12 * np.max(np.abs(now)))
-        out[f"loop_{name}_gpmds"] = {"now_s": min(times["now"]),
-                                     "previous_s": min(times["previous"]),
-                                     "speedup": min(times["previous"]) / min(times["now"]),
-                                     "same_model": bool(same)}
+        out[f"loop_{name}_gpmds"] = {**fig, "same_model": bool(same)}
     return out
 
 
@@ -177,25 +183,14 @@ def _cut_figures(quick: bool) -> dict:
         out[f"query_{n_query}"] = {"now_us": now * 1e6, "tree_us": tree * 1e6,
                                    "speedup": tree / now}
     if not quick:
-        fits: dict[str, list[float]] = {"now": [], "tree": []}
-        rollouts: dict[str, list[float]] = {"now": [], "tree": []}
-        results = {}
-        for _ in range(3):
-            for label in ("now", "tree"):
-                with tree_cut_distances() if label == "tree" else contextlib.nullcontext():
-                    c0 = time.process_time()
-                    fitted = GPMDS(od).fit(X, V, g)
-                    fits[label].append(time.process_time() - c0)
-                    c0 = time.process_time()
-                    paths = reproduce(fitted.predict, demos[4:])
-                    rollouts[label].append(time.process_time() - c0)
-                    results[label] = (fitted.support_, fitted.predict(P), paths)
-        a, b = results["now"], results["tree"]
-        same = (same and np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1])
-                and all(np.array_equal(u, v) for u, v in zip(a[2], b[2])))
-        for name, got in (("fit", fits), ("reproduce", rollouts)):
-            out[name] = {"now_s": min(got["now"]), "tree_s": min(got["tree"]),
-                         "speedup": min(got["tree"]) / min(got["now"])}
+        out["fit"], fitted = _least_cpu(lambda: GPMDS(od).fit(X, V, g), tree_cut_distances,
+                                        "tree")
+        out["reproduce"], paths = _least_cpu(lambda: reproduce(model.predict, demos[4:]),
+                                             tree_cut_distances, "tree")
+        a, b = fitted["now"], fitted["tree"]
+        same = (same and np.array_equal(a.support_, b.support_)
+                and np.array_equal(a.predict(P), b.predict(P))
+                and all(np.array_equal(u, v) for u, v in zip(paths["now"], paths["tree"])))
     out["same_bits"] = bool(same)
     return out
 
