@@ -563,11 +563,19 @@ class GPMDS(BaseEstimator):
             return None
         Xin = np.asarray(Xin, dtype=float)
         if len(Xin) * len(self.cut_points_) <= _CUT_DIRECT:
-            D = Xin[:, None, :] - self.cut_points_[None, :, :]  # the same bits as the tree's
-            d = np.sqrt(np.min(np.sum(D * D, axis=-1), axis=1))
-        else:
-            d, _ = tree.query(Xin)
+            d = self._cut_distances(Xin)
+        else:  # the tree, but for the rows it refuses (NaN: a NaN factor; inf: 1)
+            direct = ~np.all(np.isfinite(Xin), axis=1)
+            d = np.empty(len(Xin))
+            d[direct] = self._cut_distances(Xin[direct])
+            d[~direct] = tree.query(Xin[~direct])[0]
         return 1.0 - (1.0 - self.cut_floor_) * np.exp(-0.5 * (d / self.cut_sigma_) ** 2)
+
+    def _cut_distances(self, Xin: np.ndarray) -> np.ndarray:
+        """Distances from each row of Xin to the nearest cut point, computed directly (the
+        KD-tree's bits for finite rows)."""
+        D = Xin[:, None, :] - self.cut_points_[None, :, :]
+        return np.sqrt(np.min(np.sum(D * D, axis=-1), axis=1))
 
     def _zero_starts(self, X: np.ndarray) -> np.ndarray:
         """Complex form: rollout starts round the zeros of ``1 + p + i q`` of index +1

@@ -197,6 +197,15 @@ def test_the_cut_factor_is_the_same_computed_directly_or_by_the_tree():
         got = model._cut_factor(Q)
         assert np.array_equal(got, expected), n
         assert got[0] == 1.0 - (1.0 - 0.2)  # at a cut point: the floor
+        # rows the tree refuses give the same factor in a large batch as alone: NaN for a
+        # NaN coordinate, 1 (far from every cut point) for an infinite one
+        Q[1:4] = [[np.nan, 0.0], [np.inf, 0.0], [-np.inf, np.nan]] if n >= 4 else Q[1:4]
+        got = model._cut_factor(Q)
+        alone = np.concatenate([model._cut_factor(q[None]) for q in Q])
+        assert np.array_equal(got, alone, equal_nan=True), n
+        if n >= 4:
+            assert np.isnan(got[1]) and got[2] == 1.0 and np.isnan(got[3])
+            assert np.array_equal(got[4:], expected[4:])
 
 
 def test_learning_spread_quick_measures_the_random_state_and_the_grid_in_hindsight():
