@@ -16,8 +16,8 @@ one BLAS thread):
   seconds (the smallest of the 3), ratio, and ``same_model`` (the two fits keep the same
   support set and predict the same to 1e-12 of the largest velocity).
 - ``cut``: the distances of GP-MDS's cut (the map scaled down near the crossings that join
-  its zeros) computed directly for small batches against always by the KD-tree
-  (:func:`tree_cut_distances`), on SEDS + GP-MDS on the learning benchmark's loop (seed 0,
+  its zeros) computed directly for small batches against the previous code, always by the
+  KD-tree (:func:`tree_cut_distances`), on SEDS + GP-MDS on the learning benchmark's loop (seed 0,
   in m; its map is cut): microseconds per ``_cut_factor`` call for 1, 20 and 120 query
   points (medians of 7 alternations; 2 with ``quick``) and, not with ``quick``, the fit and
   the kept map's rollouts from the held-out starts (``reproduce``, one point per call) with
@@ -71,18 +71,27 @@ def previous_predict():
         IncrementalGP.predict = now
 
 
+def _previous_cut_factor(self, Xin: np.ndarray) -> np.ndarray | None:
+    """``GPMDS._cut_factor`` as it was before the direct distances: one KD-tree query."""
+    tree = getattr(self, "_cut_tree", None)
+    if tree is None:
+        return None
+    d, _ = tree.query(Xin)
+    return 1.0 - (1.0 - self.cut_floor_) * np.exp(-0.5 * (d / self.cut_sigma_) ** 2)
+
+
 @contextlib.contextmanager
 def tree_cut_distances():
-    """Within the block GP-MDS's cut distances always come from the KD-tree (the previous
-    path; :data:`emds_lab.learning.gpmds._CUT_DIRECT` set to 0)."""
-    from emds_lab.learning import gpmds
+    """Within the block ``GPMDS._cut_factor`` is the previous one (:func:`_previous_cut_factor`:
+    every distance from the KD-tree)."""
+    from emds_lab.learning.gpmds import GPMDS
 
-    now = gpmds._CUT_DIRECT
-    gpmds._CUT_DIRECT = 0
+    now = GPMDS._cut_factor
+    GPMDS._cut_factor = _previous_cut_factor
     try:
         yield
     finally:
-        gpmds._CUT_DIRECT = now
+        GPMDS._cut_factor = now
 
 
 def _cpu(fn, repeat: int) -> float:

@@ -168,10 +168,10 @@ def test_gp_benchmark_compares_the_same_means_and_restores_predict():
 
     assert out["cut"]["n_cut_points"] > 0 and out["cut"]["same_bits"] is True
     assert set(out["cut"]) >= {"query_1", "query_20", "query_120"}
-    direct = gpmds._CUT_DIRECT
+    direct = gpmds.GPMDS._cut_factor
     with bench.tree_cut_distances():
-        assert gpmds._CUT_DIRECT == 0
-    assert gpmds._CUT_DIRECT == direct > 0
+        assert gpmds.GPMDS._cut_factor is bench._previous_cut_factor
+    assert gpmds.GPMDS._cut_factor is direct
 
 
 def test_the_cut_factor_is_the_same_computed_directly_or_by_the_tree():
