@@ -564,11 +564,14 @@ class GPMDS(BaseEstimator):
         Xin = np.asarray(Xin, dtype=float)
         if len(Xin) * len(self.cut_points_) <= _CUT_DIRECT:
             d = self._cut_distances(Xin)
-        else:  # the tree, but for the rows it refuses (NaN: a NaN factor; inf: 1)
-            direct = ~np.all(np.isfinite(Xin), axis=1)
-            d = np.empty(len(Xin))
-            d[direct] = self._cut_distances(Xin[direct])
-            d[~direct] = tree.query(Xin[~direct])[0]
+        else:
+            try:
+                d = tree.query(Xin)[0]
+            except ValueError:  # it refuses NaN and inf rows: those directly (NaN; inf: 1)
+                finite = np.all(np.isfinite(Xin), axis=1)
+                d = np.empty(len(Xin))
+                d[~finite] = self._cut_distances(Xin[~finite])
+                d[finite] = tree.query(Xin[finite])[0]
         return 1.0 - (1.0 - self.cut_floor_) * np.exp(-0.5 * (d / self.cut_sigma_) ** 2)
 
     def _cut_distances(self, Xin: np.ndarray) -> np.ndarray:
