@@ -298,7 +298,10 @@ def watch_live_run(command: str, ws: Workspace) -> None:
     for reader in readers:
         reader.start()
     try:
-        assert logged.wait(DEFAULT_TIMEOUT), f"{command!r} logged no live URL:\n{''.join(printed)}"
+        deadline = time.monotonic() + DEFAULT_TIMEOUT
+        while not logged.wait(0.2) and proc.poll() is None and time.monotonic() < deadline:
+            pass  # until the URL is logged, the run ends or the time is up
+        assert logged.wait(5), f"{command!r} logged no live URL:\n{''.join(printed)}"
         seen = asyncio.run(_watch(port[0], proc, time.monotonic() + DEFAULT_TIMEOUT))
         proc.wait(timeout=DEFAULT_TIMEOUT)
     finally:
