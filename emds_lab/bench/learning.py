@@ -108,21 +108,38 @@ def _regression_floor(train, demos, test, in_sample: bool = True) -> dict:
     warping and noise that make the speed at one place differ between demonstrations;
     skipped when ``in_sample`` is False); and ``knn_train`` (k in ``knn_train_k``) of
     :func:`knn_floor`."""
-    from sklearn.gaussian_process import GaussianProcessRegressor
-    from sklearn.gaussian_process.kernels import RBF, ConstantKernel, WhiteKernel
-
     Xt, Vt, _ = stack_demonstrations(test)
     out = {}
     for name, fit_on in (("gpr_train", train), ("gpr_all", demos))[:2 if in_sample else 1]:
         X, V, _ = stack_demonstrations(fit_on)
-        xs, vs = float(np.std(X)), float(np.std(V))
-        kernel = ConstantKernel() * RBF(0.3, (1e-3, 10.0)) + WhiteKernel(1e-2, (1e-6, 1.0))
-        gpr = GaussianProcessRegressor(kernel).fit(np.round(X[::2] / xs, 9),
-                                                   np.round(V[::2] / vs, 9))
-        P = gpr.predict(Xt / xs) * vs
-        out[name] = _rmse(P, Vt)
+        out[name] = _rmse(_gp_regression(X, V, Xt), Vt)
     out["knn_train"], out["knn_train_k"] = knn_floor(train, test)
     return out
+
+
+def _gp_regression(X: np.ndarray, Y: np.ndarray, Q: np.ndarray) -> np.ndarray:
+    """Plain GP regression of Y on X (scikit-learn, RBF + white noise by marginal
+    likelihood, inputs over ``std(X)`` and outputs over ``std(Y)``, every 2nd point),
+    evaluated at Q: the references' regression (:func:`_regression_floor`)."""
+    from sklearn.gaussian_process import GaussianProcessRegressor
+    from sklearn.gaussian_process.kernels import RBF, ConstantKernel, WhiteKernel
+
+    xs, ys = float(np.std(X)), float(np.std(Y))
+    kernel = ConstantKernel() * RBF(0.3, (1e-3, 10.0)) + WhiteKernel(1e-2, (1e-6, 1.0))
+    gpr = GaussianProcessRegressor(kernel).fit(np.round(X[::2] / xs, 9),
+                                               np.round(Y[::2] / ys, 9))
+    return gpr.predict(Q / xs) * ys
+
+
+def residual_regression(od, train, test) -> float:
+    """Held-out velocity RMSE of ``f(x) + r(x)``: the OD ``od`` plus plain GP regression
+    (:func:`_gp_regression`) of its residual ``xdot - f(x)`` on the training
+    demonstrations. The OD is the regression's prior mean, and the correction is additive
+    and unconstrained: what the training demonstrations give a learner that starts from
+    the same OD as GP-MDS but is not bound to the form ``M(x) f(x)`` (not a stable DS)."""
+    X, V, _ = stack_demonstrations(train)
+    Xt, Vt, _ = stack_demonstrations(test)
+    return _rmse(od.predict(Xt) + _gp_regression(X, V - od.predict(X), Xt), Vt)
 
 
 def knn_floor(train, test) -> tuple[float, int]:
@@ -166,27 +183,34 @@ def population_floor(shape: str, test, unit: float = 1.0) -> dict:
 
 
 @functools.lru_cache(maxsize=8)
-def _population_model(shape: str, unit: float):
-    """The k-nearest-neighbour estimate of ``E[xdot | x]`` of :func:`population_floor`."""
+def _population_model(shape: str, unit: float, n_draws: int = len(_POPULATION_SEEDS),
+                      k_grid: tuple[int, ...] = _K_GRID):
+    """The k-nearest-neighbour estimate of ``E[xdot | x]`` of :func:`population_floor`,
+    from the first ``n_draws`` (of 7 demonstrations each) of seeds 10,000 on, k from
+    ``k_grid`` on the ``_VALIDATION_SEEDS``. Its ``validation_rmse_`` is that of the chosen
+    k on those."""
     from sklearn.neighbors import KNeighborsRegressor
 
     def draw(seeds):
         return stack_demonstrations([d for s in seeds for d in handwriting_demonstrations(
             shape, np.random.default_rng(s), unit=unit)])[:2]
 
-    X, V = draw(_POPULATION_SEEDS)
+    X, V = draw(range(_POPULATION_SEEDS.start, _POPULATION_SEEDS.start + int(n_draws)))
     Xv, Vv = draw(_VALIDATION_SEEDS)
     # every k from one neighbour query at the largest (in chunks of 4,096 points): the same
     # predictions, to the last bit, as one KNeighborsRegressor per k, in about half the time
-    widest = KNeighborsRegressor(max(_K_GRID), weights="distance").fit(X, V)
-    preds = {k: np.empty_like(Vv) for k in _K_GRID}
+    widest = KNeighborsRegressor(max(k_grid), weights="distance").fit(X, V)
+    preds = {k: np.empty_like(Vv) for k in k_grid}
     for a in range(0, len(Xv), 4096):
         dist, ind = widest.kneighbors(Xv[a:a + 4096])
-        for k in _K_GRID:
+        for k in k_grid:
             preds[k][a:a + 4096] = _distance_weighted(np.ascontiguousarray(dist[:, :k]),
                                                       ind[:, :k], V)
-    k = min(_K_GRID, key=lambda k: _rmse(preds[k], Vv))
-    return KNeighborsRegressor(k, weights="distance").fit(X, V)
+    errors = {k: _rmse(preds[k], Vv) for k in k_grid}
+    k = min(k_grid, key=errors.__getitem__)
+    model = KNeighborsRegressor(k, weights="distance").fit(X, V)
+    model.validation_rmse_ = errors[k]
+    return model
 
 
 def _distance_weighted(dist: np.ndarray, ind: np.ndarray, V: np.ndarray) -> np.ndarray:

@@ -19,9 +19,10 @@ from emds_lab.tasks.errors import strict_json
 
 BENCHMARKS = ["ds", "gp", "fit", "log", "learning", "sim", "pf", "field", "trial", "rate",
               "reseed", "drill", "stop", "commit", "lasa", "learning_draws", "learning_spread",
-              "sweep", "study", "startup"]
+              "learning_bound", "sweep", "study", "startup"]
 #: The benchmarks that take ``--seeds`` / ``--check-csv`` (passed to their ``run``).
-RANGE_OPTIONS = {"commit": ("seeds", "check_csv"), "learning_draws": ("seeds",)}
+RANGE_OPTIONS = {"commit": ("seeds", "check_csv"), "learning_draws": ("seeds",),
+                 "learning_bound": ("seeds",)}
 
 
 def _load() -> list[float]:
@@ -55,7 +56,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--quick", action="store_true", help="smaller sizes, for a smoke test")
     parser.add_argument("--seeds", type=_seed_range, default=None, metavar="FIRST:STOP",
                         help="seed range for the benchmarks that take one (commit, "
-                             "learning_draws): seeds FIRST..STOP-1, e.g. 6000:6050")
+                             "learning_draws, learning_bound): seeds FIRST..STOP-1, e.g. 6000:6050")
     parser.add_argument("--check-csv", default=None, metavar="CSV",
                         help="commit: compare the trials' outcomes with a results page's "
                              "per-trial CSV (docs/results/exp1_mode_trials.csv)")
