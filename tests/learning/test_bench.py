@@ -247,3 +247,67 @@ def test_learning_spread_quick_measures_the_random_state_and_the_grid_in_hindsig
     assert draw["seds_mean_field_velocity_rmse"] == _rmse(np.mean(fields, axis=0), Vt)
     assert summary["seds_mean_field_over_mean_rmse"]["max"] == (
         draw["seds_mean_field_velocity_rmse"] / np.mean(errs))
+
+
+def test_the_residual_reference_is_gp_regression_of_what_the_od_leaves():
+    """``residual_regression``: with an OD that predicts 0 it is plain GP regression of the
+    velocity (``gpr_train``, to the last bit); with SEDS it is SEDS plus the regression of
+    SEDS's residual, so it changes with the OD."""
+    import numpy as np
+
+    import emds_lab.bench.learning as bench
+    from emds_lab.learning import SEDS, stack_demonstrations
+    from emds_lab.learning.synthetic import handwriting_demonstrations
+
+    class Zero:
+        def predict(self, X):
+            return np.zeros_like(X)
+
+    demos = handwriting_demonstrations("corners", np.random.default_rng(0), unit=1e-3)
+    train, test = demos[:4], demos[4:]
+    floor = bench._regression_floor(train, demos, test, in_sample=False)
+    assert bench.residual_regression(Zero(), train, test) == floor["gpr_train"]
+    X, V, g = stack_demonstrations(train)
+    seds = SEDS().fit(X, V, g)
+    Xt, Vt, _ = stack_demonstrations(test)
+    with_seds = bench.residual_regression(seds, train, test)
+    assert with_seds != floor["gpr_train"]
+    assert with_seds < bench._rmse(seds.predict(Xt), Vt)  # the residual is learnable here
+
+
+def test_learning_bound_quick_estimates_the_bound_and_the_references():
+    """``learning_bound --quick``: the S-curve's bound from 70 and 140 demonstrations and the
+    references on the benchmark's draw (seed 0, in m); every cut is that of its error in
+    SEDS's, SEDS's error is the learning benchmark's, and the references' errors are those
+    of :mod:`emds_lab.bench.learning`'s functions."""
+    import numpy as np
+
+    import emds_lab.bench.learning as bench
+    from emds_lab.bench import learning_bound
+    from emds_lab.learning import SEDS, stack_demonstrations
+    from emds_lab.learning.synthetic import handwriting_demonstrations
+
+    out = learning_bound.run(quick=True)
+    json.dumps(out, allow_nan=False)
+    shape = out["shapes"]["s_curve"]
+    demos = handwriting_demonstrations("s_curve", np.random.default_rng(0), unit=1e-3)
+    X, V, g = stack_demonstrations(demos[:4])
+    Xt, Vt, _ = stack_demonstrations(demos[4:])
+    seds_rmse = bench._rmse(SEDS().fit(X, V, g).predict(Xt), Vt)
+    assert [p["n_demos"] for p in shape["population"]] == [70, 140]
+    for p in shape["population"]:
+        assert p["k"] in out["k_grid"] and p["k_at_grid_top"] == (p["k"] == max(out["k_grid"]))
+        assert p["velocity_cut"] == 1.0 - p["velocity_rmse"] / seds_rmse
+        assert 0.0 < p["validation_rmse"] and 0.0 < p["velocity_rmse"] < seds_rmse
+    draw = shape["benchmark_draw"]
+    rmse = draw["velocity_rmse"]
+    assert draw["seed"] == 0 and rmse["seds"] == seds_rmse
+    floor = bench._regression_floor(demos[:4], demos, demos[4:], in_sample=False)
+    assert rmse["gpr_train"] == floor["gpr_train"] and rmse["knn_train"] == floor["knn_train"]
+    for k in learning_bound.REFERENCES:
+        assert draw[f"{k}_velocity_cut"] == 1.0 - rmse[k] / seds_rmse
+    assert shape["draws"] == [] and shape["summary"] is None
+    summary = learning_bound.summarise([draw, draw])
+    assert summary["n_draws"] == 2 and summary["seds_residual"]["median"] == (
+        draw["seds_residual_velocity_cut"])
+    assert summary["knn_train"]["draws_ge_30pct"] == 2 * (draw["knn_train_velocity_cut"] >= 0.3)
