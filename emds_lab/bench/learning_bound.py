@@ -62,11 +62,11 @@ def _seds_error(shape: str, seed: int) -> float:
 def _population(shape: str, n_draws: int, k_grid: tuple[int, ...]) -> dict[str, Any]:
     """The bound's estimate from ``n_draws`` draws on the benchmark's test demonstrations."""
     with threadpool_limits(limits=1, user_api="blas"):
-        model = _population_model(shape, _UNIT, n_draws, k_grid)
+        # not through the cache: up to 2,800 demonstrations, used once
+        model = _population_model.__wrapped__(shape, _UNIT, n_draws, k_grid)
         Xt, Vt, _ = stack_demonstrations(_demos(shape, BENCHMARK_SEED)[4:])
         err = _rmse(model.predict(Xt), Vt)
         seds = _seds_error(shape, BENCHMARK_SEED)
-    _population_model.cache_clear()  # up to 2,800 demonstrations: not kept
     return {"n_demos": 7 * int(n_draws), "k": int(model.n_neighbors),
             "k_at_grid_top": bool(model.n_neighbors == max(k_grid)),
             "validation_rmse": float(model.validation_rmse_), "velocity_rmse": err,
