@@ -176,3 +176,36 @@ def test_a_file_without_the_dataset_layout_is_one_clear_error(tmp_path, monkeypa
         lasa.lasa_demonstrations("Text")
     with pytest.raises(KeyError, match="no LASA shape '../Numbers'"):
         lasa.lasa_demonstrations("../Numbers")
+
+
+def test_coverage_says_where_the_test_demonstrations_pass():
+    """``bench.lasa.coverage``: on Multi_Models_2 the training demonstrations (0-3) all start
+    in one region and the test ones (4-6) in another, so few test points lie near a training
+    point, SEDS extrapolates there (its held-out error many times its training error), and
+    GP-MDS, locally active, is SEDS on the far points. On the S shape the test
+    demonstrations pass beside the training ones. Each figure is recomputed here."""
+    from scipy.spatial import cKDTree
+
+    from emds_lab.bench import lasa as bench
+    from emds_lab.bench.learning import _rmse, fit_and_evaluate
+
+    starts01 = np.random.default_rng(1).uniform(0.0, 1.0, (4, 2))
+    out = {}
+    for name in ("Multi_Models_2", "Sshape"):
+        demos = lasa_demonstrations(name, unit=1e-3)
+        models, _ = fit_and_evaluate(demos, starts01, 1e-3, repeats=1)
+        out[name] = cov = bench.coverage(models, demos[:4], demos[4:], knn_k=10)
+        X, V, _ = stack_demonstrations(demos[:4])
+        Xt, Vt, _ = stack_demonstrations(demos[4:])
+        gp, seds = models["seds_gpmds"][0], models["seds"][0]
+        near = cKDTree(X).query(Xt)[0] < bench.NEAR * gp.data_length_scale_
+        assert cov["near_fraction"] == np.mean(near)
+        assert cov["seds_test_over_train_rmse"] == (_rmse(seds.predict(Xt), Vt)
+                                                     / _rmse(seds.predict(X), V))
+        far = ~near
+        assert cov["seds_gpmds_velocity_cut_far"] == 1.0 - (
+            _rmse(gp.predict(Xt[far]), Vt[far]) / _rmse(seds.predict(Xt[far]), Vt[far]))
+    mm, s = out["Multi_Models_2"], out["Sshape"]
+    assert mm["near_fraction"] < 0.2 < 0.8 < s["near_fraction"]  # measured 0.08 and 0.94
+    assert mm["seds_test_over_train_rmse"] > 10 > 2 > s["seds_test_over_train_rmse"]
+    assert abs(mm["seds_gpmds_velocity_cut_far"]) < 0.05 < mm["knn_train_velocity_cut_far"]
