@@ -52,25 +52,17 @@ def _demos(shape: str, seed: int):
     return handwriting_demonstrations(shape, np.random.default_rng(seed), unit=_UNIT)
 
 
-def _seds_error(shape: str, seed: int) -> float:
-    demos = _demos(shape, seed)
-    X, V, g = stack_demonstrations(demos[:4])
-    Xt, Vt, _ = stack_demonstrations(demos[4:])
-    return _rmse(SEDS().fit(X, V, g).predict(Xt), Vt)
-
-
 def _population(shape: str, n_draws: int, k_grid: tuple[int, ...]) -> dict[str, Any]:
-    """The bound's estimate from ``n_draws`` draws on the benchmark's test demonstrations."""
+    """The bound's estimate from ``n_draws`` draws on the benchmark's test demonstrations
+    (its ``velocity_cut`` is added by :func:`run`, from the benchmark draw's SEDS)."""
     with threadpool_limits(limits=1, user_api="blas"):
         # not through the cache: up to 2,800 demonstrations, used once
         model = _population_model.__wrapped__(shape, _UNIT, n_draws, k_grid)
         Xt, Vt, _ = stack_demonstrations(_demos(shape, BENCHMARK_SEED)[4:])
         err = _rmse(model.predict(Xt), Vt)
-        seds = _seds_error(shape, BENCHMARK_SEED)
     return {"n_demos": 7 * int(n_draws), "k": int(model.n_neighbors),
             "k_at_grid_top": bool(model.n_neighbors == max(k_grid)),
-            "validation_rmse": float(model.validation_rmse_), "velocity_rmse": err,
-            "velocity_cut": 1.0 - err / seds}
+            "validation_rmse": float(model.validation_rmse_), "velocity_rmse": err}
 
 
 def _references(shape: str, seed: int) -> dict[str, Any]:
@@ -122,8 +114,11 @@ def run(quick: bool = False, seeds: tuple[int, int] | None = None,
                            "k_grid": list(k_grid), "shapes": {}}
     for i, shape in enumerate(shapes):
         mine = [r for (s, _), r in zip(work, refs) if s == shape]
+        seds = mine[0]["velocity_rmse"]["seds"]  # the benchmark draw's SEDS, fitted once
+        population = [{**p, "velocity_cut": 1.0 - p["velocity_rmse"] / seds}
+                      for p in bound[i * len(n_draws):(i + 1) * len(n_draws)]]
         out["shapes"][shape] = {
-            "population": bound[i * len(n_draws):(i + 1) * len(n_draws)],
+            "population": population,
             "benchmark_draw": mine[0],
             "draws": mine[1:],
             "summary": summarise(mine[1:]) if mine[1:] else None}
