@@ -1,27 +1,17 @@
-"""Throughput of the MCAP run log, the Foxglove SDK writer next to the legacy JSON one.
+"""Throughput of the MCAP run log written with the Foxglove SDK.
 
 ``run()`` writes LoopState messages (d = 3) and FrameTransforms messages (8
-frames each, as for an arm's links) to a temporary file with each writer's
-default settings, then reads the file back with :func:`~emds_lab.log.read_run`
-(decoding every message). Times include building the messages and encoding
-them, as in a real run. ``sdk``: :class:`emds_lab.log.RunLogger` with the
-builders of :mod:`emds_lab.log.foxglove` (protobuf Foxglove types, orjson);
-``legacy_json``: the writer and builders of :mod:`emds_lab.log.legacy` (all
-JSON, mcap's Python writer), run in the same process, alternately.
-
-:func:`legacy_logging` switches whole runs to the legacy path (for the trial
-benchmark, and for tests that need a log in the old format).
+frames each, as for an arm's links) to a temporary file with
+:class:`emds_lab.log.RunLogger` and the builders of :mod:`emds_lab.log.foxglove`
+(protobuf Foxglove types, orjson), then reads the file back with
+:func:`~emds_lab.log.read_run` (decoding every message). Times include building
+the messages and encoding them, as in a real run.
 """
 
 from __future__ import annotations
 
-import importlib
-import pkgutil
-import sys
 import tempfile
 import time
-from collections.abc import Iterator
-from contextlib import contextmanager
 from pathlib import Path
 from types import ModuleType
 
@@ -29,52 +19,8 @@ import numpy as np
 
 from emds_lab.log import RunLogger, read_run
 from emds_lab.log import foxglove as sdk_builders
-from emds_lab.log.legacy import json_builders, json_writer
 
-WRITERS: dict[str, tuple[type, ModuleType]] = {
-    "sdk": (RunLogger, sdk_builders),
-    "legacy_json": (json_writer.RunLogger, json_builders),
-}
-
-
-def _import_task_modules() -> None:
-    """Import every task and experiment module, so that all their ``fg`` can be swapped."""
-    for package_name in ("emds_lab.tasks", "emds_lab.experiments"):
-        try:
-            package = importlib.import_module(package_name)
-        except ModuleNotFoundError:
-            continue
-        for info in pkgutil.walk_packages(package.__path__, prefix=f"{package_name}."):
-            importlib.import_module(info.name)
-
-
-@contextmanager
-def legacy_logging() -> Iterator[None]:
-    """Runs inside write their logs the old way: legacy JSON builders and writer.
-
-    Swaps the runner's ``RunLogger`` and ``MCAPLogHandler`` and every loaded
-    module's ``fg`` (the scene builders of the task modules) for the legacy
-    ones, and restores them on exit. Not thread-safe: for benchmarks and tests.
-    """
-    from emds_lab.tasks import runner
-
-    _import_task_modules()
-    swapped: list[tuple[ModuleType, str, object]] = []
-
-    def swap(module: ModuleType, name: str, value: object) -> None:
-        swapped.append((module, name, getattr(module, name)))
-        setattr(module, name, value)
-
-    try:
-        swap(runner, "RunLogger", json_writer.RunLogger)
-        swap(runner, "MCAPLogHandler", json_writer.MCAPLogHandler)
-        for module in list(sys.modules.values()):
-            if getattr(module, "fg", None) is sdk_builders:
-                swap(module, "fg", json_builders)
-        yield
-    finally:
-        for module, name, value in reversed(swapped):
-            setattr(module, name, value)
+WRITERS: dict[str, tuple[type, ModuleType]] = {"sdk": (RunLogger, sdk_builders)}
 
 
 def _loop_state(t: float, x: np.ndarray) -> dict:
@@ -116,7 +62,7 @@ def _bench_topic(path: Path, n: int, kind: str, writer: str, rng: np.random.Gene
 
 
 def run(quick: bool = False) -> dict:
-    """Measure log throughput of both writers (the best of ``repeats`` alternating runs).
+    """Measure log throughput (the best of ``repeats`` runs).
 
     Parameters
     ----------
@@ -126,10 +72,9 @@ def run(quick: bool = False) -> dict:
     Returns
     -------
     figures : dict
-        Per writer (``sdk``, ``legacy_json``): ``loop_state_write_msgs_per_s``,
+        Per writer (``sdk``): ``loop_state_write_msgs_per_s``,
         ``loop_state_read_msgs_per_s``, ``loop_state_bytes_per_msg`` and the same
-        for ``frame_transforms`` (8 frames per message); ``speedup_sdk_vs_legacy``:
-        the write-rate ratios; ``n_messages``.
+        for ``frame_transforms`` (8 frames per message); ``n_messages``.
     """
     n, repeats = (2_000, 1) if quick else (20_000, 3)
     out: dict = {"n_messages": n, "repeats": repeats}
@@ -151,7 +96,4 @@ def run(quick: bool = False) -> dict:
             figures[f"{kind}_read_msgs_per_s"] = round(_rate(n, b["read_s"]))
             figures[f"{kind}_bytes_per_msg"] = round(b["bytes"] / n, 1)
         out[writer] = figures
-    out["speedup_sdk_vs_legacy"] = {
-        kind: round(best[("legacy_json", kind)]["write_s"] / best[("sdk", kind)]["write_s"], 2)
-        for kind in ("loop_state", "frame_transforms")}
     return out

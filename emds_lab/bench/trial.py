@@ -8,8 +8,7 @@ scene), and the rest (observe, DS, signal, metrics). Fig. 7 is not drawn (``task
 plotting is not part of the loop. The physics step is compared at ``world.dt`` = 3.3 ms (the
 task's default), 2.5 ms (the previous default) and 1 ms.
 
-Logging overhead: the same trial with the Foxglove SDK writer (``default``), with the legacy
-JSON writer and builders (``legacy_log``, :func:`emds_lab.bench.log.legacy_logging`) and with
+Logging overhead: the same trial with the Foxglove SDK writer (``default``) and with
 logging off (``no_log``), run alternately ``repeats`` times in this process; each figure is the
 median over the repeats, and ``log_overhead`` is (wall - no-log wall) / no-log wall, and the
 same for the process CPU time (``cpu_s``, all threads; steadier than wall time on a shared
@@ -54,12 +53,10 @@ class _Timer:
 def _instrumented(timer: _Timer):
     """Time plant.step, estimator.update and the log writes of every trial built inside."""
     from emds_lab.experiments.exp1.search_grasp import SearchGraspTask
-    from emds_lab.log.legacy.json_writer import RunLogger as LegacyRunLogger
     from emds_lab.log.writer import RunLogger
 
     build, scene = SearchGraspTask.build, SearchGraspTask.log_scene
-    writes = {(cls, name): getattr(cls, name) for cls in (RunLogger, LegacyRunLogger)
-              for name in ("write", "write_many")}
+    writes = {(RunLogger, name): getattr(RunLogger, name) for name in ("write", "write_many")}
 
     def timed_build(self, cfg, rng):
         parts = build(self, cfg, rng)
@@ -216,18 +213,13 @@ def compose_trial(overrides: list[str], log: bool = True):
                                             f"log.enabled={str(log).lower()}"] + overrides)
 
 
-def one_trial(overrides: list[str], log: bool = True, legacy: bool = False) -> dict[str, float]:
-    """Wall time and split of one trial composed with ``overrides``.
-
-    ``legacy``: log with the legacy JSON writer and builders instead of the Foxglove SDK.
-    """
-    from emds_lab.bench.log import legacy_logging
+def one_trial(overrides: list[str], log: bool = True) -> dict[str, float]:
+    """Wall time and split of one trial composed with ``overrides``."""
     from emds_lab.tasks.runner import run_task
 
     cfg = compose_trial(overrides, log)
     timer = _Timer()
-    with tempfile.TemporaryDirectory() as tmp, _instrumented(timer), \
-            (legacy_logging() if legacy else nullcontext()):
+    with tempfile.TemporaryDirectory() as tmp, _instrumented(timer):
         start, cpu_start = time.perf_counter(), time.process_time()
         thread_start = time.thread_time()
         result = run_task(cfg, Path(tmp))
@@ -308,16 +300,16 @@ def run(quick: bool = False) -> dict:
     """The ``trial`` benchmark of ``emds-lab-bench`` (JSON figures).
 
     ``default``: the shipped config (300 Hz physics, logging on, Foxglove SDK writer);
-    ``legacy_log``: the legacy JSON writer and builders; ``no_log``: logging off; the three
-    alternate ``repeats`` times (medians). ``filter_and_physics``: the shipped filter and
-    physics rate against ``estimator.measurement=field`` and the previous implementation
+    ``no_log``: logging off; the two alternate ``repeats`` times (medians).
+    ``filter_and_physics``: the shipped filter and physics rate against
+    ``estimator.measurement=field`` and the previous implementation
     (:func:`filter_and_physics`). ``step_paths``: the per-step code against the
     previous one (:func:`previous_step_paths`). ``dt_1ms``: 1 kHz physics, once.
     ``quick``: 5-s trials, one repeat, no ``dt_1ms``.
     """
     duration, repeats = (5.0, 1) if quick else (30.0, 5)
     base = [f"task.duration={duration}"]
-    modes = {"default": {}, "legacy_log": {"legacy": True}, "no_log": {"log": False}}
+    modes = {"default": {}, "no_log": {"log": False}}
     trials: dict[str, list[dict[str, float]]] = {m: [] for m in modes}
     one_trial(base, log=False)  # warm-up (imports, first PyBullet world), not counted
     for _ in range(repeats):
@@ -326,9 +318,9 @@ def run(quick: bool = False) -> dict:
     out: dict[str, Any] = {"duration_s": duration, "repeats": repeats}
     out.update({mode: _median(got) for mode, got in trials.items()})
     out["log_overhead"] = {
-        f"{mode}_{clock}": round((out[mode][f"{clock}_s"] - out["no_log"][f"{clock}_s"])
-                                 / out["no_log"][f"{clock}_s"], 3)
-        for mode in ("default", "legacy_log") for clock in ("wall", "cpu")}
+        f"default_{clock}": round((out["default"][f"{clock}_s"] - out["no_log"][f"{clock}_s"])
+                                  / out["no_log"][f"{clock}_s"], 3)
+        for clock in ("wall", "cpu")}
     out["filter_and_physics"] = filter_and_physics(base, 1 if quick else 2)
     out["step_paths"] = step_paths(base, 1 if quick else 5)
     if not quick:

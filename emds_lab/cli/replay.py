@@ -11,7 +11,7 @@ Examples
 Exit codes: 0 success, 1 ``--check`` reported a mismatch (``"ok": false``),
 2 the log could not be read, its config was refused, or a requested action failed.
 
-A log may come from anyone: see :mod:`emds_lab.tasks.log_config` for what is refused in
+A log may come from anyone: see :mod:`emds_lab.replay.logged_config` for what is refused in
 its config and :mod:`emds_lab.log.scan` for how damage is read past and reported. Text
 from the log is printed with control characters escaped.
 """
@@ -188,7 +188,7 @@ def _run_actions(args: argparse.Namespace, run_log: RunLog, out: dict) -> int:
     """--plot and --check; returns 1 if the check failed."""
     import copy
 
-    from emds_lab.tasks.replay import check_run, plot_run, replay_config
+    from emds_lab.replay import check_run, plot_run, replay_config
 
     cfg, foreign = replay_config(run_log, allow_any_target=args.allow_any_target)
     if foreign:

@@ -5,12 +5,16 @@ Foxglove's own types as protobuf (:mod:`emds_lab.log.foxglove` builds them
 with the SDK's message classes), the project's ``emds_lab.LoopState``,
 ``emds_lab.Metrics`` and ``emds_lab.FilterTiming`` as JSON with JSON schemas,
 plus metadata records (config, seed, version, commit); optionally also live on
-the SDK's WebSocket server. Logs written before the SDK (all JSON, see
-:mod:`emds_lab.log.legacy`) are read the same way.
+the SDK's WebSocket server.
 """
 
 from importlib import import_module
 from typing import Any
+
+#: Version of the log format: what a log holds and how (topics, schemas, metadata records).
+#: Every run records it in its ``run`` metadata record (``format_version``);
+#: ``emds-lab-replay`` reruns and redraws only logs of this version.
+FORMAT_VERSION = 1
 
 _EXPORTS = {"LogReadError": "reader", "RunLog": "reader", "read_run": "reader",
             "load_schema": "schemas", "schema_names": "schemas",
@@ -25,5 +29,5 @@ def __getattr__(name: str) -> Any:
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
-__all__ = ["LiveViewError", "LogReadError", "MCAPLogHandler", "RunLog", "RunLogger", "load_schema",
-           "read_run", "schema_names"]
+__all__ = ["FORMAT_VERSION", "LiveViewError", "LogReadError", "MCAPLogHandler", "RunLog",
+           "RunLogger", "load_schema", "read_run", "schema_names"]

@@ -2,9 +2,6 @@
 
 :func:`encode_message` is one call to orjson (numpy arrays and scalars
 natively; NaN and +-inf written as ``null``, as JSON has no NaN).
-:func:`encode_message_stdlib` is the encoder of logs written before orjson
-(:mod:`json`'s C encoder, with a slow path for non-finite values), kept for
-the legacy writer of the side-by-side benchmark; both give the same values.
 """
 
 from __future__ import annotations
@@ -16,7 +13,6 @@ from typing import Any
 import numpy as np
 import orjson
 
-_SEPARATORS = (",", ":")
 _ORJSON_OPTIONS = orjson.OPT_SERIALIZE_NUMPY
 
 
@@ -93,33 +89,6 @@ def encode_message(message: dict) -> bytes:
     except orjson.JSONEncodeError as exc:
         cause = exc.__cause__
         raise TypeError(str(cause) if cause is not None else str(exc)) from None
-
-
-def encode_message_stdlib(message: dict) -> bytes:
-    """Encode one message as compact UTF-8 JSON with :mod:`json` (the encoder before orjson).
-
-    Parameters
-    ----------
-    message : dict
-        The message; see :func:`to_jsonable` for what it may hold.
-
-    Returns
-    -------
-    data : bytes
-        Strict JSON (no NaN / Infinity tokens).
-
-    Raises
-    ------
-    TypeError
-        If the message is not a dict or holds a value JSON cannot represent.
-    """
-    if not isinstance(message, dict):
-        raise TypeError(f"a message must be a dict, got {type(message).__name__}")
-    try:
-        text = json.dumps(message, default=_default, allow_nan=False, separators=_SEPARATORS)
-    except ValueError:  # a NaN or an infinity somewhere
-        text = json.dumps(to_jsonable(message), allow_nan=False, separators=_SEPARATORS)
-    return text.encode("utf-8")
 
 
 def decode_message(data: bytes) -> dict:

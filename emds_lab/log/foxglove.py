@@ -7,10 +7,6 @@ logs it as protobuf on a typed SDK channel, e.g.::
     logger.write("/tf", "foxglove.FrameTransforms",
                  frame_transforms([frame_transform(t, "world", "ee", p, q)]), t)
 
-The signatures are those of the JSON builders of
-:mod:`emds_lab.log.legacy.json_builders` (logs written before the SDK), so a
-task's scene code does not depend on the encoding.
-
 Conventions: positions in metres, quaternions as (x, y, z, w), colors as
 (r, g, b) or (r, g, b, a) in [0, 1], times in seconds of the run's clock.
 """

@@ -383,25 +383,20 @@ class MCAPLogHandler(logging.Handler):
     Parameters
     ----------
     run_logger : RunLogger
-        Or the legacy JSON writer, with ``builder`` its ``log_message``.
     topic : str
         Topic of the log lines.
     clock : callable, optional
         Returns the current run time in seconds.
     level : int
         Minimum level handled.
-    builder : callable, optional
-        Builds the ``foxglove.Log`` message (default :func:`emds_lab.log.foxglove.log_message`).
     """
 
-    def __init__(self, run_logger: Any, topic: str = LOG_TOPIC,
-                 clock: Callable[[], float] | None = None, level: int = logging.NOTSET,
-                 builder: Callable[..., Any] = log_message) -> None:
+    def __init__(self, run_logger: RunLogger, topic: str = LOG_TOPIC,
+                 clock: Callable[[], float] | None = None, level: int = logging.NOTSET) -> None:
         super().__init__(level)
         self.run_logger = run_logger
         self.topic = topic
         self.clock = clock
-        self.builder = builder
         self._emitting = threading.local()
 
     def emit(self, record: logging.LogRecord) -> None:
@@ -410,7 +405,7 @@ class MCAPLogHandler(logging.Handler):
         self._emitting.active = True
         try:
             t = self.clock() if self.clock is not None else self.run_logger.last_t
-            msg = self.builder(t, record.levelno, self.format(record), record.name,
+            msg = log_message(t, record.levelno, self.format(record), record.name,
                                record.pathname or "", record.lineno or 0)
             self.run_logger.write(self.topic, "foxglove.Log", msg, t)
         except Exception:  # noqa: BLE001 - logging must never raise into the caller

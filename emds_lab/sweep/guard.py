@@ -27,7 +27,6 @@ from .trial import (
     clear_stale,
     config_hash,
     incomplete_reason,
-    legacy_config_hash,
     mark_complete,
     read_complete,
     rerun_requested,
@@ -76,9 +75,6 @@ def run_trial(cfg: DictConfig, run_dir: Path, run: RunFunction, overrides: list[
     """
     cfg_hash, rerun = config_hash(cfg), rerun_requested(cfg)
     reason = incomplete_reason(run_dir, cfg_hash)
-    if reason is not None and (old_hash := legacy_config_hash(cfg)) is not None \
-            and incomplete_reason(run_dir, old_hash) is None:
-        reason = None  # completed before the experiments were renamed
     if reason is None and not rerun:
         write_status(run_dir, "skipped", overrides)
         marker = read_complete(run_dir) or {}

@@ -31,7 +31,6 @@ from typing import Any
 from omegaconf import DictConfig, OmegaConf
 
 import emds_lab
-from emds_lab.tasks.legacy_targets import with_old_names
 
 COMPLETE_FILE = ".complete.json"
 STATUS_FILE = ".trial.json"
@@ -69,26 +68,10 @@ def config_hash(cfg: DictConfig) -> str:
     cfg : DictConfig
         The config the task function receives (without the ``hydra`` node).
     """
-    return _data_hash(_hashed_data(cfg))
-
-
-def legacy_config_hash(cfg: DictConfig) -> str | None:
-    """The hash :func:`config_hash` gave this config before the paper's experiments moved
-    from ``emds_lab.tasks`` to ``emds_lab.experiments`` (None if it names none of them), so
-    a sweep completed before the move is not run again."""
-    data, renamed = with_old_names(_hashed_data(cfg))
-    return _data_hash(data) if renamed else None
-
-
-def _hashed_data(cfg: DictConfig) -> dict[str, Any]:
     data = OmegaConf.to_container(cfg, resolve=True, throw_on_missing=False)
     assert isinstance(data, dict)
     for key in (*IGNORED_KEYS, "hydra"):
         data.pop(key, None)
-    return data
-
-
-def _data_hash(data: dict[str, Any]) -> str:
     text = json.dumps(data, sort_keys=True, default=str, separators=(",", ":"))
     return hashlib.sha256(text.encode()).hexdigest()
 

@@ -16,6 +16,7 @@ from omegaconf import DictConfig
 from threadpoolctl import threadpool_limits
 
 import emds_lab
+from emds_lab.log import FORMAT_VERSION
 from emds_lab.log.writer import LiveViewError, MCAPLogHandler, RunLogger
 from emds_lab.numerics import report as numerics_report
 from emds_lab.threads import single_thread_env
@@ -199,6 +200,7 @@ def run_task(
                       "differ from another's in the last bits (emds_lab.numerics)", numerics)
         if logger is not None:
             logger.add_metadata("run", {
+                "format_version": str(FORMAT_VERSION),
                 "seed": str(cfg.seed),
                 "task": task.name,
                 "emds_lab_version": emds_lab.__version__,

@@ -1,18 +1,34 @@
-"""Messages of every kind the project logs, for the log tests.
+"""Messages of every kind the project logs, and the JSON schemas to validate them, for the
+log tests.
 
-The builders default to the Foxglove SDK ones; pass ``fx=json_builders`` (from
-:mod:`emds_lab.log.legacy`) for the messages of logs written before the SDK.
+The Foxglove types are validated against Foxglove's official JSON schemas (copies in
+``data/foxglove``, MIT, see ``LICENSE`` there); the project's own against its shipped ones.
 """
 
 from __future__ import annotations
 
-from types import ModuleType
+import json
+from pathlib import Path
 
 import numpy as np
 
-from emds_lab.log import foxglove as sdk_builders
+from emds_lab.log import foxglove as fx
+from emds_lab.log import schemas
 from emds_lab.log.encoding import to_jsonable
 from emds_lab.log.protobuf import ProtobufDecoder
+
+FOXGLOVE_SCHEMAS = Path(__file__).resolve().parent / "data" / "foxglove"
+
+
+def load_schema(name: str) -> dict:
+    """The JSON schema named ``name``: ``foxglove.*`` from ``data/foxglove``, the project's
+    (``emds_lab.*``) from :mod:`emds_lab.log.schemas`."""
+    if name.startswith("foxglove."):
+        path = FOXGLOVE_SCHEMAS / f"{name.removeprefix('foxglove.')}.json"
+        schema = json.loads(path.read_text(encoding="utf-8"))
+        assert schema["title"] == name, path
+        return schema
+    return schemas.load_schema(name)
 
 
 def plain(message: object) -> dict:
@@ -30,7 +46,7 @@ def loop_state(t: float, i: int = 0) -> dict:
             "extra": {"i": i, "kappa": np.float32(0.5)}}
 
 
-def scene(t: float, fx: ModuleType = sdk_builders):
+def scene(t: float):
     line = fx.line_strip(np.array([[0.0, 0.0, 0.0], [0.1, 0.2, 0.3], [0.4, 0.5, 0.6]]),
                          rgba=(1, 0, 0))
     entity = fx.scene_entity(
@@ -43,7 +59,7 @@ def scene(t: float, fx: ModuleType = sdk_builders):
     return fx.scene_update([entity])
 
 
-def every_kind(t: float, fx: ModuleType = sdk_builders) -> list[tuple[str, str, object]]:
+def every_kind(t: float) -> list[tuple[str, str, object]]:
     """(topic, schema name, message) for each message kind."""
     return [
         ("/loop_state", "emds_lab.LoopState", loop_state(t)),
@@ -56,7 +72,7 @@ def every_kind(t: float, fx: ModuleType = sdk_builders) -> list[tuple[str, str, 
             fx.frame_transform(t, "world", "ee", [0.1, 0.2, 0.3], [0.0, 0.0, 0.0, 1.0]),
             fx.frame_transform(t, "ee", "finger", np.array([0, 0, 0.05]),
                                np.array([0.0, 0.7071067811865476, 0.0, 0.7071067811865476]))])),
-        ("/scene", "foxglove.SceneUpdate", scene(t, fx)),
+        ("/scene", "foxglove.SceneUpdate", scene(t)),
         ("/particles", "foxglove.PointCloud",
          fx.point_cloud(t, "world", np.arange(12.0).reshape(4, 3), np.array([0.1, 0.2, 0.3, 0.4]))),
         ("/log", "foxglove.Log", fx.log_message(t, "INFO", "contact on finger 2", "emds_lab.test")),

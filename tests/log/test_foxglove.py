@@ -1,44 +1,27 @@
 """The Foxglove builders produce messages that validate against the official schemas.
 
-Every test runs on both builders: the Foxglove SDK ones (:mod:`emds_lab.log.foxglove`,
-protobuf, decoded back the way the reader decodes a log) and the JSON ones of logs written
-before the SDK (:mod:`emds_lab.log.legacy.json_builders`). Both must read back as the same
-dicts, valid against Foxglove's JSON schemas.
+The builders of :mod:`emds_lab.log.foxglove` make the Foxglove SDK's protobuf messages; each
+is decoded back the way the reader decodes a log and must be valid against Foxglove's JSON
+schema of its type.
 """
 
 from __future__ import annotations
 
 import logging
-from types import SimpleNamespace
 
 import jsonschema
 import numpy as np
 import pytest
 
-from emds_lab.log import foxglove as sdk_builders
-from emds_lab.log import load_schema
-from emds_lab.log.encoding import decode_message, encode_message_stdlib
-from emds_lab.log.legacy import json_builders
+from emds_lab.log import foxglove as fx
 from emds_lab.log.protobuf import ProtobufDecoder
 
-from .helpers import scene
+from .helpers import load_schema, scene
 
 
-def _plain_sdk(message: object) -> dict:
+def _plain(message: object) -> dict:
     schema = type(message).get_schema()
     return ProtobufDecoder().decode(schema.name, schema.data, message.encode())
-
-
-def _plain_json(message: dict) -> dict:
-    return decode_message(encode_message_stdlib(message))
-
-
-@pytest.fixture(params=["sdk", "json"])
-def fox(request) -> SimpleNamespace:
-    """``fox.fx``: a builder module; ``fox.plain(msg)``: the message as a log reads it back."""
-    if request.param == "sdk":
-        return SimpleNamespace(fx=sdk_builders, plain=_plain_sdk)
-    return SimpleNamespace(fx=json_builders, plain=_plain_json)
 
 
 def _validate(message: dict, name: str) -> None:
@@ -54,20 +37,19 @@ def _rotate(q: dict, v: np.ndarray) -> np.ndarray:
 
 @pytest.mark.parametrize("t, sec, nsec", [(0.0, 0, 0), (1.5, 1, 500_000_000),
                                           (2.000000001, 2, 1), (12.3456789994, 12, 345678999)])
-def test_timestamp_splits_seconds(fox, t: float, sec: int, nsec: int) -> None:
-    tf = fox.plain(fox.fx.frame_transform(t, "a", "b", [0, 0, 0], [0, 0, 0, 1]))
+def test_timestamp_splits_seconds(t: float, sec: int, nsec: int) -> None:
+    tf = _plain(fx.frame_transform(t, "a", "b", [0, 0, 0], [0, 0, 0, 1]))
     assert tf["timestamp"] == {"sec": sec, "nsec": nsec}
 
 
 @pytest.mark.parametrize("bad", [-1e-3, float("nan"), float("inf")])
-def test_timestamp_rejects_negative_and_non_finite(fox, bad: float) -> None:
+def test_timestamp_rejects_negative_and_non_finite(bad: float) -> None:
     with pytest.raises(ValueError, match="timestamp"):
-        fox.fx.timestamp(bad)
+        fx.timestamp(bad)
 
 
-def test_frame_transforms_validate(fox) -> None:
-    fx = fox.fx
-    msg = fox.plain(fx.frame_transforms([fx.frame_transform(
+def test_frame_transforms_validate() -> None:
+    msg = _plain(fx.frame_transforms([fx.frame_transform(
         0.25, "world", "ee", np.array([1.0, 2, 3]), np.array([0, 0, np.sin(0.5), np.cos(0.5)]))]))
     _validate(msg, "foxglove.FrameTransforms")
     tf = msg["transforms"][0]
@@ -75,8 +57,8 @@ def test_frame_transforms_validate(fox) -> None:
     assert all(type(v) is float for v in tf["rotation"].values())
 
 
-def test_scene_update_with_every_primitive_validates(fox) -> None:
-    msg = fox.plain(scene(1.0, fox.fx))
+def test_scene_update_with_every_primitive_validates() -> None:
+    msg = _plain(scene(1.0))
     _validate(msg, "foxglove.SceneUpdate")
     entity = msg["entities"][0]
     _validate(entity, "foxglove.SceneEntity")
@@ -90,16 +72,16 @@ def test_scene_update_with_every_primitive_validates(fox) -> None:
     assert len(entity["lines"][0]["points"]) == 3 and len(entity["spheres"]) == 2
 
 
-def test_scene_entity_rejects_bad_line_points(fox) -> None:
+def test_scene_entity_rejects_bad_line_points() -> None:
     with pytest.raises(ValueError, match=r"shape \(n, 3\)"):
-        fox.fx.line_strip(np.zeros((4, 2)))
+        fx.line_strip(np.zeros((4, 2)))
 
 
 @pytest.mark.parametrize("vector", [[0.0, 0.0, 0.2], [1.0, 0.0, 0.0], [-2.0, 0.0, 0.0],
                                     [0.3, -0.4, 1.2], [0.0, -1.0, 0.0]])
-def test_arrow_points_along_vector_with_its_length(fox, vector: list[float]) -> None:
+def test_arrow_points_along_vector_with_its_length(vector: list[float]) -> None:
     v = np.asarray(vector)
-    a = fox.plain(fox.fx.arrow([1.0, 2.0, 3.0], v, head_fraction=0.3))
+    a = _plain(fx.arrow([1.0, 2.0, 3.0], v, head_fraction=0.3))
     _validate(a, "foxglove.ArrowPrimitive")
     q = a["pose"]["orientation"]
     assert np.isclose(np.linalg.norm([q["x"], q["y"], q["z"], q["w"]]), 1.0)
@@ -109,59 +91,49 @@ def test_arrow_points_along_vector_with_its_length(fox, vector: list[float]) -> 
     assert np.isclose(a["head_length"], 0.3 * np.linalg.norm(v))
 
 
-def test_zero_arrow_is_valid_and_empty(fox) -> None:
-    a = fox.plain(fox.fx.arrow([0, 0, 0], [0, 0, 0]))
+def test_zero_arrow_is_valid_and_empty() -> None:
+    a = _plain(fx.arrow([0, 0, 0], [0, 0, 0]))
     _validate(a, "foxglove.ArrowPrimitive")
     assert a["shaft_length"] == 0.0 and a["head_length"] == 0.0
 
 
-def test_point_cloud_validates_and_unpacks(fox) -> None:
+def test_point_cloud_validates_and_unpacks() -> None:
     rng = np.random.default_rng(3)
     pts, vals = rng.normal(size=(50, 3)), rng.uniform(size=50)
-    msg = fox.plain(fox.fx.point_cloud(2.0, "world", pts, vals))
+    msg = _plain(fx.point_cloud(2.0, "world", pts, vals))
     _validate(msg, "foxglove.PointCloud")
     assert msg["point_stride"] == 16
     assert [f["name"] for f in msg["fields"]] == ["x", "y", "z", "value"]
-    back = sdk_builders.unpack_point_cloud(msg)
+    back = fx.unpack_point_cloud(msg)
     np.testing.assert_allclose(back[:, :3], pts, rtol=1e-6, atol=1e-6)
     np.testing.assert_allclose(back[:, 3], vals, rtol=1e-6, atol=1e-7)
 
 
-def test_point_cloud_rejects_mismatched_values(fox) -> None:
+def test_point_cloud_rejects_mismatched_values() -> None:
     with pytest.raises(ValueError, match=r"shape \(3,\)"):
-        fox.fx.point_cloud(0.0, "world", np.zeros((3, 3)), np.zeros(4))
+        fx.point_cloud(0.0, "world", np.zeros((3, 3)), np.zeros(4))
 
 
 @pytest.mark.parametrize("level, expected", [(logging.DEBUG, 1), (logging.INFO, 2),
                                              (logging.WARNING, 3), (logging.ERROR, 4),
                                              (logging.CRITICAL, 5), ("warn", 3), ("FATAL", 5)])
-def test_log_message_levels(fox, level: int | str, expected: int) -> None:
-    msg = fox.plain(fox.fx.log_message(0.5, level, "hello", "emds_lab.x", "file.py", 12))
+def test_log_message_levels(level: int | str, expected: int) -> None:
+    msg = _plain(fx.log_message(0.5, level, "hello", "emds_lab.x", "file.py", 12))
     _validate(msg, "foxglove.Log")
     assert msg["level"] == expected and msg["line"] == 12
 
 
-def test_log_message_rejects_unknown_level_name(fox) -> None:
+def test_log_message_rejects_unknown_level_name() -> None:
     with pytest.raises(ValueError, match="log level"):
-        fox.fx.log_message(0.0, "LOUD", "x", "y")
+        fx.log_message(0.0, "LOUD", "x", "y")
 
 
-def test_scene_entity_flattens_lists_of_primitives_and_rejects_junk(fox) -> None:
-    fx = fox.fx
+def test_scene_entity_flattens_lists_of_primitives_and_rejects_junk() -> None:
     a = fx.spheres(np.zeros((2, 3)), 0.1)
     b = fx.spheres(np.ones((1, 3)), 0.2)
-    entity = fox.plain(fx.scene_entity(0.0, "world", "s", spheres=[a, b]))
+    entity = _plain(fx.scene_entity(0.0, "world", "s", spheres=[a, b]))
     _validate(entity, "foxglove.SceneEntity")
     assert [s["size"]["x"] for s in entity["spheres"]] == [0.1, 0.1, 0.2]
     with pytest.raises(TypeError, match="arrows must hold"):
         fx.scene_entity(0.0, "world", "s", arrows=[np.zeros(3)])
 
-
-def test_sdk_and_json_builders_read_back_the_same() -> None:
-    """The reader gives one shape for old (JSON) and new (protobuf) logs."""
-    assert _plain_sdk(scene(2.5, sdk_builders)) == _plain_json(scene(2.5, json_builders))
-    args = (0.75, "world", np.arange(6.0).reshape(2, 3), np.array([0.5, 1.0]), "weight")
-    assert _plain_sdk(sdk_builders.point_cloud(*args)) == \
-        _plain_json(json_builders.point_cloud(*args))
-    assert _plain_sdk(sdk_builders.log_message(1.0, "ERROR", "x", "n", "f.py", 3)) == \
-        _plain_json(json_builders.log_message(1.0, "ERROR", "x", "n", "f.py", 3))

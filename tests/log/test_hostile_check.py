@@ -90,8 +90,8 @@ def test_a_field_only_the_rerun_has_is_listed_and_a_logged_one_it_lacks_fails():
     """Newer code may log more; what the log holds must still all be reproduced."""
     import numpy as np
 
+    from emds_lab.replay.check import compare_metrics, compare_states
     from emds_lab.tasks.loop import Trajectory
-    from emds_lab.tasks.replay_check import compare_metrics, compare_states
 
     def traj(extra):
         n = 3

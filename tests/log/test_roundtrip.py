@@ -13,10 +13,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from emds_lab.log import MCAPLogHandler, RunLogger, load_schema, read_run
+from emds_lab.log import MCAPLogHandler, RunLogger, read_run
 from emds_lab.log.encoding import decode_message, encode_message, to_jsonable
 
-from .helpers import every_kind, loop_state, plain
+from .helpers import every_kind, load_schema, loop_state, plain
 
 
 def test_every_message_kind_round_trips(tmp_path: Path) -> None:

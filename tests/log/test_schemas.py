@@ -5,26 +5,21 @@ from __future__ import annotations
 import jsonschema
 import pytest
 
-from emds_lab.log import RunLogger, load_schema, read_run, schema_names
-from emds_lab.log.legacy import json_builders
-from emds_lab.log.legacy.json_writer import RunLogger as JsonRunLogger
-from emds_lab.log.schemas import FOXGLOVE_JSON_DIR, schema_bytes
+from emds_lab.log import RunLogger, read_run, schema_names
+from emds_lab.log.schemas import schema_bytes
 
-from .helpers import every_kind
+from .helpers import FOXGLOVE_SCHEMAS, every_kind, load_schema
 
 FOXGLOVE_USED = ["foxglove.FrameTransforms", "foxglove.SceneUpdate", "foxglove.PointCloud",
                  "foxglove.Log"]
 EMDS = ["emds_lab.LoopState", "emds_lab.Metrics", "emds_lab.FilterTiming"]
 
 
-def test_every_needed_schema_is_shipped_under_its_title() -> None:
-    names = schema_names()
+def test_every_project_schema_is_shipped_under_its_title() -> None:
+    assert schema_names() == sorted(EMDS)
     for name in FOXGLOVE_USED + EMDS:
-        assert name in names
         assert load_schema(name)["title"] == name
-    assert (FOXGLOVE_JSON_DIR / "LICENSE-foxglove").is_file()
-    assert "ca8a1ced73b2737d03e2e3f282b57359a1a4cb72" in (FOXGLOVE_JSON_DIR /
-                                                         "SOURCE").read_text()
+    assert "MIT" in (FOXGLOVE_SCHEMAS / "LICENSE").read_text()
 
 
 @pytest.mark.parametrize("name", EMDS)
@@ -39,19 +34,17 @@ def test_unknown_schema_name_is_a_clear_error() -> None:
         schema_bytes("emds_lab.Nope")
 
 
-@pytest.mark.parametrize("writer", ["sdk", "legacy_json"])
-def test_messages_of_every_kind_validate(writer: str, tmp_path) -> None:
-    """Written by the SDK writer (protobuf + JSON) or the old one (all JSON), read back as
-    dicts that validate against the official Foxglove / the project's JSON schemas."""
-    logger, fx = (RunLogger, None) if writer == "sdk" else (JsonRunLogger, json_builders)
-    kinds = every_kind(1.25) if fx is None else every_kind(1.25, fx)
-    with logger(tmp_path / "k.mcap") as log:
+def test_messages_of_every_kind_validate(tmp_path) -> None:
+    """Written by the SDK writer (protobuf + JSON), read back as dicts that validate against
+    the official Foxglove / the project's JSON schemas."""
+    kinds = every_kind(1.25)
+    with RunLogger(tmp_path / "k.mcap") as log:
         for topic, name, message in kinds:
             log.write(topic, name, message, 1.25)
     run_log = read_run(tmp_path / "k.mcap")
     for topic, name, _ in kinds:
         assert run_log.schema(topic) == name
-        expected = "protobuf" if writer == "sdk" and name.startswith("foxglove.") else "json"
+        expected = "protobuf" if name.startswith("foxglove.") else "json"
         assert run_log.encoding(topic) == expected
         (t, plain), = run_log.messages(topic)
         assert t == 1.25

@@ -97,26 +97,3 @@ def test_hash_ignores_the_sweep_node_only(tmp_path):
     with open_dict(cfg):
         cfg.task.duration = 0.31
     assert config_hash(cfg) != h
-
-
-def test_a_trial_completed_before_the_experiments_moved_is_not_run_again(tmp_path):
-    """A run dir marked complete under the old ``emds_lab.tasks.*`` target names."""
-    from omegaconf import OmegaConf
-
-    from emds_lab.sweep.trial import legacy_config_hash, mark_complete
-    from emds_lab.tasks.schemas import targets
-
-    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        cfg = compose("config", overrides=["task=avoid_over", "task.duration=0.3"])
-    old = OmegaConf.create(OmegaConf.to_container(cfg, resolve=True))
-    old.task._target_ = "emds_lab.tasks.obstacles.AvoidOverTask"
-    old.modulation._target_ = "emds_lab.tasks.components_exp2.over_obstacle_modulation"
-    assert not any(t.startswith("emds_lab.experiments") for _, t in targets(old))
-    assert legacy_config_hash(cfg) == config_hash(old) != config_hash(cfg)
-    (tmp_path / "metrics.json").write_text('{"reached": false}')
-    mark_complete(tmp_path, config_hash(old), [], 1.0)
-    run = CountingRun()
-    outcome = run_trial(cfg, tmp_path, run, [], "0")
-    assert outcome.status == "skipped" and run.calls == 0
-    assert outcome.metrics == {"reached": False}
-    assert legacy_config_hash(composed("od.A=5")) is None  # fig1a names no moved component

@@ -4,7 +4,7 @@ import json
 
 import pytest
 
-from emds_lab.log import read_run
+from emds_lab.log import FORMAT_VERSION, read_run
 
 
 def run_task(cli, tmp_path, task, *overrides):
@@ -54,6 +54,7 @@ def test_fig1d_converges_and_every_run_writes_its_files(fig1):
         assert topics["/loop/state"]["count"] > 100
         assert {"/tf", "/scene", "/metrics"} <= set(topics)
         assert "yaml" in log.metadata["config"] and log.metadata["run"]["seed"] == "0"
+        assert log.metadata["run"]["format_version"] == str(FORMAT_VERSION)
         # the floating-point code paths in effect (emds_lab.numerics) are on record
         numerics = json.loads(log.metadata["run"]["numerics"])
         assert {"openblas_core", "numpy_simd", "pinned"} <= set(numerics)

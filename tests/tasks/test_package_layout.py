@@ -84,3 +84,18 @@ def test_experiment_schemas_register_without_the_generic_schemas_importing_them(
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          cwd=ROOT, timeout=120, check=True).stdout
     assert out.split() == ["False", "11"]
+
+
+def test_replay_sits_above_the_experiments_and_below_the_sweep_and_the_cli():
+    """Only the sweep, the benchmarks and the CLIs import emds_lab.replay; it imports none of
+    them."""
+    graph = _graph("emds_lab")
+    replay = {m for m in graph if m.startswith("emds_lab.replay")}
+    assert {"emds_lab.replay.check", "emds_lab.replay.rerun"} <= replay
+    above = ("emds_lab.replay", "emds_lab.sweep", "emds_lab.bench", "emds_lab.cli")
+    wrong = [(a, b) for a, b in _edges(graph) if b in replay and not a.startswith(above)]
+    assert wrong == []
+    wrong = [(a, b) for a, b in _edges(graph)
+             if a in replay and b.startswith(above[1:])]
+    assert wrong == []
+    assert ("emds_lab.cli.replay", "emds_lab.replay") in _edges(graph)

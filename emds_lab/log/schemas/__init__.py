@@ -1,18 +1,8 @@
-"""The JSON schemas shipped with emds_lab, looked up by schema name.
+"""The project's JSON schemas (``emds/*.json``, JSON Schema draft 2020-12), by schema name.
 
-Two families:
-
-- ``emds/*.json`` (next to this file): the project's own typed schemas (JSON
-  Schema draft 2020-12), e.g. ``"emds_lab.LoopState"``; runs write these
-  topics as JSON.
-- ``emds_lab/log/legacy/schemas/foxglove/*.json``: the official Foxglove JSON
-  schemas (MIT, see ``LICENSE-foxglove`` and ``SOURCE`` there), copied
-  unchanged. Runs now write Foxglove's types as protobuf with the Foxglove
-  SDK's own schemas; these JSON copies are kept for the legacy JSON writer
-  (logs written before the SDK) and to check that a decoded message - JSON or
-  protobuf - has Foxglove's documented shape.
-
-A schema's name is its ``title``.
+Runs write the project's topics (e.g. ``"emds_lab.LoopState"``) as JSON with these schemas;
+Foxglove's own types go as protobuf with the Foxglove SDK's schemas. A schema's name is
+its ``title``.
 """
 
 from __future__ import annotations
@@ -22,7 +12,6 @@ from functools import lru_cache
 from pathlib import Path
 
 SCHEMA_DIR = Path(__file__).resolve().parent
-FOXGLOVE_JSON_DIR = SCHEMA_DIR.parent / "legacy" / "schemas" / "foxglove"
 SCHEMA_ENCODING = "jsonschema"
 MESSAGE_ENCODING = "json"
 
@@ -30,8 +19,7 @@ MESSAGE_ENCODING = "json"
 @lru_cache(maxsize=1)
 def _index() -> dict[str, Path]:
     index: dict[str, Path] = {}
-    files = [*sorted(SCHEMA_DIR.glob("emds/*.json")), *sorted(FOXGLOVE_JSON_DIR.glob("*.json"))]
-    for path in files:
+    for path in sorted(SCHEMA_DIR.glob("emds/*.json")):
         with path.open("r", encoding="utf-8") as fh:
             title = json.load(fh).get("title")
         if not isinstance(title, str) or not title:
@@ -48,7 +36,7 @@ def schema_names() -> list[str]:
     Returns
     -------
     names : list of str
-        E.g. ``["emds_lab.FilterTiming", ..., "foxglove.TextPrimitive"]``.
+        E.g. ``["emds_lab.FilterTiming", "emds_lab.LoopState", "emds_lab.Metrics"]``.
     """
     return sorted(_index())
 
@@ -60,7 +48,7 @@ def schema_bytes(name: str) -> bytes:
     Parameters
     ----------
     name : str
-        Schema name (its ``title``), e.g. ``"foxglove.Log"``.
+        Schema name (its ``title``), e.g. ``"emds_lab.Metrics"``.
 
     Raises
     ------
@@ -86,5 +74,5 @@ def load_schema(name: str) -> dict:
     return json.loads(schema_bytes(name))
 
 
-__all__ = ["FOXGLOVE_JSON_DIR", "MESSAGE_ENCODING", "SCHEMA_DIR", "SCHEMA_ENCODING", "load_schema",
-           "schema_bytes", "schema_names"]
+__all__ = ["MESSAGE_ENCODING", "SCHEMA_DIR", "SCHEMA_ENCODING", "load_schema", "schema_bytes",
+           "schema_names"]

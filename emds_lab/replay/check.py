@@ -19,8 +19,7 @@ import numpy as np
 
 from emds_lab.log.encoding import encode_message
 from emds_lab.log.reader import RunLog
-
-from .loop import Trajectory
+from emds_lab.tasks.loop import Trajectory
 
 #: Default tolerance of --check (a rerun on the same machine is bit-identical).
 DEFAULT_TOLERANCE = 1e-9

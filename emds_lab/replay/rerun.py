@@ -1,7 +1,7 @@
 """Replay a run from its log alone: redraw its figures, or re-run it and compare.
 
 Used by ``emds-lab-replay --plot`` and ``--check``. The config comes from the log's
-``config`` metadata record, read as data by :mod:`emds_lab.tasks.log_config` (no
+``config`` metadata record, read as data by :mod:`emds_lab.replay.logged_config` (no
 resolvers, no tags, only the project's own components unless the caller allows any
 target). Figures go into the folder the caller names and nowhere else: the names a
 task builds file names from (``task.name``, ``task.*_file``) are sanitised first and
@@ -18,15 +18,35 @@ import numpy as np
 from hydra.utils import instantiate
 from omegaconf import DictConfig
 
+from emds_lab.log import FORMAT_VERSION
 from emds_lab.log.reader import RunLog
+from emds_lab.tasks.loop import Trajectory
+from emds_lab.tasks.runner import METRICS_TOPIC, STATE_TOPIC, run_task
+from emds_lab.tasks.schemas import validate
 
-from .log_config import LogConfigError, config_from_text
-from .loop import Trajectory
-from .replay_check import DEFAULT_TOLERANCE, compare_metrics, compare_states, verdict
-from .runner import METRICS_TOPIC, STATE_TOPIC, run_task
-from .schemas import validate
+from .check import DEFAULT_TOLERANCE, compare_metrics, compare_states, verdict
+from .logged_config import LogConfigError, config_from_text
 
 _UNSAFE = re.compile(r"[^A-Za-z0-9_.\-]+")
+
+
+class LogFormatError(ValueError):
+    """The log records another format version than :data:`emds_lab.log.FORMAT_VERSION`."""
+
+
+def check_format_version(run_log: RunLog) -> None:
+    """Refuse a log whose ``run`` record names another format version (or none, read as 0).
+
+    Raises
+    ------
+    LogFormatError
+        ``"<path>: log format version 0, this emds_lab reads version 1"``.
+    """
+    found = (run_log.metadata.get("run") or {}).get("format_version", "0")
+    if found != str(FORMAT_VERSION):
+        shown = found if found.isdecimal() and len(found) < 12 else repr(found[:40])
+        raise LogFormatError(f"{run_log.path}: log format version {shown}, this "
+                             f"emds_lab reads version {FORMAT_VERSION}")
 
 
 def replay_config(run_log: RunLog, allow_any_target: bool = False
@@ -42,9 +62,12 @@ def replay_config(run_log: RunLog, allow_any_target: bool = False
 
     Raises
     ------
+    LogFormatError
+        The log is of another format version (:func:`check_format_version`).
     LogConfigError
         No config record, or a config that is refused (the message says why).
     """
+    check_format_version(run_log)
     record = run_log.metadata.get("config")
     if not record or "yaml" not in record:
         raise LogConfigError(

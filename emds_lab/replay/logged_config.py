@@ -10,11 +10,10 @@ it is evaluated except a short allow-list:
   ``${.x}``) and ``${emds_data:NAME}`` (a file shipped in ``emds_lab/data``) are resolved,
   here and not by OmegaConf, with at most :data:`MAX_RESOLVED_NODES` nodes produced. Every
   other resolver (``oc.env``, ``oc.decode``, ``oc.create``, custom ones) is refused.
-- Targets: after resolution (and renaming the components that moved since the log was
-  written, :mod:`emds_lab.tasks.legacy_targets`), every ``_target_`` anywhere (mappings,
-  lists) must name one of the project's registered components
-  (:data:`emds_lab.tasks.schemas.SCHEMAS`), unless the caller allows any target; a
-  string that mentions ``_target_`` is refused (nothing here decodes strings into configs).
+- Targets: after resolution, every ``_target_`` anywhere (mappings, lists) must name one
+  of the project's registered components (:data:`emds_lab.tasks.schemas.SCHEMAS`), unless
+  the caller allows any target; a string that mentions ``_target_`` is refused (nothing
+  here decodes strings into configs).
 
 The result is a :class:`DictConfig` built from plain values with no interpolation left;
 paths to another checkout's shipped data files are pointed at this checkout's
@@ -31,8 +30,7 @@ import yaml
 from omegaconf import DictConfig, OmegaConf
 from omegaconf._utils import get_yaml_loader
 
-from .legacy_targets import current_target
-from .schemas import DATA_DIR, SCHEMAS, ConfigError, data_path
+from emds_lab.tasks.schemas import DATA_DIR, SCHEMAS, ConfigError, data_path
 
 MAX_YAML_BYTES = 1 << 20
 MAX_DEPTH = 32
@@ -203,21 +201,6 @@ def _name(path: tuple[str, ...]) -> str:
     return "'" + ".".join(path) + "'" if path else "(top level)"
 
 
-def upgrade_plain(data: Any) -> Any:
-    """Rename, in place, every legacy ``_target_`` of plain data to its current name
-    (exact names only, :mod:`emds_lab.tasks.legacy_targets`); returns ``data``."""
-    if isinstance(data, dict):
-        target = data.get("_target_")
-        if isinstance(target, str):
-            data["_target_"] = current_target(target)
-        for item in data.values():
-            upgrade_plain(item)
-    elif isinstance(data, list):
-        for item in data:
-            upgrade_plain(item)
-    return data
-
-
 def relocate_package_data(data: Any) -> Any:
     """Point, in place, paths into another checkout's ``emds_lab/data`` at this one's.
 
@@ -285,7 +268,7 @@ def config_from_text(text: str, allow_any_target: bool = False
         resolved = _Resolver(plain).value(plain, ())
     except RecursionError:
         raise LogConfigError("the config's interpolations nest too deeply") from None
-    found = targets_of(upgrade_plain(relocate_package_data(resolved)))
+    found = targets_of(relocate_package_data(resolved))
     foreign = [(key, target) for key, target in found if target not in SCHEMAS]
     if foreign and not allow_any_target:
         listed = ", ".join(f"{k}: {t}" for k, t in foreign)

@@ -81,7 +81,7 @@ def test_non_mcap_file_gives_a_clear_error(cli, tmp_path):
 
 
 def test_check_refuses_foreign_targets(tmp_path, run_dir):
-    from emds_lab.tasks.replay import check_run
+    from emds_lab.replay import check_run
     from emds_lab.tasks.schemas import ConfigError
 
     log = read_run(run_dir)
