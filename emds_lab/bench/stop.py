@@ -10,7 +10,7 @@ this measures how often either happens.
 
 Per object and condition it reports, for both settings, the grasp count, the mean times
 over the trials that got there (n) and the restricted means over all trials (30 s for a
-trial that did not get there; :func:`emds_lab.experiments.results.restricted_mean`), the
+trial that did not get there; :func:`emds_lab.experiments.statistics.restricted_mean`), the
 EMDS/LMDS ratios of both, and the seeds whose time to estimate, time to reach or grasp
 outcome differs between the settings. The drill runs on dev seeds ``0..drill_seeds-1``,
 the cylinder and the cross on ``0..seeds-1``; each trial is deterministic.
@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 
 from emds_lab.bench.trial import compose_trial
-from emds_lab.experiments.results import capped
+from emds_lab.experiments.statistics import capped
 
 SETTINGS = {"full": (), "early": ("task.stop_after_grasp=2.0",)}
 METRICS = ("time_to_estimate", "time_to_reach")

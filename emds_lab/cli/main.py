@@ -21,11 +21,10 @@ from hydra.core.hydra_config import HydraConfig
 from hydra.types import RunMode
 from omegaconf import DictConfig
 
-import emds_lab.experiments  # noqa: F401  (registers the experiments' config schemas)
+import emds_lab.experiments  # noqa: F401  (registers the config schemas Hydra composes with)
 from emds_lab.cli.help import help_flag
 from emds_lab.paths import CONF_DIR
-from emds_lab.tasks.errors import strict_json
-from emds_lab.tasks.schemas import ConfigError  # registers the schemas Hydra composes with
+from emds_lab.tasks.errors import ConfigError, strict_json
 
 log = logging.getLogger("emds_lab.cli")
 

@@ -26,6 +26,7 @@ from pathlib import Path
 
 from emds_lab.cli.args import ArgumentParser
 from emds_lab.experiments import results as R
+from emds_lab.experiments import study as S
 
 STUDIES = ("exp1", "exp2a", "exp2b", "eq6", "fig1", "all")
 INTRO = """# Results
@@ -73,7 +74,7 @@ def _main(argv: list[str] | None) -> int:
     args = _parser().parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
     try:
-        seeds = R.Seeds.parse(args.seeds)
+        seeds = S.Seeds.parse(args.seeds)
         estimates = [e.strip() for e in args.estimate.split(",") if e.strip()]
         bad = [e for e in estimates if e not in ("mode", "mean")]
         if bad or not estimates:
@@ -84,7 +85,7 @@ def _main(argv: list[str] | None) -> int:
         print(f"emds-lab-results: {err}", file=sys.stderr)
         return 2
     role = args.role or ("held out" if seeds.start >= 1000 else "development")
-    commit = R.git_commit(Path.cwd())
+    commit = S.git_commit(Path.cwd())
     docs, runs_root = args.docs, args.runs
     docs.mkdir(parents=True, exist_ok=True)
     studies = ("exp1", "exp2a", "exp2b", "eq6", "fig1") if args.study == "all" else (args.study,)
@@ -93,7 +94,7 @@ def _main(argv: list[str] | None) -> int:
         if args.no_run and study in ("eq6", "fig1"):
             continue  # nothing to reread: their sections stay as they are
         if study == "eq6":
-            eq6_seeds = seeds if args.study == "eq6" else R.Seeds(0, 8)
+            eq6_seeds = seeds if args.study == "eq6" else S.Seeds(0, 8)
             R.section_eq6(docs, f"emds-lab-results eq6 --seeds {eq6_seeds}", commit, eq6_seeds)
             continue
         if study == "fig1":
@@ -104,21 +105,21 @@ def _main(argv: list[str] | None) -> int:
                     [(study, [f"experiment={study}"], None)])
         for prefix, overrides, estimate in variants:
             if not args.no_run:
-                kept, missing = R.chunks(runs_root, prefix, seeds)
-                todo = [(d, R.Seeds(*map(int, d.name.rsplit("_", 2)[1:])))
-                        for d in kept if not R.sweep_finished(d)]
+                kept, missing = S.chunks(runs_root, prefix, seeds)
+                todo = [(d, S.Seeds(*map(int, d.name.rsplit("_", 2)[1:])))
+                        for d in kept if not S.sweep_finished(d)]
                 todo += [(runs_root / f"{prefix}_{m.start}_{m.stop}", m) for m in missing]
                 for sweep, part in todo:
                     if not (sweep / "COMMIT").is_file():
-                        R.record_commit(sweep, commit)
-                    failed |= R.run_study([*overrides, f"seed={part.hydra}"], sweep,
+                        S.record_commit(sweep, commit)
+                    failed |= S.run_study([*overrides, f"seed={part.hydra}"], sweep,
                                           args.jobs) != 0
-            dirs = R.chunks(runs_root, prefix, seeds)[0]
+            dirs = S.chunks(runs_root, prefix, seeds)[0]
             if not dirs:
                 print(f"emds-lab-results: no sweep of {prefix} for seeds {seeds} under "
                       f"{runs_root} (run without --no-run)", file=sys.stderr)
                 return 2
-            commits = sorted({R.recorded_commit(d, commit) for d in dirs})
+            commits = sorted({S.recorded_commit(d, commit) for d in dirs})
             try:
                 if estimate is not None:
                     command = f"emds-lab-results exp1 --seeds {seeds} --estimate {estimate}"

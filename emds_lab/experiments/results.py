@@ -1,250 +1,49 @@
 """The results page (``docs/results.md``): the paper's experiments as shipped evidence.
 
-:func:`run_study` runs a study sweep (``emds-lab -m experiment=...``, resumable) into a
-fixed directory; the ``section_*`` functions read its runs and write one Markdown section
-with its figures into ``docs/``; :func:`assemble` joins the sections that exist into
-``docs/results.md``. ``emds-lab-results`` (:mod:`emds_lab.cli.results`) does all three.
+The ``section_*`` functions read the runs of a study sweep (:mod:`emds_lab.experiments.study`)
+and write one Markdown section with its figures into ``docs/``; :func:`assemble` joins the
+sections that exist into ``docs/results.md``. ``emds-lab-results``
+(:mod:`emds_lab.cli.results`) runs the sweeps and does both.
 
 Exp. 1 statistics, per object and condition: trials whose prior mean already lay within
 the tolerance (``estimated_at_start``) are left out of the time columns and counted apart.
-A time is reported two ways: averaged over the trials that got there (n says how many),
-and as the restricted mean over all trials, a trial that did not get there within the
-paper's 30-s trial counted at 30 s (:func:`restricted_mean`; the mean over the arrivals
-alone drops the slow trials, and more of them in the slower condition). The Mann-Whitney
-U test (two-sided) compares the times with the same 30 s for a trial that never got
-there. Success is ``grasped`` with Fisher's exact test. Per-trial rows go to
+A time is reported two ways (:mod:`emds_lab.experiments.statistics`): averaged over the
+trials that got there (n says how many), and as the restricted mean over all trials.
+Success is ``grasped`` with Fisher's exact test. Per-trial rows go to
 ``docs/results/exp1_<estimate>_trials.csv`` (:func:`write_trials_csv`).
 """
 
 from __future__ import annotations
 
-import logging
 import subprocess
 import sys
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from emds_lab.sweep.runs import Run, find_runs
+from emds_lab.sweep.runs import Run
 
-log = logging.getLogger(__name__)
+from .statistics import (
+    TRIAL_DURATION,
+    censored,
+    fisher,
+    mann_whitney,
+    mean_std,
+    metric_values,
+    p_text,
+)
+from .study import Seeds, completed_runs, numerics_of
 
 #: The paper's Exp. 1 numbers (section IV-C, pooled over the objects): mean, std (s).
 PAPER_EXP1 = {("lmds", "time_to_estimate"): (14.7, 6.2), ("emds", "time_to_estimate"): (9.6, 5.6),
               ("lmds", "time_to_reach"): (15.7, 5.0), ("emds", "time_to_reach"): (11.0, 4.9)}
 OBJECTS = ("cylinder", "cross", "drill")
 SECTIONS = ("exp1_mode", "exp1_mean", "exp2a", "exp2b", "eq6", "fig1", "notes")
-TRIAL_DURATION = 30.0
-
-
-@dataclass
-class Seeds:
-    """A half-open seed range ``start:stop``."""
-
-    start: int
-    stop: int
-
-    @classmethod
-    def parse(cls, text: str) -> Seeds:
-        head, sep, tail = str(text).partition(":")
-        try:
-            start, stop = int(head), int(tail)
-        except ValueError:
-            raise ValueError(f"--seeds {text!r}: expected START:STOP (e.g. 1000:1050)") from None
-        if not sep or stop <= start or start < 0:
-            raise ValueError(f"--seeds {text!r}: expected 0 <= START < STOP")
-        return cls(start, stop)
-
-    def __str__(self) -> str:
-        return f"{self.start}:{self.stop}"
-
-    @property
-    def hydra(self) -> str:
-        return f"range({self.start},{self.stop})"
-
-
-def git_commit(repo: Path) -> str:
-    """``HEAD``'s hash (with ``+dirty`` for uncommitted changes outside ``docs/``, where
-    this command writes its own page and figures), or ``unknown``."""
-    try:
-        head = subprocess.run(["git", "rev-parse", "--short=12", "HEAD"], cwd=repo,
-                              capture_output=True, text=True, check=True).stdout.strip()
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no", "--",
-                                ".", ":(exclude)docs"],
-                               cwd=repo, capture_output=True, text=True, check=True).stdout
-    except (OSError, subprocess.CalledProcessError):
-        return "unknown"
-    return head + ("+dirty" if dirty.strip() else "")
-
-
-def chunks(root: Path, prefix: str, seeds: Seeds) -> tuple[list[Path], list[Seeds]]:
-    """The sweep directories ``<prefix>_<a>_<b>`` under ``root`` inside ``seeds`` (already
-    run, reused), and the seed ranges of ``seeds`` none of them covers (to run)."""
-    found: list[tuple[int, int, Path]] = []
-    for path in root.glob(f"{prefix}_*_*") if root.is_dir() else []:
-        head, _, tail = path.name[len(prefix) + 1:].partition("_")
-        if head.isdigit() and tail.isdigit():
-            a, b = int(head), int(tail)
-            if seeds.start <= a < b <= seeds.stop:
-                found.append((a, b, path))
-    found.sort()
-    kept, missing, at = [], [], seeds.start
-    for a, b, path in found:
-        if a < at:
-            continue  # overlaps one already kept
-        if a > at:
-            missing.append(Seeds(at, a))
-        kept.append(path)
-        at = b
-    if at < seeds.stop:
-        missing.append(Seeds(at, seeds.stop))
-    return kept, missing
-
-
-def sweep_finished(sweep_dir: Path) -> bool:
-    """Every trial the sweep launched completed."""
-    from emds_lab.sweep.runs import expected_trials
-
-    expected = expected_trials(sweep_dir)
-    return expected is not None and len(_completed(sweep_dir)) >= expected
-
-
-def record_commit(sweep_dir: Path, commit: str) -> None:
-    """Note in the sweep directory the commit its trials ran on (``COMMIT``)."""
-    sweep_dir.mkdir(parents=True, exist_ok=True)
-    (sweep_dir / "COMMIT").write_text(commit + "\n")
-
-
-def recorded_commit(sweep_dir: Path, default: str) -> str:
-    path = sweep_dir / "COMMIT"
-    return path.read_text().strip() if path.is_file() else default
-
-
-def run_study(overrides: list[str], sweep_dir: Path, jobs: int) -> int:
-    """Run (or resume) ``emds-lab -m OVERRIDES`` into ``sweep_dir``; its exit code."""
-    cmd = [sys.executable, "-m", "emds_lab.cli.main", "-m", *overrides,
-           f"hydra.sweep.dir={sweep_dir}", f"hydra.launcher.n_jobs={jobs}"]
-    log.info("running %s", " ".join(cmd))
-    return subprocess.run(cmd, check=False).returncode
-
-
-# --- statistics ---------------------------------------------------------------------------
-def _number(r: Run, metric: str) -> float | None:
-    """A run's metric as a finite float, or None; anything else is a ValueError naming the
-    file, the key and the value (a hand-edited or foreign metrics.json)."""
-    v = r.metrics.get(metric)
-    if v is None:
-        return None
-    try:
-        x = float(v) if not isinstance(v, bool) else None
-    except (TypeError, ValueError):
-        x = None
-    if x is None or not np.isfinite(x):
-        raise ValueError(f"{r.path / 'metrics.json'}: {metric}={v!r}; expected a finite "
-                         "number or null")
-    return x
-
-
-def _values(runs: list[Run], metric: str) -> np.ndarray:
-    got = [_number(r, metric) for r in runs]
-    return np.array([x for x in got if x is not None], dtype=float)
-
-
-def capped(times: list[float | None], limit: float = TRIAL_DURATION) -> np.ndarray:
-    """Times capped at ``limit``, ``limit`` for a time that is None (never got there)."""
-    return np.array([limit if t is None else min(float(t), limit) for t in times], dtype=float)
-
-
-def _censored(runs: list[Run], metric: str, limit: float = TRIAL_DURATION) -> np.ndarray:
-    """Each run's time, ``limit`` for a run that did not get there (:func:`capped`).
-
-    A run stopped before ``limit`` without getting there (``task.stop_after_grasp``) is
-    counted as not getting there within ``limit`` either: a warning says how many."""
-    early = [r for r in runs if _number(r, metric) is None
-             and (_number(r, "duration") or limit) < limit - 0.05]
-    if early:
-        log.warning("%d run(s) stopped before %.0f s without a %s (e.g. %s): counted as not "
-                    "getting there within %.0f s", len(early), limit, metric, early[0].path.name,
-                    limit)
-    return capped([_number(r, metric) for r in runs], limit)
-
-
-def restricted_mean(runs: list[Run], metric: str, limit: float = TRIAL_DURATION) -> float | None:
-    """The mean of min(time, ``limit``) over all runs, ``limit`` for a run that never got
-    there: the restricted mean time of survival analysis, at the trial's length.
-
-    Unlike the mean over the runs that got there, it does not drop the slowest trials; a
-    run that did not get there within the trial only adds ``limit`` (a lower bound on its
-    time), so of two conditions the one with more such runs is, if anything, favoured.
-    """
-    x = _censored(runs, metric, limit)
-    return float(x.mean()) if x.size else None
-
-
-def _mean_std(x: np.ndarray) -> str:
-    if x.size == 0:
-        return "-"
-    std = float(x.std(ddof=1)) if x.size > 1 else 0.0
-    return f"{x.mean():.2f} +- {std:.2f}"
-
-
-def mann_whitney(a: np.ndarray, b: np.ndarray) -> float | None:
-    from scipy import stats
-
-    if a.size == 0 or b.size == 0:
-        return None
-    if np.ptp(np.concatenate([a, b])) == 0.0:
-        return 1.0
-    return float(stats.mannwhitneyu(a, b, alternative="two-sided").pvalue)
-
-
-def fisher(ka: int, na: int, kb: int, nb: int) -> float:
-    from scipy import stats
-
-    return float(stats.fisher_exact([[ka, na - ka], [kb, nb - kb]])[1])
-
-
-def _p(p: float | None) -> str:
-    return "-" if p is None else (f"{p:.1e}" if p < 1e-3 else f"{p:.3f}")
-
-
-def _completed(sweep_dirs: Path | list[Path]) -> list[Run]:
-    dirs = sweep_dirs if isinstance(sweep_dirs, list) else [sweep_dirs]
-    runs = [r for d in dirs for r in find_runs(d)]
-    left = [r for r in runs if r.status != "completed"]
-    if left:
-        log.warning("%d of %d runs left out, not completed (e.g. %s: %s)", len(left), len(runs),
-                    left[0].path, left[0].status)
-    return [r for r in runs if r.status == "completed"]
 
 
 def _by(runs: list[Run], **match: str) -> list[Run]:
     return [r for r in runs if all(r.overrides.get(k) == v for k, v in match.items())]
-
-
-def numerics_of(runs: list[Run], sample: int = 3) -> str | None:
-    """The floating-point code paths the runs' logs record (``numerics`` in the ``run``
-    metadata, :mod:`emds_lab.numerics`), from the first and last ``sample`` runs with a
-    log; None if none records them. Differing records are all listed."""
-    import json
-
-    from emds_lab.log import read_run
-
-    seen: list[str] = []
-    logged = [r for r in runs if (r.path / "run.mcap").is_file()]
-    for r in logged[:sample] + logged[-sample:]:
-        try:
-            record = json.loads(read_run(r.path).metadata.get("run", {}).get("numerics", ""))
-        except (ValueError, OSError):
-            continue
-        text = (f"OpenBLAS {'/'.join(record.get('openblas_core') or ['?'])}, numpy SIMD "
-                f"{'/'.join(record.get('numpy_simd') or ['baseline'])}"
-                f"{' (pinned)' if record.get('pinned') else ' (not pinned)'}")
-        if text not in seen:
-            seen.append(text)
-    return "; ".join(seen) or None
 
 
 def _header(title: str, command: str, seeds: Seeds, runs: list[Run], commit: str,
@@ -274,14 +73,14 @@ def exp1_table(runs: list[Run]) -> tuple[list[str], dict[str, Any]]:
             for r in group:
                 if r.metrics.get("failure"):
                     fails[r.metrics["failure"]] = fails.get(r.metrics["failure"], 0) + 1
-            est, first, reach = (_values(kept, m) for m in
+            est, first, reach = (metric_values(kept, m) for m in
                                  ("time_to_estimate", "time_to_estimate_first", "time_to_reach"))
             grasped = sum(bool(r.metrics.get("grasped")) for r in group)
             per[cond] = {"n": len(group), "kept": kept, "grasped": grasped,
                          "est": est, "reach": reach, "flagged": len(flagged)}
             rows.append(
-                f"| {obj} | {cond.upper()} | {len(group)} | {len(flagged)} | {_mean_std(est)} "
-                f"(n {est.size}) | {_mean_std(first)} (n {first.size}) | {_mean_std(reach)} "
+                f"| {obj} | {cond.upper()} | {len(group)} | {len(flagged)} | {mean_std(est)} "
+                f"(n {est.size}) | {mean_std(first)} (n {first.size}) | {mean_std(reach)} "
                 f"(n {reach.size}) | {grasped}/{len(group)} | "
                 f"{', '.join(f'{k} {v}' for k, v in sorted(fails.items())) or '-'} |")
         if len(per) == 2:
@@ -291,7 +90,7 @@ def exp1_table(runs: list[Run]) -> tuple[list[str], dict[str, Any]]:
             for metric, key in (("time_to_estimate", "est"), ("time_to_reach", "reach")):
                 ratio = (float(e[key].mean() / lm[key].mean())
                          if e[key].size and lm[key].size else None)
-                ce, cl = _censored(e["kept"], metric), _censored(lm["kept"], metric)
+                ce, cl = censored(e["kept"], metric), censored(lm["kept"], metric)
                 res[f"ratio_{metric}"], res[f"p_{metric}"] = ratio, mann_whitney(ce, cl)
                 # the restricted means (:func:`restricted_mean`) of the same capped times
                 rm_e = float(ce.mean()) if ce.size else None
@@ -308,10 +107,11 @@ def exp1_tests_rows(numbers: dict[str, Any]) -> list[str]:
     for obj, r in numbers.items():
         def ratio(key: str) -> str:
             return "-" if r[key] is None else f"{r[key]:.2f}"
-        rows.append(f"| {obj} | {ratio('ratio_time_to_estimate')} | {_p(r['p_time_to_estimate'])}"
-                    f" | {ratio('ratio_time_to_reach')} | {_p(r['p_time_to_reach'])} | "
+        rows.append(f"| {obj} | {ratio('ratio_time_to_estimate')} | "
+                    f"{p_text(r['p_time_to_estimate'])} | {ratio('ratio_time_to_reach')} | "
+                    f"{p_text(r['p_time_to_reach'])} | "
                     f"{100 * r['success_emds']:.0f} % / {100 * r['success_lmds']:.0f} % | "
-                    f"{_p(r['p_grasped'])} |")
+                    f"{p_text(r['p_grasped'])} |")
     return rows
 
 
@@ -372,7 +172,7 @@ def exp1_box_plot(runs: list[Run], path: Path, title: str) -> Path:
             for cond, color in (("lmds", "tab:red"), ("emds", "tab:blue")):
                 kept = [r for r in _by(runs, object=obj, condition=cond)
                         if not r.metrics.get("estimated_at_start")]
-                data.append(_values(kept, metric))
+                data.append(metric_values(kept, metric))
                 ticks.append(f"{obj}\n{cond.upper()}")
                 colors.append(color)
         box = ax.boxplot(data, patch_artist=True)
@@ -393,7 +193,7 @@ def exp1_box_plot(runs: list[Run], path: Path, title: str) -> Path:
 def section_exp1(sweep_dir: Path | list[Path], docs: Path, seeds: Seeds, estimate: str,
                  command: str,
                  commit: str, role: str) -> tuple[Path, dict[str, Any]]:
-    runs = _completed(sweep_dir)
+    runs = completed_runs(sweep_dir)
     rows, numbers = exp1_table(runs)
     fig = exp1_box_plot(runs, docs / f"exp1_{estimate}_box.png",
                         f"Experiment 1 (attractor: particles' {estimate}), seeds {seeds}")
@@ -441,19 +241,21 @@ def exp2_rows(runs: list[Run], conditions: tuple[str, ...], baseline: str) -> li
             if m == "reached":
                 k = sum(bool(r.metrics.get(m)) for r in group)
                 kb = sum(bool(r.metrics.get(m)) for r in base)
-                p = "" if cond == baseline else f" (p {_p(fisher(k, len(group), kb, len(base)))})"
+                p = ("" if cond == baseline
+                     else f" (p {p_text(fisher(k, len(group), kb, len(base)))})")
                 cells.append(f"{k}/{len(group)}{p}")
             else:
-                x = _values(group, m)
-                p = "" if cond == baseline else f" (p {_p(mann_whitney(x, _values(base, m)))})"
-                cells.append(f"{_mean_std(x)}{p}")
+                x = metric_values(group, m)
+                p = ("" if cond == baseline
+                     else f" (p {p_text(mann_whitney(x, metric_values(base, m)))})")
+                cells.append(f"{mean_std(x)}{p}")
         rows.append(f"| {cond} | {len(group)} | " + " | ".join(cells) + " |")
     return rows
 
 
 def section_exp2(name: str, sweep_dir: Path | list[Path], docs: Path, seeds: Seeds, command: str,
                  commit: str, role: str) -> Path:
-    runs = _completed(sweep_dir)
+    runs = completed_runs(sweep_dir)
     if name == "exp2a":
         title = "Experiment 2a: reaching over obstacles (s = time since contact)"
         rows = exp2_rows(runs, ("emds", "exp2a_demo", "ignore"), "ignore")

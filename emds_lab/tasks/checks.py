@@ -1,6 +1,6 @@
 """Value checks of a composed config, run before anything is built.
 
-Three kinds, all raising :class:`~emds_lab.tasks.schemas.ConfigError` with the full key:
+Three kinds, all raising :class:`~emds_lab.tasks.errors.ConfigError` with the full key:
 
 * every number anywhere in the config is finite (:func:`check_finite`);
 * the ranges a schema declares next to its fields (``_checks_ = {"duration": POSITIVE}``,

@@ -24,8 +24,8 @@ from emds_lab.learning import (
 from emds_lab.log import foxglove as fg
 
 from .base import Task
+from .errors import ConfigError
 from .loop import Trajectory
-from .schemas import ConfigError
 
 _FITTERS = {"od": fit_od_from_config, "gpmds": fit_gpmds_from_config, "hs": fit_hs_from_config}
 

@@ -24,7 +24,7 @@ from .log_config import LogConfigError, config_from_text
 from .loop import Trajectory
 from .replay_check import DEFAULT_TOLERANCE, compare_metrics, compare_states, verdict
 from .runner import METRICS_TOPIC, STATE_TOPIC, run_task
-from .schemas import validate
+from .validation import validate
 
 _UNSAFE = re.compile(r"[^A-Za-z0-9_.\-]+")
 

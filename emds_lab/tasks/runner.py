@@ -23,7 +23,7 @@ from emds_lab.threads import single_thread_env
 from .base import Task, build_component, resolved_yaml
 from .errors import ConfigError, strict_json
 from .loop import LoopParts, Step, Trajectory, jsonable
-from .schemas import validate
+from .validation import validate
 
 log = logging.getLogger(__name__)
 
@@ -137,7 +137,7 @@ def run_task(
 ) -> RunResult:
     """Run the task a config describes.
 
-    The config is checked (:func:`~emds_lab.tasks.schemas.validate`) before anything is
+    The config is checked (:func:`~emds_lab.tasks.validation.validate`) before anything is
     built. ``run.mcap`` is opened first, so a run that fails early still has its error in
     the log and in ``error.txt`` (with the traceback, which the console never shows for a
     config error).

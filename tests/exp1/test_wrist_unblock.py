@@ -10,7 +10,8 @@ from emds_lab.experiments.exp1.unblock import LiftWhenBlocked
 from emds_lab.experiments.exp1.wrist import axial_mean, nearest_wrist_yaw, turn_weight
 from emds_lab.paths import CONF_DIR
 from emds_lab.sim.controller import PALM_DOWN, horizontal_angle, yaw_turned
-from emds_lab.tasks.schemas import ConfigError, validate
+from emds_lab.tasks.errors import ConfigError
+from emds_lab.tasks.validation import validate
 
 PI = math.pi
 

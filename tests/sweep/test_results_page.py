@@ -67,7 +67,7 @@ def _runs(times, duration=30.0):
 
 
 def test_restricted_mean_counts_a_trial_that_never_got_there_at_30_s():
-    from emds_lab.experiments.results import restricted_mean
+    from emds_lab.experiments.statistics import restricted_mean
 
     # the mean over arrivals (2 s) hides the trial that never arrived; 30 s stands in for it
     assert restricted_mean(_runs([1.0, 3.0, None]), "time_to_reach") == (1.0 + 3.0 + 30.0) / 3
@@ -76,7 +76,7 @@ def test_restricted_mean_counts_a_trial_that_never_got_there_at_30_s():
 
 
 def test_a_trial_stopped_early_without_arriving_is_flagged(caplog):
-    from emds_lab.experiments.results import restricted_mean
+    from emds_lab.experiments.statistics import restricted_mean
 
     with caplog.at_level("WARNING"):
         assert restricted_mean(_runs([None, 2.0], duration=9.0), "time_to_reach") == 16.0
@@ -108,7 +108,7 @@ def test_bad_seed_range_is_a_clear_error(capsys):
 
 
 def test_the_page_names_the_floating_point_code_paths_the_logs_record(tmp_path):
-    from emds_lab.experiments.results import numerics_of
+    from emds_lab.experiments.study import numerics_of
     from emds_lab.log.writer import RunLogger
     from emds_lab.sweep.runs import Run
 
@@ -130,7 +130,7 @@ def test_the_page_names_the_floating_point_code_paths_the_logs_record(tmp_path):
 def test_the_commit_is_dirty_for_code_changes_not_for_the_page_itself(tmp_path):
     import subprocess
 
-    from emds_lab.experiments.results import git_commit
+    from emds_lab.experiments.study import git_commit
 
     def git(*args):
         subprocess.run(["git", *args], cwd=tmp_path, check=True, capture_output=True)
@@ -169,12 +169,12 @@ def test_a_crafted_metrics_file_is_one_clear_error(tmp_path, capsys):
 
 
 def test_ctrl_c_is_one_line_and_exit_130(tmp_path, capsys, monkeypatch):
-    from emds_lab.experiments import results as R
+    from emds_lab.experiments import study
 
     def interrupted(*args, **kwargs):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(R, "run_study", interrupted)
+    monkeypatch.setattr(study, "run_study", interrupted)
     assert main(["exp1", "--seeds", "0:1", "--estimate", "mode", "--runs",
                  str(tmp_path / "runs"), "--docs", str(tmp_path / "docs")]) == 130
     err = capsys.readouterr().err.strip().splitlines()

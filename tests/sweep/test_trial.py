@@ -104,7 +104,7 @@ def test_a_trial_completed_before_the_experiments_moved_is_not_run_again(tmp_pat
     from omegaconf import OmegaConf
 
     from emds_lab.sweep.trial import legacy_config_hash, mark_complete
-    from emds_lab.tasks.schemas import targets
+    from emds_lab.tasks.validation import targets
 
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
         cfg = compose("config", overrides=["task=avoid_over", "task.duration=0.3"])

@@ -4,8 +4,8 @@ import pytest
 from hydra import compose, initialize_config_dir
 
 from emds_lab.paths import CONF_DIR
+from emds_lab.tasks.errors import ConfigError
 from emds_lab.tasks.runner import run_task
-from emds_lab.tasks.schemas import ConfigError
 
 
 @pytest.mark.parametrize("override,key", [

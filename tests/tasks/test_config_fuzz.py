@@ -23,8 +23,10 @@ from omegaconf.errors import OmegaConfBaseException
 
 from emds_lab.paths import CONF_DIR
 from emds_lab.tasks.base import build_component
+from emds_lab.tasks.errors import ConfigError
 from emds_lab.tasks.runner import run_task
-from emds_lab.tasks.schemas import SCHEMAS, ConfigError, validate
+from emds_lab.tasks.schemas import SCHEMAS
+from emds_lab.tasks.validation import validate
 
 # (context overrides, the group key whose values are drawn); the kinematic tasks run
 CASES = [

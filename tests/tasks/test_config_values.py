@@ -15,9 +15,10 @@ from hydra import compose, initialize_config_dir
 
 from emds_lab.log.reader import read_run
 from emds_lab.paths import CONF_DIR
+from emds_lab.tasks.errors import ConfigError
 from emds_lab.tasks.rollout import time_to_converge
 from emds_lab.tasks.runner import run_task
-from emds_lab.tasks.schemas import ConfigError, validate
+from emds_lab.tasks.validation import validate
 
 
 def composed(*overrides: str):

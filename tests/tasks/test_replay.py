@@ -81,8 +81,8 @@ def test_non_mcap_file_gives_a_clear_error(cli, tmp_path):
 
 
 def test_check_refuses_foreign_targets(tmp_path, run_dir):
+    from emds_lab.tasks.errors import ConfigError
     from emds_lab.tasks.replay import check_run
-    from emds_lab.tasks.schemas import ConfigError
 
     log = read_run(run_dir)
     log.metadata["config"]["yaml"] = log.metadata["config"]["yaml"].replace(
