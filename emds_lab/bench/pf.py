@@ -36,7 +36,7 @@ from scipy.spatial.transform import Rotation
 from emds_lab.estimation.likelihood import log_likelihood, needed_range
 from emds_lab.estimation.measurement import aggregate_contacts
 from emds_lab.estimation.particle_filter import ParticleFilter, ParticleFilterConfig
-from emds_lab.sim import clone_field
+from emds_lab.sim import surface_samples
 from emds_lab.sim.clone import QUERY_MODES, CloneConfig, CloneWorld
 from emds_lab.sim.clone_field import FieldMeasurement
 from emds_lab.sim.robot import joint_positions
@@ -109,7 +109,7 @@ def _bench_object(name: str, sizes: tuple[int, ...], repeats: int) -> dict:
         }
         try:
             clone = clones["hand_body"]
-            clone_field._SAMPLES.clear()  # the first trial of a process: the hand is cast
+            surface_samples._SAMPLES.clear()  # the first trial of a process: the hand is cast
             start = time.perf_counter()
             field = FieldMeasurement(clone)
             out["field_setup_s"] = round(time.perf_counter() - start, 3)

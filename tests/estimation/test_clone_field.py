@@ -71,9 +71,9 @@ def test_field_is_cached_and_reloaded_identically(make_worlds, tmp_path):
     first = FieldMeasurement(clone).field
     files = list((tmp_path / "cache" / "fields").glob("drill-*.npz"))
     assert len(files) == 1
-    from emds_lab.sim import clone_field
+    from emds_lab.sim import distance_field
 
-    clone_field._MEMORY.clear()
+    distance_field._MEMORY.clear()
     again = FieldMeasurement(clone).field
     assert again is not first
     assert np.array_equal(again.distance, first.distance)
@@ -130,16 +130,16 @@ def test_four_dof_filter_estimates_height_and_is_deterministic(make_worlds):
 
 
 def test_link_samples_are_memoised_per_hand_and_equal_a_fresh_cast(make_worlds):
-    from emds_lab.sim import clone_field
+    from emds_lab.sim import surface_samples
     from emds_lab.sim.clone import CloneConfig
 
-    clone_field._SAMPLES.clear()
+    surface_samples._SAMPLES.clear()
     _, first = make_worlds("cylinder", TRUE_POSES["cylinder"])
     _, second = make_worlds("drill", TRUE_POSES["drill"])
     a, b = FieldMeasurement(first), FieldMeasurement(second)
     assert b.samples is a.samples  # same hand, fresh clone: one ray cast per process
-    fresh = clone_field._cast_link_samples(second.client_id, second._query_body,
-                                           list(second._query_links), 0.004, 0.012)
+    fresh = surface_samples._cast_link_samples(second.client_id, second._query_body,
+                                               list(second._query_links), 0.004, 0.012)
     assert np.array_equal(fresh.local, b.samples.local)
     assert np.array_equal(fresh.fine.start, b.samples.fine.start)
     # another sample spacing, or the whole robot as the query body, is another entry
@@ -147,4 +147,4 @@ def test_link_samples_are_memoised_per_hand_and_equal_a_fresh_cast(make_worlds):
     assert len(coarse.samples.local) < len(a.samples.local)
     _, robot = make_worlds("cylinder", TRUE_POSES["cylinder"], CloneConfig(query="robot_body"))
     FieldMeasurement(robot)
-    assert len(clone_field._SAMPLES) == 3
+    assert len(surface_samples._SAMPLES) == 3
