@@ -1,7 +1,7 @@
 """What the belief says when the hand closes: could a grasp at that moment succeed?
 
 A grasp holds when the hand's grasp point ends within ``2 tolerance`` (3 cm) of the object's
-(:func:`~emds_lab.experiments.exp1.search_grasp.grasp_holds`). The hand commits to a place
+(:func:`~emds_lab.experiments.exp1.metrics.grasp_holds`). The hand commits to a place
 when it closes on the object: two fingers touching and the hand closed (closure >= 0.3),
 sensed alone, as the un-blocking rule sees it. At the first such step of a trial
 (``first``) and at the last (``last``: the onset of the hold the trial ends in, or of the

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from emds_lab.experiments.exp1.search_grasp import failure_reason, time_within_to_end, trial_metrics
+from emds_lab.experiments.exp1.metrics import failure_reason, time_within_to_end, trial_metrics
 from emds_lab.tasks.loop import Trajectory
 
 T = 301  # 3 s at 100 Hz

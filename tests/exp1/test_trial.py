@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from hydra import compose, initialize_config_dir
 
-from emds_lab.experiments.exp1.search_grasp import METRIC_KEYS
+from emds_lab.experiments.exp1.metrics import METRIC_KEYS
 from emds_lab.log import read_run
 from emds_lab.paths import CONF_DIR
 from emds_lab.tasks.runner import run_task
