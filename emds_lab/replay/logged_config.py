@@ -30,7 +30,8 @@ import yaml
 from omegaconf import DictConfig, OmegaConf
 from omegaconf._utils import get_yaml_loader
 
-from emds_lab.tasks.schemas import DATA_DIR, SCHEMAS, ConfigError, data_path
+from emds_lab.tasks.errors import ConfigError
+from emds_lab.tasks.schemas import DATA_DIR, SCHEMAS, data_path
 
 MAX_YAML_BYTES = 1 << 20
 MAX_DEPTH = 32

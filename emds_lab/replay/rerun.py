@@ -22,7 +22,7 @@ from emds_lab.log import FORMAT_VERSION
 from emds_lab.log.reader import RunLog
 from emds_lab.tasks.loop import Trajectory
 from emds_lab.tasks.runner import METRICS_TOPIC, STATE_TOPIC, run_task
-from emds_lab.tasks.schemas import validate
+from emds_lab.tasks.validation import validate
 
 from .check import DEFAULT_TOLERANCE, compare_metrics, compare_states, verdict
 from .logged_config import LogConfigError, config_from_text
