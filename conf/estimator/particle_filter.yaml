@@ -14,7 +14,7 @@ static_joint_tol: 0.002
 # What a particle's pose would make the hand feel, from the cloned PyBullet world: "field"
 # (its distance field searched by a compiled kernel, emds_lab.sim.clone_field: 10-30x more
 # particle evaluations/s) or "live" (one getClosestPoints query per particle). On dev seeds
-# 0-39 per object the two agree within seed noise (`emds-lab-bench field`, README, Exp. 1).
+# 0-39 per object the two agree within seed noise (`field` in docs/findings.md).
 measurement: field
 # Sensor resetting at a bottleneck: when a touch leaves fewer than 10 % of the particles'
 # effective sample size, half of them are re-seeded from 10,000 prior poses scored on that

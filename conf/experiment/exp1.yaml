@@ -6,7 +6,7 @@
 # runs its 30 s, as in the paper: "stays within to the end" and "not reached" then mean the
 # same in every trial. task.stop_after_grasp=2.0 ends a trial 2 s after the grasp holds, at
 # 0.37-0.52x the cost; on dev seeds it changed 2 of 240 trials' metrics and no time to reach
-# (emds-lab-bench stop; README, Experiment 1). Fig. 7 per trial is not drawn
+# (`stop` in docs/findings.md). Fig. 7 per trial is not drawn
 # (emds-lab-replay RUN --plot redraws it from the log).
 defaults:
   - override /task: search_grasp

@@ -30,14 +30,13 @@ demonstrations 0-3 and test on 4-6, with default hyper-parameters only, for the 
   BLAS thread: CPU time, not wall time, because the shared machine is often loaded many
   times over; ``fit_wall_s`` is the wall time. Each model is fitted ``FIT_REPEATS`` = 3
   times (one with ``quick``), to the same model; ``fit_s`` is the least CPU time and
-  ``fit_s_runs`` all of them. One run is not enough on this machine: in a single-run
-  file of round 16 (``docs/bench/bench_learning_34060a6_one_fit.json``) the corners'
-  SEDS + GP-MDS fit took 1.56 s in m and 2.35 s in mm, the same arithmetic (the two
-  fields agree to 2e-14).
+  ``fit_s_runs`` all of them (on a shared machine one fit's time moves by 1.5x between
+  runs of the same arithmetic).
 
 Everything is computed in mm and in m (figures converted to m); ``mm_vs_m_max_rel_diff``
-is the largest relative difference between the two. ``targets`` says whether the issue's
-targets hold. The query-cost figures of :mod:`.learning_cost` are under ``cost``.
+is the largest relative difference between the two. ``targets`` says whether the benchmark's
+targets hold (:func:`_targets`). The query-cost figures of :mod:`.learning_cost` are
+under ``cost``.
 """
 
 from __future__ import annotations
@@ -129,17 +128,6 @@ def _gp_regression(X: np.ndarray, Y: np.ndarray, Q: np.ndarray) -> np.ndarray:
     gpr = GaussianProcessRegressor(kernel).fit(np.round(X[::2] / xs, 9),
                                                np.round(Y[::2] / ys, 9))
     return gpr.predict(Q / xs) * ys
-
-
-def residual_regression(od, train, test) -> float:
-    """Held-out velocity RMSE of ``f(x) + r(x)``: the OD ``od`` plus plain GP regression
-    (:func:`_gp_regression`) of its residual ``xdot - f(x)`` on the training
-    demonstrations. The OD is the regression's prior mean, and the correction is additive
-    and unconstrained: what the training demonstrations give a learner that starts from
-    the same OD as GP-MDS but is not bound to the form ``M(x) f(x)`` (not a stable DS)."""
-    X, V, _ = stack_demonstrations(train)
-    Xt, Vt, _ = stack_demonstrations(test)
-    return _rmse(od.predict(Xt) + _gp_regression(X, V - od.predict(X), Xt), Vt)
 
 
 def knn_floor(train, test) -> tuple[float, int]:
@@ -322,7 +310,9 @@ def run(quick: bool = False, blas_threads: int | None = 1) -> dict:
 
 
 def _targets(shapes: dict) -> dict:
-    """The issue's targets, per shape and overall."""
+    """The benchmark's targets, per shape and overall: SEDS + GP-MDS cuts SEDS's held-out
+    velocity error by 30 %, its DTW is not worse, every random start converges, mm and m
+    agree within 1 % and every fit takes under 2 s."""
     res = {}
     for shape, r in shapes.items():
         m = r["m"]

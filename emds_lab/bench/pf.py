@@ -4,7 +4,7 @@
 (object fixed at a pose near the nominal point) and a :class:`~emds_lab.sim.clone.CloneWorld`,
 and times, side by side in one process, the two measurement models of
 ``estimator.measurement``: ``live`` (:meth:`CloneWorld.measure`, one ``getClosestPoints``
-per particle, the previous implementation) and ``field`` (:class:`~emds_lab.sim.clone_field.
+per particle) and ``field`` (:class:`~emds_lab.sim.clone_field.
 FieldMeasurement`, the clone's distance field). One evaluation = one particle against the whole
 hand, with the per-link reach the filter asks for at that contact pattern. Situations:
 

@@ -6,8 +6,8 @@ user would (a subprocess, ``CI=true``), and reports what :mod:`emds_lab.bench.sw
 for one machinery (sweep wall time, the trials' own times, overhead, time to the first
 trial's end, resume) plus ``study_300_wall_s_extrapolated``: the 300-trial study's wall time
 scaled from this one by the number of trials (the per-worker start-up is paid once either
-way, so this slightly overestimates); then the same with the previous measurement model
-(``previous``: live clone queries). Quick: 1 seed (6 trials), no ``previous``. Dev seeds
+way, so this slightly overestimates); then the same with the other measurement model
+(``live``: live clone queries). Quick: 1 seed (6 trials) of 10 s, no ``live``. Dev seeds
 only.
 """
 
@@ -21,8 +21,8 @@ from emds_lab.bench.sweep import _one
 N_STUDY = 300
 
 
-#: The previous implementation of the filter's measurements, run after the shipped one.
-PREVIOUS = ["estimator.measurement=live"]
+#: The filter's other measurement model (live clone queries), run after the shipped one.
+LIVE = ["estimator.measurement=live"]
 
 
 def _study(overrides: list[str], n_jobs: int | None) -> dict:
@@ -36,17 +36,18 @@ def _study(overrides: list[str], n_jobs: int | None) -> dict:
 
 
 def run(quick: bool = False, seeds: int = 10, n_jobs: int | None = None) -> dict:
-    """The shipped config (``default``), then (not quick) ``previous``: live clone queries.
-    ``quick``: one seed (6 trials) of 10 s, the default only."""
+    """The shipped config (``default``), then (not quick) ``live``: live clone queries, and
+    ``ratio_sweep_wall_live`` (live's sweep wall time over the default's). ``quick``: one
+    seed (6 trials) of 10 s, the default only."""
     seeds = 1 if quick else int(seeds)
     overrides = ["experiment=exp1", "task.stop_after_grasp=null", f"seed=range({seeds})"]
     if quick:
         overrides.append("task.duration=10")
     out = {"default": _study(overrides, n_jobs)}
     if not quick:
-        out["previous"] = _study(overrides + PREVIOUS, n_jobs)
-        out["speedup_sweep_wall"] = round(out["previous"]["sweep_wall_s"]
-                                          / out["default"]["sweep_wall_s"], 2)
+        out["live"] = _study(overrides + LIVE, n_jobs)
+        out["ratio_sweep_wall_live"] = round(out["live"]["sweep_wall_s"]
+                                             / out["default"]["sweep_wall_s"], 2)
     return out
 
 

@@ -6,26 +6,22 @@ the real-time factor (plant seconds per wall second) and the split: physics (the
 ``step``), filter (the estimator's ``update``), logging (``RunLogger.write`` and the task's
 scene), and the rest (observe, DS, signal, metrics). Fig. 7 is not drawn (``task.plot=false``):
 plotting is not part of the loop. The physics step is compared at ``world.dt`` = 3.3 ms (the
-task's default), 2.5 ms (the previous default) and 1 ms.
+task's default), 2.5 ms and 1 ms.
 
-Logging overhead: the same trial with the Foxglove SDK writer (``default``), with the legacy
-JSON writer and builders (``legacy_log``, :func:`emds_lab.bench.log.legacy_logging`) and with
-logging off (``no_log``), run alternately ``repeats`` times in this process; each figure is the
-median over the repeats, and ``log_overhead`` is (wall - no-log wall) / no-log wall, and the
-same for the process CPU time (``cpu_s``, all threads; steadier than wall time on a shared
-machine).
+Logging overhead: the same trial with logging on (``default``) and off (``no_log``), run
+alternately ``repeats`` times in this process; each figure is the median over the repeats,
+and ``log_overhead`` is (wall - no-log wall) / no-log wall, and the same for the process CPU
+time (``cpu_s``, all threads; steadier than wall time on a shared machine).
 """
 
 from __future__ import annotations
 
 import tempfile
 import time
-from contextlib import contextmanager, nullcontext
+from contextlib import contextmanager
 from pathlib import Path
 from statistics import median
 from typing import Any, Callable
-
-import numpy as np
 
 import emds_lab.experiments  # noqa: F401  (registers the experiments' config schemas)
 from emds_lab.paths import CONF_DIR
@@ -54,12 +50,10 @@ class _Timer:
 def _instrumented(timer: _Timer):
     """Time plant.step, estimator.update and the log writes of every trial built inside."""
     from emds_lab.experiments.exp1.search_grasp import SearchGraspTask
-    from emds_lab.log.legacy.json_writer import RunLogger as LegacyRunLogger
     from emds_lab.log.writer import RunLogger
 
     build, scene = SearchGraspTask.build, SearchGraspTask.log_scene
-    writes = {(cls, name): getattr(cls, name) for cls in (RunLogger, LegacyRunLogger)
-              for name in ("write", "write_many")}
+    writes = {(RunLogger, name): getattr(RunLogger, name) for name in ("write", "write_many")}
 
     def timed_build(self, cfg, rng):
         parts = build(self, cfg, rng)
@@ -103,110 +97,6 @@ def _instrumented(timer: _Timer):
             setattr(cls, name, write)
 
 
-@contextmanager
-def previous_step_paths():
-    """The per-step code before round 2 of issue 14, for a side-by-side figure: the array
-    paths of the approach map and the modulation for one point, and two pose queries per
-    object for the ground truth (the results are the same bit for bit; only the cost
-    differs: ``emds-lab-replay --check --tolerance 0`` of a run of the previous code)."""
-    from emds_lab.ds.approach import ApproachFromAboveMap
-    from emds_lab.ds.locality import smoothstep
-    from emds_lab.ds.modulation import Modulation
-    from emds_lab.sim.plant import PyBulletPlant
-    from emds_lab.types import GroundTruth
-
-    def ground_truth(self):
-        return GroundTruth(t=self.t, object_poses=self.world.object_poses(),
-                           object_world_poses=self.world.object_world_poses())
-
-    def evaluate(self, X):
-        return self.evaluate_batch(np.asarray(X, dtype=float).reshape(-1, 3))
-
-    def effective_activation(self, X, h, attractor):
-        if self.identity_radius <= 0.0 or attractor is None:
-            return h
-        r = np.linalg.norm(X - attractor, axis=1)
-        return h * smoothstep(r / self.identity_radius - 1.0)
-
-    def parameters(self, X, h, attractor):
-        Xm = X - attractor if (self.relative_to_attractor and attractor is not None) else X
-        h = self.effective_activation(X, h, attractor)
-        evaluate = getattr(self.map, "evaluate", None)
-        rot, kappa = evaluate(Xm) if evaluate else (self.map.rotation(Xm), self.map.speed(Xm))
-        kappa = np.minimum(np.maximum(kappa, self.kappa_min), self.kappa_max)
-        rot = h * rot if rot.ndim == 1 else h[:, None] * rot
-        return 1.0 + h * kappa, rot
-
-    patched = {(ApproachFromAboveMap, "evaluate"): evaluate,
-               (PyBulletPlant, "ground_truth"): ground_truth,
-               (Modulation, "effective_activation"): effective_activation,
-               (Modulation, "parameters"): parameters}
-    saved = {key: getattr(*key) for key in patched}
-    for (cls, name), fn in patched.items():
-        setattr(cls, name, fn)
-    try:
-        yield
-    finally:
-        for (cls, name), fn in saved.items():
-            setattr(cls, name, fn)
-
-
-#: A distal phalanx of ``assets/hand.urdf`` before the capsule: a 35-mm cylinder capped by a
-#: sphere (two shapes, so PyBullet made the link a compound).
-COMPOUND_TIP = (
-    '    <visual><origin xyz="0 0 0.0175"/><geometry><cylinder radius="0.009" length="0.035"/>'
-    '</geometry><material name="skin"/></visual>\n'
-    '    <visual><origin xyz="0 0 0.035"/><geometry><sphere radius="0.009"/></geometry>'
-    '<material name="skin"/></visual>\n'
-    '    <collision><origin xyz="0 0 0.0175"/><geometry><cylinder radius="0.009" '
-    'length="0.035"/></geometry></collision>\n'
-    '    <collision><origin xyz="0 0 0.035"/><geometry><sphere radius="0.009"/></geometry>'
-    '</collision>\n')
-CAPSULE_TIP = (
-    '    <visual><origin xyz="0 0 0.022"/><geometry><capsule radius="0.009" length="0.026"/>'
-    '</geometry><material name="skin"/></visual>\n'
-    '    <collision><origin xyz="0 0 0.022"/><geometry><capsule radius="0.009" '
-    'length="0.026"/></geometry></collision>\n')
-
-
-@contextmanager
-def previous_fingertips():
-    """The hand before its distal phalanges became capsules (:data:`COMPOUND_TIP`), for a
-    side-by-side figure: the robot and the filter's clone both load it."""
-    import dataclasses
-
-    from emds_lab.sim import robot
-
-    text = (robot._asset_path("hand.urdf")).read_text()
-    if text.count(CAPSULE_TIP) != 3:
-        raise RuntimeError("assets/hand.urdf changed: its three capsule fingertips are "
-                           "not where the benchmark's previous-geometry path expects them")
-    spec = robot.END_EFFECTORS["hand"]
-    with tempfile.TemporaryDirectory() as tmp:
-        old = Path(tmp) / "hand_compound_tips.urdf"
-        old.write_text(text.replace(CAPSULE_TIP, COMPOUND_TIP))
-        robot.END_EFFECTORS["hand"] = dataclasses.replace(spec, urdf=str(old))
-        try:
-            yield
-        finally:
-            robot.END_EFFECTORS["hand"] = spec
-
-
-def step_paths(base: list[str], repeats: int) -> dict[str, Any]:
-    """The shipped trial against :func:`previous_step_paths`, alternating ``repeats`` times
-    in this process (medians); ``speedup_*`` = previous / now."""
-    runs: dict[str, list[dict[str, float]]] = {"now": [], "previous": []}
-    for _ in range(repeats):
-        runs["now"].append(one_trial(base))
-        with previous_step_paths():
-            runs["previous"].append(one_trial(base))
-    out: dict[str, Any] = {name: _median(got) for name, got in runs.items()}
-    for figure in ("main_thread_cpu_s", "other_cpu_s", "wall_s"):
-        out[f"speedup_{figure[:-2]}"] = round(
-            out["previous"][figure] / max(out["now"][figure], 1e-9), 3)
-    return out
-
-
 def compose_trial(overrides: list[str], log: bool = True):
     """The config of one ``task=search_grasp`` trial (no plot) with ``overrides``."""
     from hydra import compose, initialize_config_dir
@@ -216,18 +106,14 @@ def compose_trial(overrides: list[str], log: bool = True):
                                             f"log.enabled={str(log).lower()}"] + overrides)
 
 
-def one_trial(overrides: list[str], log: bool = True, legacy: bool = False) -> dict[str, float]:
-    """Wall time and split of one trial composed with ``overrides``.
-
-    ``legacy``: log with the legacy JSON writer and builders instead of the Foxglove SDK.
-    """
-    from emds_lab.bench.log import legacy_logging
+def one_trial(overrides: list[str], log: bool = True) -> dict[str, float]:
+    """Wall time and split of one trial composed with ``overrides`` (seconds; CPU figures
+    are the main thread's, ``cpu_s`` the whole process's)."""
     from emds_lab.tasks.runner import run_task
 
     cfg = compose_trial(overrides, log)
     timer = _Timer()
-    with tempfile.TemporaryDirectory() as tmp, _instrumented(timer), \
-            (legacy_logging() if legacy else nullcontext()):
+    with tempfile.TemporaryDirectory() as tmp, _instrumented(timer):
         start, cpu_start = time.perf_counter(), time.process_time()
         thread_start = time.thread_time()
         result = run_task(cfg, Path(tmp))
@@ -262,75 +148,62 @@ def _median(trials: list[dict[str, float]]) -> dict[str, float]:
             else trials[0][k] for k in trials[0]}
 
 
-#: The previous implementation, still selectable by config: live clone queries, 500 Hz physics.
-OLD = ["estimator.measurement=live", "plant.world.dt=0.002"]
-#: The distance-field measurement model.
-FIELD = ["estimator.measurement=field"]
-#: The previous default physics rate (400 Hz), everything else shipped.
-RATE_400 = ["plant.world.dt=0.0025"]
-#: Live clone queries at the shipped physics rate.
-LIVE = ["estimator.measurement=live"]
+#: The variants of the shipped trial that :func:`filter_and_physics` times.
+VARIANTS = {
+    "default": [],
+    "field": ["estimator.measurement=field"],  # the distance-field measurement model
+    "live": ["estimator.measurement=live"],  # live clone queries
+    "400hz": ["plant.world.dt=0.0025"],  # 400 Hz physics
+}
 
 
 def filter_and_physics(base: list[str], repeats: int) -> dict[str, Any]:
-    """The shipped trial against ``field``, ``live`` (both at the shipped 300 Hz), ``400hz``
-    (the shipped config at the previous default physics rate), ``compound_tips`` (the
-    shipped config with the previous fingertips, :func:`previous_fingertips`) and ``old``
-    (live, 500 Hz).
+    """The shipped trial against the variants of :data:`VARIANTS`: the measurement models
+    ``field`` and ``live`` (at the shipped 300 Hz) and 400 Hz physics.
 
-    A 1-s warm-up of each first (imports, numba kernel, distance field), then the six
-    alternate ``repeats`` times; medians.
+    A 1-s warm-up of each first (imports, numba kernel, distance field), then the variants
+    alternate ``repeats`` times; medians. ``ratio_<figure>_<variant>`` is the variant's
+    figure over the default's.
     """
-    variants = {"default": [], "field": FIELD, "live": LIVE, "400hz": RATE_400,
-                "compound_tips": [], "old": OLD}
-    context = {"compound_tips": previous_fingertips}
-    for name, extra in variants.items():
-        with context.get(name, nullcontext)():
-            one_trial(["task.duration=1.0"] + extra, log=False)
-    runs: dict[str, list[dict[str, float]]] = {name: [] for name in variants}
+    for extra in VARIANTS.values():
+        one_trial(["task.duration=1.0"] + extra, log=False)
+    runs: dict[str, list[dict[str, float]]] = {name: [] for name in VARIANTS}
     for _ in range(repeats):
-        for name, extra in variants.items():
-            with context.get(name, nullcontext)():
-                runs[name].append(one_trial(base + extra))
+        for name, extra in VARIANTS.items():
+            runs[name].append(one_trial(base + extra))
     out: dict[str, Any] = {name: _median(got) for name, got in runs.items()}
-    for previous in ("400hz", "compound_tips"):
-        for figure in ("wall_s", "physics_s"):
-            out[f"speedup_{figure[:-2]}_default_vs_{previous}"] = round(
-                out[previous][figure] / max(out["default"][figure], 1e-9), 3)
-    for new in ("default", "field", "live"):
+    for name in VARIANTS:
+        if name == "default":
+            continue
         for figure in ("wall_s", "physics_s", "filter_s", "main_thread_cpu_s", "filter_cpu_s"):
-            out[f"speedup_{figure[:-2]}_{new}"] = round(
-                out["old"][figure] / max(out[new][figure], 1e-9), 2)
+            out[f"ratio_{figure[:-2]}_{name}"] = round(
+                out[name][figure] / max(out["default"][figure], 1e-9), 3)
     return out
 
 
 def run(quick: bool = False) -> dict:
     """The ``trial`` benchmark of ``emds-lab-bench`` (JSON figures).
 
-    ``default``: the shipped config (300 Hz physics, logging on, Foxglove SDK writer);
-    ``legacy_log``: the legacy JSON writer and builders; ``no_log``: logging off; the three
-    alternate ``repeats`` times (medians). ``filter_and_physics``: the shipped filter and
-    physics rate against ``estimator.measurement=field`` and the previous implementation
-    (:func:`filter_and_physics`). ``step_paths``: the per-step code against the
-    previous one (:func:`previous_step_paths`). ``dt_1ms``: 1 kHz physics, once.
-    ``quick``: 5-s trials, one repeat, no ``dt_1ms``.
+    ``default``: the shipped config (300 Hz physics, logging on); ``no_log``: logging off;
+    the two alternate ``repeats`` times (medians). ``filter_and_physics``: the shipped
+    filter and physics rate against the other measurement models and 400 Hz physics
+    (:func:`filter_and_physics`). ``dt_1ms``: 1 kHz physics, once. ``quick``: 5-s trials,
+    one repeat, no ``dt_1ms``.
     """
     duration, repeats = (5.0, 1) if quick else (30.0, 5)
     base = [f"task.duration={duration}"]
-    modes = {"default": {}, "legacy_log": {"legacy": True}, "no_log": {"log": False}}
+    modes = {"default": True, "no_log": False}
     trials: dict[str, list[dict[str, float]]] = {m: [] for m in modes}
     one_trial(base, log=False)  # warm-up (imports, first PyBullet world), not counted
     for _ in range(repeats):
-        for mode, kwargs in modes.items():
-            trials[mode].append(one_trial(base, **kwargs))
+        for mode, log in modes.items():
+            trials[mode].append(one_trial(base, log=log))
     out: dict[str, Any] = {"duration_s": duration, "repeats": repeats}
     out.update({mode: _median(got) for mode, got in trials.items()})
     out["log_overhead"] = {
-        f"{mode}_{clock}": round((out[mode][f"{clock}_s"] - out["no_log"][f"{clock}_s"])
-                                 / out["no_log"][f"{clock}_s"], 3)
-        for mode in ("default", "legacy_log") for clock in ("wall", "cpu")}
+        f"default_{clock}": round((out["default"][f"{clock}_s"] - out["no_log"][f"{clock}_s"])
+                                  / out["no_log"][f"{clock}_s"], 3) for clock in ("wall", "cpu")}
     out["filter_and_physics"] = filter_and_physics(base, 1 if quick else 2)
-    out["step_paths"] = step_paths(base, 1 if quick else 5)
     if not quick:
         out["dt_1ms"] = one_trial(base + ["plant.world.dt=0.001"])
     return out

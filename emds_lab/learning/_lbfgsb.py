@@ -4,8 +4,7 @@ A SEDS fit runs 22 L-BFGS-B optimisations and about 1,900 evaluations of a loss 
 about 0.4 ms. Outside the loss ``minimize`` spends another 127-138 microseconds per
 evaluation on this 2-core machine in its wrappers (``ScalarFunction``'s copies and
 ``array_equal`` checks, ``MemoizeJac``, the array-API helpers, a result object per
-iteration); this driver 46-52. The SEDS fit is 1.13-1.19x faster (``optimiser`` in
-``emds-lab-bench fit``).
+iteration); this driver 46-52. The SEDS fit is 1.13-1.19x faster.
 
 :func:`minimize_lbfgsb` runs the loop of scipy's own ``_minimize_lbfgsb`` round the same
 compiled routine (``scipy.optimize._lbfgsb.setulb``, one L-BFGS-B step per call): the same

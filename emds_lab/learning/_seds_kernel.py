@@ -1,7 +1,6 @@
 """SEDS's 2-D loss and gradient as one compiled pass over the points (numba).
 
-:func:`objective_2d` computes what round 16's numpy code computed (kept as
-:func:`emds_lab.bench.fit._numpy_objective_2d` for the benchmark), the formulas of
+:func:`objective_2d` computes the formulas of
 :func:`emds_lab.learning.seds._objective_batched`, but in a single loop over the n points
 with K-vectors of scratch, instead of some hundred numpy calls on (K, n) arrays: every
 gradient term is a sum over the points, so nothing of size n is kept. It agrees with the

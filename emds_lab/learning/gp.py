@@ -89,8 +89,7 @@ class IncrementalGP:
         """``exp(-|a - b|^2 / (2 length_scale^2))``, shape (len(A), len(Bs)), from the
         scaled ``Bs = B / length_scale`` and ``b_half = -|Bs|^2 / 2``: one product and
         in-place updates of one array. The exponential is most of what is left: predict
-        is 1.3-1.8x faster than with the former kernel, which made a new array per step
-        (``emds-lab-bench gp``)."""
+        is 1.3-1.8x faster than with a kernel that makes a new array per step."""
         As = np.asarray(A, dtype=float) / self.length_scale
         E = As @ Bs.T
         E += (-0.5 * np.sum(As * As, axis=1))[:, None]

@@ -58,7 +58,7 @@ the cut map passed the guard on 10 of 10 with a width of 1 length scale (0.5: 4;
 and cut SEDS's held-out error by 33-51 %. Cutting before the first guard, not after a
 refusal at full strength, spares the refused guard, which ran the whole horizon because
 starts circled instead of stopping (the loop's GP-MDS fit on seed 0: 1.33 -> 0.67 s of CPU,
-the same map; ``emds-lab-bench fit``). On the development draws 200-209 of corners and
+the same map). On the development draws 200-209 of corners and
 the S-curve, 6 of the 39 maps kept at full strength (on SEDS and on the linear OD) had
 zeros (``tests/learning/test_gpmds_shrink.py``: one of them); they are now cut. A map
 the guard refuses (cut, or with zeros at full strength when ``cut_width=0``) is shrunk
@@ -90,7 +90,7 @@ joins the support set only if the current model mispredicts it: relative speed e
 predicted and the demonstrated direction). A sparse map corrects the OD only where it is
 wrong by more than the thresholds (30 %, 17 degrees by default), more than the 13 % and 6
 degrees by which the benchmark's demonstrations differ from each other: on its development
-draws 200-209 (``emds-lab-bench learning_draws --seeds 200:210``) the dense support cut
+draws 200-209 (``learning_draws`` in ``docs/findings.md``) the dense support cut
 SEDS's held-out error by a median 24 % (corners) and 29 % (S-curve) against 23 % and 25 %,
 with the slowest fit 1.1 s against 1.6 s (S-curve, with SEDS). On the loop it follows the
 self-crossing more closely and the rollout guard refused it on all 10 draws (the sparse map
@@ -632,7 +632,7 @@ class GPMDS(BaseEstimator):
         ``stable_linear``), so the ball is invariant and the start converges. (Round 14
         froze starts only within ``min(identity radius, 1 % of the extent)``, where they
         had already converged by the guard's own measure; the identity ball is about 3
-        times larger on the benchmark's shapes: ``guard`` in ``emds-lab-bench fit``.) For
+        times larger on the benchmark's shapes.) For
         any other OD nothing is frozen. The guard also stops, refusing, once every start
         still out moved too little over a demonstration duration to arrive in the time
         left (:meth:`_stuck`: starts trapped at a sink; on the benchmark's loop the
@@ -711,8 +711,7 @@ class GPMDS(BaseEstimator):
 
     def _frozen_radius(self, extent: float) -> float:
         """The guard's frozen ball (see :meth:`_rollout_miss`): the identity radius for
-        SEDS and StableLinearDS, else 0 (``extent``: the data's, unused here; round 14's
-        ``min(identity radius, 1 % of it)`` is in ``emds_lab.bench.fit``)."""
+        SEDS and StableLinearDS, else 0 (``extent``: the data's, unused here)."""
         return self.identity_radius_ if isinstance(self.od, (SEDS, StableLinearDS)) else 0.0
 
     @staticmethod

@@ -7,8 +7,9 @@ import pytest
 
 CASES = [
     ("emds_lab.cli.bench", ["nosuch"], "emds-lab-bench: error: unknown benchmark(s) ['nosuch']"),
-    ("emds_lab.cli.bench", ["--seeds"], "emds-lab-bench: error: argument --seeds"),
-    ("emds_lab.cli.bench", ["study", "--seeds", "1:2"], "'study' takes no --seeds"),
+    ("emds_lab.cli.bench", ["--against"], "emds-lab-bench: error: argument --against"),
+    ("emds_lab.cli.bench", ["ds", "--rounds", "3"], "emds-lab-bench: error: --rounds needs "
+                                                    "--against"),
     ("emds_lab.cli.replay", [], "emds-lab-replay: error: the following arguments are required: "
                                 "path"),
     ("emds_lab.cli.replay", ["run.mcap", "--tolerance"], "argument --tolerance"),

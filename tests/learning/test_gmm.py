@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from sklearn.mixture import GaussianMixture
 
-from emds_lab.bench.fit import sklearn_mixture
+import emds_lab.learning.seds as seds_module
 from emds_lab.learning import SEDS, stack_demonstrations
 from emds_lab.learning._gmm import gaussian_mixture
 from emds_lab.learning.synthetic import handwriting_demonstrations
@@ -31,12 +31,19 @@ def test_more_components_than_points_is_a_clear_error():
         gaussian_mixture(np.zeros((3, 2)), 5, 1e-6, 0)
 
 
-def test_seds_fits_the_same_model_from_either_mixture():
+def _sklearn_mixture(X, n_components, reg_covar, seed):
+    """``gaussian_mixture``'s contract through scikit-learn's ``GaussianMixture``."""
+    gm = GaussianMixture(n_components, covariance_type="full", reg_covar=reg_covar,
+                         random_state=seed).fit(X)
+    return gm.weights_, gm.means_, gm.covariances_
+
+
+def test_seds_fits_the_same_model_from_either_mixture(monkeypatch):
     demos = handwriting_demonstrations("corners", np.random.default_rng(200), unit=1e-3)
     X, V, g = stack_demonstrations(demos[:4])
     ours = SEDS(n_components=3).fit(X, V, g)
-    with sklearn_mixture():
-        theirs = SEDS(n_components=3).fit(X, V, g)
+    monkeypatch.setattr(seds_module, "gaussian_mixture", _sklearn_mixture)
+    theirs = SEDS(n_components=3).fit(X, V, g)
     for name in ("priors_", "means_", "covariances_", "A_"):
         np.testing.assert_allclose(getattr(ours, name), getattr(theirs, name), rtol=1e-9,
                                    atol=1e-12 * np.max(np.abs(getattr(theirs, name))))

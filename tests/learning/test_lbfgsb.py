@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from scipy.optimize import minimize
 
-from emds_lab.bench.fit import scipy_minimize
+import emds_lab.learning.seds as seds_module
 from emds_lab.learning import SEDS, _lbfgsb, stack_demonstrations
 from emds_lab.learning._lbfgsb import minimize_lbfgsb
 from emds_lab.learning.seds import FTOL, _bounds, _Layout, _objective
@@ -83,14 +83,19 @@ def test_without_the_fast_routine_it_is_minimize(monkeypatch):
 
 
 @needs_fast
-def test_seds_fits_the_same_model_with_either_driver():
+def test_seds_fits_the_same_model_with_either_driver(monkeypatch):
     """A whole SEDS fit (K chosen by held-out demonstrations, 21 optimisations): the same
     parameters and held-out errors to the last bit with ``scipy.optimize.minimize``."""
     demos = handwriting_demonstrations("s_curve", np.random.default_rng(201), unit=1e-3)
     X, V, g = stack_demonstrations(demos[:4])
     ours = SEDS(max_components=4).fit(X, V, g)
-    with scipy_minimize():
-        theirs = SEDS(max_components=4).fit(X, V, g)
+
+    def scipy_lbfgsb(fun, x0, args, bounds, maxiter, ftol):
+        return minimize(fun, x0, args=args, jac=True, method="L-BFGS-B", bounds=bounds,
+                        options={"maxiter": maxiter, "ftol": ftol})
+
+    monkeypatch.setattr(seds_module, "minimize_lbfgsb", scipy_lbfgsb)
+    theirs = SEDS(max_components=4).fit(X, V, g)
     assert ours.cv_errors_ == theirs.cv_errors_
     assert (ours.loss_, ours.n_iter_) == (theirs.loss_, theirs.n_iter_)
     for name in ("priors_", "means_", "covariances_", "A_"):

@@ -1,12 +1,8 @@
-"""The hand's distal phalanges: one capsule each, with the extent of the previous cylinder
-capped by a sphere; the benchmark's previous-geometry path really loads the old shapes."""
+"""The hand's distal phalanges: one capsule each, from the joint to 44 mm."""
 
 import pybullet as p
 import pytest
 
-from emds_lab.bench.trial import previous_fingertips
-from emds_lab.sim.clone import CloneWorld
-from emds_lab.sim.objects import get_object_spec
 from emds_lab.sim.robot import load_robot
 
 DISTAL = ("thumb_distal", "index_distal", "middle_distal")
@@ -39,24 +35,7 @@ def test_each_distal_phalanx_is_one_capsule_from_its_joint_to_44_mm(client):
         (_, _, geom, (length, radius, _), _, pos, _) = shapes[0]
         assert geom == p.GEOM_CAPSULE, name
         assert radius == pytest.approx(0.009) and length == pytest.approx(0.026)
-        # the link frame's z: from the joint (0) to the old sphere's top (0.035 + 0.009)
+        # the link frame's z: from the joint (0) to 44 mm
         z = pos[2] + _inertial_z(client, name)
         lo, hi = z - length / 2 - radius, z + length / 2 + radius
         assert (lo, hi) == (pytest.approx(0.0, abs=1e-9), pytest.approx(0.044))
-
-
-def test_previous_fingertips_loads_the_cylinder_and_sphere_in_robot_and_clone(client):
-    with previous_fingertips():
-        shapes = _distal_shapes(client)
-        clone = CloneWorld(get_object_spec("cylinder"), table_height=0.6)
-        try:
-            hand = clone._query_body  # the hand copy the filter's queries use
-            n_shapes = [len(p.getCollisionShapeData(hand, j, physicsClientId=clone.client_id))
-                        for j in range(p.getNumJoints(hand, physicsClientId=clone.client_id))]
-        finally:
-            clone.close()
-    for name, got in shapes.items():
-        assert sorted(s[2] for s in got) == sorted([p.GEOM_SPHERE, p.GEOM_MESH]), name
-    assert n_shapes.count(2) == 3  # the clone's hand copy has the three compound tips
-    # and afterwards the shipped capsules again
-    assert all(len(s) == 1 for s in _distal_shapes(client).values())

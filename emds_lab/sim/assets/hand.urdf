@@ -9,11 +9,7 @@
      inertia): it keeps explicit PD torques stable at dt = 1 ms. The robot is loaded
      with URDF_USE_INERTIA_FROM_FILE so these values are used.
      A distal phalanx is one capsule (radius 9 mm, from its joint to 44 mm): a convex
-     primitive, so PyBullet needs no compound of a cylinder and a sphere for it. It had
-     been exactly that (a 35-mm cylinder capped by a sphere); only the 9 mm next to the
-     joint, inside the proximal phalanx's end, changed shape. A whole 30-s Exp. 1
-     trial's physics takes 0.75 s against 0.93 s with the compound tips (19 % less;
-     docs/bench/bench_trial.json, "filter_and_physics"). -->
+     primitive, so PyBullet needs no compound of a cylinder and a sphere for it. -->
 <robot name="emds_hand">
   <material name="hand_grey"><color rgba="0.3 0.3 0.32 1"/></material>
   <material name="skin"><color rgba="0.95 0.8 0.65 1"/></material>
