@@ -110,8 +110,9 @@ class _Failed(Exception):
     """A benchmark run under ``--against`` failed (exit 1)."""
 
 
-def _git(*args: str, cwd: Path = CHECKOUT) -> subprocess.CompletedProcess:
-    return subprocess.run(["git", *args], cwd=cwd, capture_output=True, text=True)
+def _git(*args: str) -> subprocess.CompletedProcess:
+    """``git ARGS`` in :data:`CHECKOUT`, its output captured."""
+    return subprocess.run(["git", *args], cwd=CHECKOUT, capture_output=True, text=True)
 
 
 def _against(rev: str, names: list[str], quick: bool, rounds: int) -> int:

@@ -1,0 +1,33 @@
+"""The sweep and study benchmarks on a one-trial sweep: the figures count the trials the
+sweep ran, and the resumed sweep skips them."""
+
+import pytest
+
+
+@pytest.fixture(scope="module")
+def one_trial_sweep(tmp_path_factory):
+    from emds_lab.bench.sweep import _one
+
+    overrides = ["task=fig1a", "seed=0,1", "task.plot=false", "task.duration=0.5"]
+    return _one(overrides, 1, "emds", tmp_path_factory.mktemp("sweep"))
+
+
+def test_a_sweep_reports_its_trials_and_overhead(one_trial_sweep):
+    out = one_trial_sweep
+    assert (out["n_trials"], out["failed"], out["n_workers"]) == (2, 0, 1)
+    assert out["sum_trial_wall_s"] > 0
+    assert out["ideal_wall_s"] == pytest.approx(out["sum_trial_wall_s"], abs=0.001)
+    assert out["overhead_ratio"] == pytest.approx(out["sweep_wall_s"] / out["ideal_wall_s"],
+                                                  rel=0.01)
+    assert 0 < out["first_trial_end_s"] <= out["sweep_wall_s"]
+    assert out["resume_wall_s"] > 0
+
+
+def test_the_study_extrapolates_to_300_trials(monkeypatch):
+    from emds_lab.bench import study
+
+    figures = {"n_trials": 6, "sweep_wall_s": 12.0}
+    monkeypatch.setattr(study, "_one", lambda overrides, n_jobs, machinery, tmp: dict(figures))
+    out = study._study(["experiment=exp1", "seed=range(1)"], None)
+    assert out["study_300_wall_s_extrapolated"] == 600.0
+    assert out["overrides"] == "experiment=exp1 seed=range(1)"
