@@ -148,18 +148,18 @@ def _median(trials: list[dict[str, float]]) -> dict[str, float]:
             else trials[0][k] for k in trials[0]}
 
 
-#: The variants of the shipped trial that :func:`filter_and_physics` times.
+#: The shipped trial (``default``: the distance-field measurement model, 300 Hz physics) and
+#: the variants :func:`filter_and_physics` times beside it.
 VARIANTS = {
     "default": [],
-    "field": ["estimator.measurement=field"],  # the distance-field measurement model
     "live": ["estimator.measurement=live"],  # live clone queries
     "400hz": ["plant.world.dt=0.0025"],  # 400 Hz physics
 }
 
 
 def filter_and_physics(base: list[str], repeats: int) -> dict[str, Any]:
-    """The shipped trial against the variants of :data:`VARIANTS`: the measurement models
-    ``field`` and ``live`` (at the shipped 300 Hz) and 400 Hz physics.
+    """The shipped trial against the variants of :data:`VARIANTS`: the measurement model
+    ``live`` (at the shipped 300 Hz) and 400 Hz physics.
 
     A 1-s warm-up of each first (imports, numba kernel, distance field), then the variants
     alternate ``repeats`` times; medians. ``ratio_<figure>_<variant>`` is the variant's
@@ -186,7 +186,7 @@ def run(quick: bool = False) -> dict:
 
     ``default``: the shipped config (300 Hz physics, logging on); ``no_log``: logging off;
     the two alternate ``repeats`` times (medians). ``filter_and_physics``: the shipped
-    filter and physics rate against the other measurement models and 400 Hz physics
+    filter and physics rate against live clone queries and 400 Hz physics
     (:func:`filter_and_physics`). ``dt_1ms``: 1 kHz physics, once. ``quick``: 5-s trials,
     one repeat, no ``dt_1ms``.
     """
