@@ -25,6 +25,8 @@ def _git(repo: Path, *args: str) -> str:
 @pytest.fixture(scope="module")
 def repo(tmp_path_factory) -> Path:
     """A git repository of this emds_lab's code (the package and its configs), one commit."""
+    if not (SOURCE / "conf").is_dir():
+        pytest.skip(f"{SOURCE} is not a source checkout (no conf/ beside emds_lab/)")
     root = tmp_path_factory.mktemp("against") / "repo"
     root.mkdir()
     for part in ("emds_lab", "conf"):
