@@ -18,7 +18,8 @@ def test_one_trial_splits_its_wall_time(trials):
     for got in trials.values():
         json.dumps(got, allow_nan=False)
         assert got["plant_s"] == pytest.approx(0.5, abs=0.02)
-        assert got["real_time_factor"] == pytest.approx(got["plant_s"] / got["wall_s"], rel=0.02)
+        assert got["real_time_factor"] == pytest.approx(got["plant_s"] / got["wall_s"], rel=0.02,
+                                                      abs=0.006)  # rounded to 0.01
         parts = got["physics_s"] + got["filter_s"] + got["logging_s"] + got["other_s"]
         assert parts == pytest.approx(got["wall_s"], abs=0.005)
         assert got["physics_s"] > 0 and got["filter_s"] > 0
