@@ -19,7 +19,8 @@ def test_a_sweep_reports_its_trials_and_overhead(one_trial_sweep):
     assert out["ideal_wall_s"] == pytest.approx(out["sum_trial_wall_s"], abs=0.001)
     assert out["overhead_ratio"] == pytest.approx(out["sweep_wall_s"] / out["ideal_wall_s"],
                                                   rel=0.01)
-    assert 0 < out["first_trial_end_s"] <= out["sweep_wall_s"]
+    # launch to the first trial's end (clocks read a few ms apart from the sweep's wall time)
+    assert 0 < out["first_trial_end_s"] <= out["sweep_wall_s"] + 0.05
     assert out["resume_wall_s"] > 0
 
 
