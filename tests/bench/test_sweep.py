@@ -1,19 +1,19 @@
-"""The sweep and study benchmarks on a one-trial sweep: the figures count the trials the
+"""The sweep and study benchmarks on a two-trial sweep: the figures count the trials the
 sweep ran, and the resumed sweep skips them."""
 
 import pytest
 
 
 @pytest.fixture(scope="module")
-def one_trial_sweep(tmp_path_factory):
+def small_sweep(tmp_path_factory):
     from emds_lab.bench.sweep import _one
 
     overrides = ["task=fig1a", "seed=0,1", "task.plot=false", "task.duration=0.5"]
     return _one(overrides, 1, "emds", tmp_path_factory.mktemp("sweep"))
 
 
-def test_a_sweep_reports_its_trials_and_overhead(one_trial_sweep):
-    out = one_trial_sweep
+def test_a_sweep_reports_its_trials_and_overhead(small_sweep):
+    out = small_sweep
     assert (out["n_trials"], out["failed"], out["n_workers"]) == (2, 0, 1)
     assert out["sum_trial_wall_s"] > 0
     assert out["ideal_wall_s"] == pytest.approx(out["sum_trial_wall_s"], abs=0.001)
