@@ -1,5 +1,5 @@
-"""The sweep and study benchmarks on a two-trial sweep: the figures count the trials the
-sweep ran, and the resumed sweep skips them."""
+"""The sweep and study benchmarks: the figures of a two-trial sweep count the trials it ran
+and relate its wall time to theirs; the study extrapolates its sweep to 300 trials."""
 
 import pytest
 
