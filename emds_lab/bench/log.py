@@ -1,11 +1,10 @@
-"""Throughput of the MCAP run log written with the Foxglove SDK.
+"""Throughput of the MCAP run log: writing and reading back LoopState and FrameTransforms.
 
-``run()`` writes LoopState messages (d = 3) and FrameTransforms messages (8
-frames each, as for an arm's links) to a temporary file with
-:class:`emds_lab.log.RunLogger` and the builders of :mod:`emds_lab.log.foxglove`
-(protobuf Foxglove types, orjson), then reads the file back with
-:func:`~emds_lab.log.read_run` (decoding every message). Times include building
-the messages and encoding them, as in a real run.
+``run()`` writes LoopState messages (d = 3) and FrameTransforms messages (8 frames each, as
+for an arm's links) to a temporary file with :class:`emds_lab.log.RunLogger` and the
+builders of :mod:`emds_lab.log.foxglove` (protobuf Foxglove types, orjson), then reads the
+file back with :func:`~emds_lab.log.read_run` (decoding every message). Times include
+building the messages and encoding them, as in a real run.
 """
 
 from __future__ import annotations
@@ -13,14 +12,11 @@ from __future__ import annotations
 import tempfile
 import time
 from pathlib import Path
-from types import ModuleType
 
 import numpy as np
 
 from emds_lab.log import RunLogger, read_run
-from emds_lab.log import foxglove as sdk_builders
-
-WRITERS: dict[str, tuple[type, ModuleType]] = {"sdk": (RunLogger, sdk_builders)}
+from emds_lab.log import foxglove as fg
 
 
 def _loop_state(t: float, x: np.ndarray) -> dict:
@@ -28,9 +24,9 @@ def _loop_state(t: float, x: np.ndarray) -> dict:
             "attractor": np.zeros(3), "extra": {"kappa": 0.1, "phi": 0.2}}
 
 
-def _transforms(fx: ModuleType, t: float, p: np.ndarray) -> object:
+def _transforms(t: float, p: np.ndarray) -> object:
     q = (0.0, 0.0, 0.0, 1.0)
-    return fx.frame_transforms(fx.frame_transform(t, "world", f"link{i}", p[i], q)
+    return fg.frame_transforms(fg.frame_transform(t, "world", f"link{i}", p[i], q)
                                for i in range(len(p)))
 
 
@@ -38,18 +34,17 @@ def _rate(n: int, seconds: float) -> float:
     return n / seconds if seconds > 0 else float("inf")
 
 
-def _bench_topic(path: Path, n: int, kind: str, writer: str, rng: np.random.Generator) -> dict:
-    logger_cls, fx = WRITERS[writer]
+def _bench_topic(path: Path, n: int, kind: str, rng: np.random.Generator) -> dict:
     xs = rng.normal(size=(n, 3))
     ps = rng.normal(size=(n, 8, 3))
     start = time.perf_counter()
-    with logger_cls(path) as log:
+    with RunLogger(path) as log:
         for i in range(n):
             t = i * 1e-3
             if kind == "loop_state":
                 log.write("/loop_state", "emds_lab.LoopState", _loop_state(t, xs[i]), t)
             else:
-                log.write("/tf", "foxglove.FrameTransforms", _transforms(fx, t, ps[i]), t)
+                log.write("/tf", "foxglove.FrameTransforms", _transforms(t, ps[i]), t)
     write_s = time.perf_counter() - start
     start = time.perf_counter()
     run_log = read_run(path)
@@ -67,33 +62,23 @@ def run(quick: bool = False) -> dict:
     Parameters
     ----------
     quick : bool
-        Fewer messages (for CI smoke runs).
+        Fewer messages (2,000 instead of 20,000) and one run instead of 3.
 
     Returns
     -------
     figures : dict
-        Per writer (``sdk``): ``loop_state_write_msgs_per_s``,
-        ``loop_state_read_msgs_per_s``, ``loop_state_bytes_per_msg`` and the same
-        for ``frame_transforms`` (8 frames per message); ``n_messages``.
+        ``loop_state_write_msgs_per_s``, ``loop_state_read_msgs_per_s``,
+        ``loop_state_bytes_per_msg`` and the same for ``frame_transforms`` (8 frames per
+        message); ``n_messages`` and ``repeats``.
     """
     n, repeats = (2_000, 1) if quick else (20_000, 3)
     out: dict = {"n_messages": n, "repeats": repeats}
-    best: dict[tuple[str, str], dict] = {}
     with tempfile.TemporaryDirectory(prefix="emds_bench_log_") as tmp:
-        for rep in range(repeats):
-            for kind in ("loop_state", "frame_transforms"):
-                for writer in WRITERS:
-                    rng = np.random.default_rng(rep)
-                    got = _bench_topic(Path(tmp) / f"{kind}_{writer}.mcap", n, kind, writer, rng)
-                    old = best.get((writer, kind))
-                    if old is None or got["write_s"] < old["write_s"]:
-                        best[(writer, kind)] = got
-    for writer in WRITERS:
-        figures = {}
         for kind in ("loop_state", "frame_transforms"):
-            b = best[(writer, kind)]
-            figures[f"{kind}_write_msgs_per_s"] = round(_rate(n, b["write_s"]))
-            figures[f"{kind}_read_msgs_per_s"] = round(_rate(n, b["read_s"]))
-            figures[f"{kind}_bytes_per_msg"] = round(b["bytes"] / n, 1)
-        out[writer] = figures
+            runs = [_bench_topic(Path(tmp) / f"{kind}_{rep}.mcap", n, kind,
+                                 np.random.default_rng(rep)) for rep in range(repeats)]
+            best = min(runs, key=lambda r: r["write_s"])
+            out[f"{kind}_write_msgs_per_s"] = round(_rate(n, best["write_s"]))
+            out[f"{kind}_read_msgs_per_s"] = round(_rate(n, best["read_s"]))
+            out[f"{kind}_bytes_per_msg"] = round(best["bytes"] / n, 1)
     return out
