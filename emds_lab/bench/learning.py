@@ -48,6 +48,7 @@ import time
 import numpy as np
 from threadpoolctl import threadpool_limits
 
+from emds_lab.learning.convergence import converges
 from emds_lab.learning.demonstrations import stack_demonstrations
 from emds_lab.learning.gpmds import GPMDS
 from emds_lab.learning.metrics import dtw_distance, reproduce, speed_dispersion
@@ -228,18 +229,6 @@ def _distance_weighted(dist: np.ndarray, ind: np.ndarray, V: np.ndarray) -> np.n
     return out
 
 
-def _rollout_batch(field, X0: np.ndarray, dt: float, n_steps: int) -> np.ndarray:
-    X = X0.copy()
-    for _ in range(n_steps):
-        k1 = field(X)
-        k2 = field(X + 0.5 * dt * k1)
-        k3 = field(X + 0.5 * dt * k2)
-        k4 = field(X + dt * k3)
-        X = X + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-        X[~np.all(np.isfinite(X), axis=1)] = np.inf
-    return X
-
-
 def _evaluate(model, fit_s, test, all_pos, starts01, horizon_steps, dt, unit) -> dict:
     Xt, Vt, _ = stack_demonstrations(test)
     P = model.predict(Xt)
@@ -250,14 +239,14 @@ def _evaluate(model, fit_s, test, all_pos, starts01, horizon_steps, dt, unit) ->
     centre, half = 0.5 * (lo + hi), (hi - lo)  # doubled box: half-width = full extent
     extent = float(np.max(hi - lo))
     X0 = centre + (2.0 * starts01 - 1.0) * half
-    end = _rollout_batch(model.predict, X0, dt, horizon_steps)
-    dist = np.linalg.norm(end - model.od.attractor if isinstance(model, GPMDS)
-                          else end - model.attractor, axis=1)
+    attractor = model.od.attractor if isinstance(model, GPMDS) else model.attractor
+    report = converges(model, X0, dt, attractor=attractor, tolerance=0.01 * extent,
+                       max_steps=horizon_steps)
     to_m = 1e-3 / unit
     return {"velocity_rmse": _rmse(P, Vt) * to_m,
             "direction_error": float(np.mean(np.abs(1.0 - cos))),
             "dtw": float(np.mean(dtw)) * to_m,
-            "converged": float(np.mean(dist < 0.01 * extent)),
+            "converged": report.fraction,
             "fit_s": float(fit_s[0]), "fit_wall_s": float(fit_s[1]),
             "fit_s_runs": [float(t) for t in fit_s[2]]}
 

@@ -4,6 +4,7 @@
    :class:`SEDS` (stable GMM dynamics).
 2. Reshaping: :class:`GPMDS`, a reshaping map learned on top of an OD, used by
    :class:`emds_lab.ds.Modulation` like a programmed map.
+   :func:`converges` checks that rollouts of a learned field reach its attractor.
 3. h_s: :func:`fit_activation_from_samples` (teacher's slider) or
    :func:`fit_activation_from_velocities` (eq. 6 via :func:`estimate_activation`).
 
@@ -25,6 +26,7 @@ from .activation_learning import (
     save_activation_samples,
 )
 from .artifacts import ArtifactError, load_artifact, save_artifact
+from .convergence import ConvergenceReport, converges
 from .demonstrations import (
     Demonstration,
     DemonstrationError,
@@ -58,10 +60,11 @@ from .synthetic import CurvedDS, make_demonstrations
 from .targets import reshaping_targets
 
 __all__ = [
-    "ActivationEstimate", "ArtifactError", "CurvedDS", "DataError", "Demonstration",
+    "ActivationEstimate", "ArtifactError", "ConvergenceReport", "CurvedDS", "DataError",
+    "Demonstration",
     "DemonstrationError",
     "GPMDS", "GPMDSLearnConfig", "HsLearnConfig", "IncrementalGP", "LearnResult",
-    "ODLearnConfig", "SEDS", "StableLinearDS", "dtw_distance", "estimate_activation",
+    "ODLearnConfig", "SEDS", "StableLinearDS", "converges", "dtw_distance", "estimate_activation",
     "estimate_velocities", "fit_activation_from_samples", "fit_activation_from_velocities",
     "fit_gpmds_from_config", "fit_hs_from_config", "fit_od", "fit_od_from_config",
     "load_activation", "load_gpmds_modulation", "load_od",

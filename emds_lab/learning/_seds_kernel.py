@@ -2,7 +2,7 @@
 
 :func:`objective_2d` computes what round 16's numpy code computed (kept as
 :func:`emds_lab.bench.fit._numpy_objective_2d` for the benchmark), the formulas of
-:func:`emds_lab.learning.seds._objective_batched`, but in a single loop over the n points
+:func:`emds_lab.learning._seds_objective.objective_batched`, but in a single loop over the n points
 with K-vectors of scratch, instead of some hundred numpy calls on (K, n) arrays: every
 gradient term is a sum over the points, so nothing of size n is kept. It agrees with the
 batched formulas to within 1e-12 relative (they add in different orders, and numba's
@@ -11,7 +11,7 @@ that. Compiled on first use and cached on disk next to this module, without fast
 so the result does not depend on the CPU's vector units. A NaN in the data makes the
 loss NaN (SEDS's input checks refuse such data first).
 
-Layout of ``theta`` (that of :class:`emds_lab.learning.seds._Layout` for d = 2): the K
+Layout of ``theta`` (that of :class:`emds_lab.learning._seds_objective.Layout` for d = 2): the K
 prior logits, the K means (2 each), the K Cholesky factors (3 each, tril order, log
 diagonal), the K factors L (4 each, row major), the K skew entries.
 """

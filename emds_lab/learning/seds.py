@@ -20,15 +20,15 @@ Objective: the SEDS *MSE* variant, mean squared velocity error normalised by the
 mean squared demonstrated speed, plus a penalty on ``|A_k|_F`` above a rate cap
 (``max_rate / T`` and ``0.5 / dt`` with dt the demonstrations' sampling step, so a
 rollout at that step cannot blow up), minimised by L-BFGS-B with the analytic gradient
-(in 2-D compiled, :func:`._seds_kernel.objective_2d`; scipy's routine, driven by
+(:mod:`._seds_objective`; in 2-D compiled; scipy's routine, driven by
 :func:`._lbfgsb.minimize_lbfgsb`: the iterates of
-``scipy.optimize.minimize``, 1.13-1.19x faster fits) over all mixture and expert parameters
+``scipy.optimize.minimize``) over all mixture and expert parameters
 (priors as soft-max logits, ``Sigma_k = C_k C_k^T`` with log-diagonal Cholesky
 factors). Bounds keep the numerics sound for any K on any finite data: the
 Cholesky diagonals stay in ``[sqrt(reg_covar), 10]`` L (no singular covariance)
 and the means within the data's bounding box grown by L. Initialisation: a Gaussian
 mixture over ``[z; xdot]`` (scikit-learn's ``GaussianMixture`` EM, run by
-:func:`._gmm.gaussian_mixture`: the same mixture, 1.9x faster), whose regression matrices
+:func:`._gmm.gaussian_mixture`: the same mixture), whose regression matrices
 ``Sigma_xdot,z Sigma_zz^-1`` are projected onto the stable set. The number of
 components comes from ``n_components`` or, when it is None, from held-out
 demonstrations: for K in 1..``max_components``, the mean normalised velocity error
@@ -40,13 +40,11 @@ the smallest K within 2 % of the best wins.
 from __future__ import annotations
 
 import logging
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from ._gmm import gaussian_mixture
 from ._lbfgsb import minimize_lbfgsb
 from ._od_base import (
     LearnedOD,
@@ -57,7 +55,7 @@ from ._od_base import (
     standardise,
     unit_free,
 )
-from ._seds_kernel import objective_2d
+from ._seds_objective import Layout, box_bounds, initial_theta, log_resp, lse, objective, unpack
 from .artifacts import ArtifactError, check_param, check_shape
 from .stable_linear import resolve_margin
 
@@ -67,139 +65,6 @@ __all__ = ["SEDS"]
 
 FTOL = 1e-7  # L-BFGS-B: stop when the loss improves by less than this fraction per step
 _SELECT_ITER = 60  # L-BFGS-B iterations of each fit while choosing K
-
-
-@dataclass
-class _Layout:
-    """Index layout of the flat parameter vector of K components in d dimensions."""
-
-    K: int
-    d: int
-
-    def __post_init__(self) -> None:
-        d = self.d
-        self.tril = np.tril_indices(d)
-        self.stril = np.tril_indices(d, -1)
-        sizes = [("w", 1), ("mu", d), ("C", len(self.tril[0])), ("L", d * d),
-                 ("S", len(self.stril[0]))]
-        self.slices, start = {}, 0
-        for name, size in sizes:
-            self.slices[name] = slice(start * self.K, (start + size) * self.K)
-            self.slices[name + "_size"] = size
-            start += size
-        self.size = start * self.K
-
-    def get(self, theta: np.ndarray, name: str) -> np.ndarray:
-        return theta[self.slices[name]].reshape(self.K, self.slices[name + "_size"])
-
-
-def _unpack(theta: np.ndarray, lay: _Layout, margin: float):
-    K, d = lay.K, lay.d
-    w = lay.get(theta, "w")[:, 0]
-    mu = lay.get(theta, "mu")
-    C = np.zeros((K, d, d))
-    C[:, lay.tril[0], lay.tril[1]] = lay.get(theta, "C")
-    diag = np.arange(d)
-    C[:, diag, diag] = np.exp(C[:, diag, diag])
-    L = lay.get(theta, "L").reshape(K, d, d)
-    S = np.zeros((K, d, d))
-    S[:, lay.stril[0], lay.stril[1]] = lay.get(theta, "S")
-    A = -(L @ L.transpose(0, 2, 1) + margin * np.eye(d)) + (S - S.transpose(0, 2, 1))
-    return w, mu, C, L, A
-
-
-def _lse(a: np.ndarray, axis=None, keepdims: bool = False) -> np.ndarray:
-    """log-sum-exp (numpy only: scipy's is several times slower on these small arrays)."""
-    if axis is None and not keepdims:  # of all entries (the prior logits): a scalar, the
-        m = a.max()                    # same bits without np.max's and np.squeeze's wrappers
-        return m + np.log(np.exp(a - m).sum())
-    m = np.max(a, axis=axis, keepdims=True)
-    out = m + np.log(np.sum(np.exp(a - m), axis=axis, keepdims=True))
-    return out if keepdims else np.squeeze(out, axis=axis)
-
-
-def _log_resp(Z: np.ndarray, w: np.ndarray, mu: np.ndarray, C: np.ndarray):
-    """Log joint l (n, K), whitened residuals U (K, n, d), inverse factors (K, d, d).
-
-    The Cholesky diagonals are bounded away from 0 (see :func:`_bounds`), so the batched
-    inverse of the small triangular factors is well conditioned."""
-    K, d = mu.shape
-    logpi = w - _lse(w)
-    Cinv = np.linalg.inv(C)
-    U = (Z[None, :, :] - mu[:, None, :]) @ Cinv.transpose(0, 2, 1)  # (K, n, d)
-    logdet = np.sum(np.log(np.diagonal(C, axis1=1, axis2=2)), axis=1)
-    l = (logpi - logdet - 0.5 * d * np.log(2 * np.pi))[None, :] - 0.5 * np.sum(U * U, axis=2).T
-    return l, U, Cinv
-
-
-def _objective(theta, Z, Y, lay: _Layout, margin: float, scale: float, rate_cap: float):
-    """Normalised MSE plus the rate-cap penalty, and its gradient with respect to theta:
-    the compiled :func:`._seds_kernel.objective_2d` in 2-D (5.5-20x faster than numpy on
-    these sizes), :func:`_objective_batched` otherwise."""
-    if lay.d == 2:
-        return objective_2d(theta, Z, Y, lay.K, margin, scale, rate_cap)
-    return _objective_batched(theta, Z, Y, lay, margin, scale, rate_cap)
-
-
-def _objective_batched(theta, Z, Y, lay: _Layout, margin: float, scale: float,
-                       rate_cap: float):
-    """:func:`_objective` for any d, by batched matrix products over the K components
-    (``(K, n, d)`` arrays): with d <= 3 these are several times faster than the
-    equivalent ``einsum`` calls."""
-    d = lay.d
-    w, mu, C, L, A = _unpack(theta, lay, margin)
-    l, U, Cinv = _log_resp(Z, w, mu, C)
-    g = np.exp(l - _lse(l, axis=1, keepdims=True)).T  # (K, n)
-    AZ = Z @ A.transpose(0, 2, 1)  # (K, n, d): A_k z_n
-    gk = g[:, :, None]
-    F = np.sum(gk * AZ, axis=0)
-    R = F - Y
-    J = scale * np.sum(R * R)
-    norms = np.sqrt(np.sum(A * A, axis=(1, 2)))
-    excess = np.maximum(norms - rate_cap, 0.0) / rate_cap
-    J += float(np.sum(excess**2))
-    dg = 2.0 * scale * np.sum(AZ * R[None, :, :], axis=2)  # (K, n)
-    dl = g * (dg - np.sum(g * dg, axis=0, keepdims=True))  # (K, n)
-    grad = np.empty_like(theta)
-    gw = dl.sum(axis=1)
-    dlU = dl[:, :, None] * U  # (K, n, d)
-    gmu = np.sum((Cinv.transpose(0, 2, 1) @ dlU.sum(axis=1)[:, :, None]), axis=2)
-    M = dlU.transpose(0, 2, 1) @ U - gw[:, None, None] * np.eye(d)
-    GC = Cinv.transpose(0, 2, 1) @ M
-    diag = np.arange(d)
-    GC[:, diag, diag] *= C[:, diag, diag]  # log-diagonal chain rule
-    GA = (2.0 * scale) * ((gk * R[None, :, :]).transpose(0, 2, 1) @ Z)
-    GA += (2.0 * excess / (rate_cap * np.maximum(norms, 1e-300)))[:, None, None] * A
-    GAs = GA + GA.transpose(0, 2, 1)
-    gL = -GAs @ L
-    gS = (GA - GA.transpose(0, 2, 1))[:, lay.stril[0], lay.stril[1]]
-    grad[lay.slices["w"]] = gw
-    grad[lay.slices["mu"]] = gmu.ravel()
-    grad[lay.slices["C"]] = GC[:, lay.tril[0], lay.tril[1]].ravel()
-    grad[lay.slices["L"]] = gL.ravel()
-    grad[lay.slices["S"]] = gS.ravel()
-    return J, grad
-
-
-def _bounds(lay: _Layout, Z: np.ndarray, reg_covar: float) -> list[tuple]:
-    """L-BFGS-B bounds per entry of theta (standardised units, see the module docstring)."""
-    K, d = lay.K, lay.d
-    bounds: list[tuple] = [(None, None)] * lay.size
-    lo, hi = Z.min(axis=0) - 1.0, Z.max(axis=0) + 1.0
-    mu = lay.slices["mu"]
-    for i in range(K * d):
-        bounds[mu.start + i] = (float(lo[i % d]), float(hi[i % d]))
-    c0 = lay.slices["C"].start
-    diag = [j for j, (r, c) in enumerate(zip(*lay.tril)) if r == c]
-    size = lay.slices["C_size"]
-    for k in range(K):
-        for j in range(size):
-            bounds[c0 + k * size + j] = ((0.5 * np.log(reg_covar), np.log(10.0)) if j in diag
-                                         else (-10.0, 10.0))
-    w = lay.slices["w"]
-    for i in range(K):
-        bounds[w.start + i] = (-30.0, 30.0)
-    return bounds
 
 
 def _folds(groups: np.ndarray | None, n: int, rng: np.random.Generator) -> list[np.ndarray]:
@@ -340,8 +205,8 @@ class SEDS(LearnedOD):
             K = int(self.n_components)
         K = max(1, min(K, n // (2 * d + 1)))
         res, lay = self._optimise_best_of(Zs, Ys, K, m_std, cap_std, rng)
-        w, mu, C, _, A = _unpack(res.x, lay, m_std)
-        self.priors_ = np.exp(w - _lse(w))
+        w, mu, C, _, A = unpack(res.x, lay, m_std)
+        self.priors_ = np.exp(w - lse(w))
         self.means_ = mu * Ls
         self.chol_ = C * Ls
         self.covariances_ = self.chol_ @ self.chol_.transpose(0, 2, 1)
@@ -375,14 +240,14 @@ class SEDS(LearnedOD):
         return res, lay
 
     def _optimise(self, Zs, Ys, K, m_std, cap_std, max_iter, rng, theta0=None):
-        lay = _Layout(K, Zs.shape[1])
-        bounds = _bounds(lay, Zs, float(self.reg_covar))
+        lay = Layout(K, Zs.shape[1])
+        bounds = box_bounds(lay, Zs, float(self.reg_covar))
         if theta0 is None:
-            theta0 = self._initial_theta(Zs, Ys, lay, m_std, rng)
+            theta0 = initial_theta(Zs, Ys, lay, m_std, float(self.reg_covar), rng)
         theta0 = np.clip(theta0, [b[0] if b[0] is not None else -np.inf for b in bounds],
                          [b[1] if b[1] is not None else np.inf for b in bounds])
         scale = 1.0 / (Zs.shape[0] * max(np.mean(np.sum(Ys**2, axis=1)), 1e-300))
-        res = minimize_lbfgsb(_objective, theta0, (Zs, Ys, lay, m_std, scale, cap_std),
+        res = minimize_lbfgsb(objective, theta0, (Zs, Ys, lay, m_std, scale, cap_std),
                               bounds, max_iter, FTOL)
         return res, lay
 
@@ -398,9 +263,9 @@ class SEDS(LearnedOD):
                 Kf = max(1, min(K, len(train) // (2 * Zs.shape[1] + 1)))
                 res, lay = self._optimise(Zs[train], Ys[train], Kf, m_std, cap_std,
                                           min(int(self.max_iter), _SELECT_ITER), rng)
-                w, mu, C, _, A = _unpack(res.x, lay, m_std)
-                l, _, _ = _log_resp(Zs[test], w, mu, C)
-                g = np.exp(l - _lse(l, axis=1, keepdims=True))
+                w, mu, C, _, A = unpack(res.x, lay, m_std)
+                l, _, _ = log_resp(Zs[test], w, mu, C)
+                g = np.exp(l - lse(l, axis=1, keepdims=True))
                 F = np.einsum("nk,kij,nj->ni", g, A, Zs[test])
                 fold_err.append(float(np.sum((F - Ys[test]) ** 2) / np.sum(Ys[test] ** 2)))
             errors.append(float(np.mean(fold_err)))
@@ -411,36 +276,6 @@ class SEDS(LearnedOD):
         log.info("SEDS: held-out errors per K %s -> K = %d",
                  [round(e, 4) for e in errors], K)
         return K, errors
-
-    def _initial_theta(self, Z, Y, lay: _Layout, m_std: float,
-                       rng: np.random.Generator) -> np.ndarray:
-        K, d = lay.K, lay.d
-        weights, means, covariances = gaussian_mixture(
-            np.hstack([Z, Y]), K, float(self.reg_covar), int(rng.integers(2**31 - 1)))
-        theta = np.zeros(lay.size)
-        w = np.log(np.maximum(weights, 1e-12))
-        mu = means[:, :d]
-        Cp = np.empty((K, len(lay.tril[0])))
-        Lp = np.empty((K, d, d))
-        Sp = np.empty((K, len(lay.stril[0])))
-        for k in range(K):
-            cov = covariances[k]
-            Sxx, Syx = cov[:d, :d], cov[d:, :d]
-            C = np.linalg.cholesky(Sxx + float(self.reg_covar) * np.eye(d))
-            C[np.diag_indices(d)] = np.log(np.diag(C))
-            Cp[k] = C[lay.tril]
-            Ak = np.linalg.lstsq(Sxx.T + float(self.reg_covar) * np.eye(d), Syx.T,
-                                 rcond=None)[0].T
-            sym, skew = 0.5 * (Ak + Ak.T), 0.5 * (Ak - Ak.T)
-            ev, V = np.linalg.eigh(-sym - m_std * np.eye(d))
-            Lp[k] = V * np.sqrt(np.maximum(ev, 1e-6))
-            Sp[k] = skew[lay.stril]
-        theta[lay.slices["w"]] = w
-        theta[lay.slices["mu"]] = mu.ravel()
-        theta[lay.slices["C"]] = Cp.ravel()
-        theta[lay.slices["L"]] = Lp.ravel()
-        theta[lay.slices["S"]] = Sp.ravel()
-        return theta
 
     def _prepare(self) -> None:
         """Cache the inverse Cholesky factors and log normalisers used by predict."""

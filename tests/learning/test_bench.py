@@ -181,7 +181,8 @@ def test_the_cut_factor_is_the_same_computed_directly_or_by_the_tree():
     import numpy as np
     from scipy.spatial import cKDTree
 
-    from emds_lab.learning import GPMDS, StableLinearDS, gpmds
+    from emds_lab.learning import GPMDS, StableLinearDS
+    from emds_lab.learning.gpmds.zeros import _CUT_DIRECT
 
     rng = np.random.default_rng(5)
     model = GPMDS(StableLinearDS())
@@ -189,7 +190,7 @@ def test_the_cut_factor_is_the_same_computed_directly_or_by_the_tree():
     model.n_features_in_ = 2
     model._set_cut(C, 0.2, 0.01)
     tree = cKDTree(C)
-    for n in (1, gpmds._CUT_DIRECT // len(C), gpmds._CUT_DIRECT // len(C) + 1, 300):
+    for n in (1, _CUT_DIRECT // len(C), _CUT_DIRECT // len(C) + 1, 300):
         Q = rng.normal(scale=0.08, size=(n, 2))
         Q[0] = C[7]
         d, _ = tree.query(Q)

@@ -6,10 +6,17 @@ import json
 import numpy as np
 import pytest
 
-from emds_lab.bench.learning import _rollout_batch
-from emds_lab.learning import GPMDS, StableLinearDS, load_model, save_model, stack_demonstrations
-from emds_lab.learning import gpmds as gpmds_module
+from emds_lab.learning import (
+    GPMDS,
+    StableLinearDS,
+    converges,
+    load_model,
+    save_model,
+    stack_demonstrations,
+)
+from emds_lab.learning import convergence as convergence_module
 from emds_lab.learning.gp import IncrementalGP
+from emds_lab.learning.gpmds import guard, rescue
 from emds_lab.learning.synthetic import handwriting_demonstrations
 
 
@@ -47,9 +54,9 @@ def _converged_fraction(model, demos) -> float:
     lo, hi = pos.min(axis=0), pos.max(axis=0)
     X0 = 0.5 * (lo + hi) + np.random.default_rng(7).uniform(-1, 1, (200, 2)) * (hi - lo)
     dt = float(np.mean(np.diff(demos[0].t)))
-    end = _rollout_batch(model.predict, X0, dt, int(10 * max(d.t[-1] for d in demos) / dt))
-    return float(np.mean(np.linalg.norm(end - model.od.attractor, axis=1)
-                         < 0.01 * np.max(hi - lo)))
+    return converges(model, X0, dt, attractor=model.od.attractor,
+                     tolerance=0.01 * np.max(hi - lo),
+                     max_steps=int(10 * max(d.t[-1] for d in demos) / dt)).fraction
 
 
 def test_kept_maps_let_every_random_start_converge(loop):
@@ -65,10 +72,10 @@ def test_a_weaker_guard_keeps_a_map_that_traps_starts(loop, monkeypatch):
     cut of the map's zeros) a loop-following map is kept and some starts circulate
     forever."""
     demos, (X, V, g), _, od = loop
-    monkeypatch.setattr(gpmds_module.GPMDS, "_zero_starts", lambda self, X: np.empty((0, 2)))
-    monkeypatch.setattr(gpmds_module, "_GUARD_STARTS", 16)
-    monkeypatch.setattr(gpmds_module, "_GUARD_TRIES", 4)
-    monkeypatch.setattr(gpmds_module, "_IDENTITY_LADDER", (gpmds_module._IDENTITY_FRACTION,))
+    monkeypatch.setattr(GPMDS, "_zero_starts", lambda self, X: np.empty((0, 2)))
+    monkeypatch.setattr(guard, "_GUARD_STARTS", 16)
+    monkeypatch.setattr(rescue, "_GUARD_TRIES", 4)
+    monkeypatch.setattr(rescue, "_IDENTITY_LADDER", (rescue.IDENTITY_FRACTION,))
     # the sparse map of the hyper-parameters the former validation chose
     model = GPMDS(od, support="sparse", cut_width=0.0, length_scale=0.011945207142952843,
                   signal_std=2.4447545051872557, noise_std=0.6583116088407603).fit(X, V, g)
@@ -106,7 +113,7 @@ def test_guard_freezing_converged_starts_changes_no_verdict(loop, fixed):
 
 
 def test_stuck_needs_every_far_start_too_slow_to_arrive():
-    stuck = GPMDS._stuck
+    stuck = convergence_module._stuck
     P = np.array([[1.0, 0.0], [0.0, 0.5], [0.001, 0.0]])  # the last one has arrived
     dist = np.linalg.norm(P, axis=1)
     still = P + [[0.01, 0.0], [0.0, 0.01], [0.0, 0.0]]  # moved 0.01 in a duration
@@ -140,17 +147,17 @@ def test_guard_stopping_at_stuck_starts_changes_no_verdict(loop, case, monkeypat
         od = load_model(Path(__file__).parent / "data" / "snake_seds.json")
         model = GPMDS(od, validate=False, **SNAKE_SPARSE).fit(X, V, g)
     calls = []
-    real = gpmds_module.GPMDS._stuck
+    real = convergence_module._stuck
 
     def spy(*a):
         out = real(*a)
         calls.append(out)
         return out
 
-    monkeypatch.setattr(gpmds_module.GPMDS, "_stuck", staticmethod(spy))
+    monkeypatch.setattr(convergence_module, "_stuck", spy)
     early = model._rollout_miss(X, V, g)
     assert calls and calls[-1] is not None  # it stopped early
-    monkeypatch.setattr(gpmds_module.GPMDS, "_stuck", staticmethod(lambda *a: None))
+    monkeypatch.setattr(convergence_module, "_stuck", lambda *a: None)
     full = model._rollout_miss(X, V, g)
     assert full > 0.0 and early == pytest.approx(full, rel=0.01)
 

@@ -8,9 +8,9 @@ is kept."""
 import numpy as np
 import pytest
 
-from emds_lab.learning import GPMDS, SEDS, load_model, save_model, stack_demonstrations
-from emds_lab.learning import gpmds as gpmds_module
+from emds_lab.learning import GPMDS, SEDS, converges, load_model, save_model, stack_demonstrations
 from emds_lab.learning.gp import IncrementalGP
+from emds_lab.learning.gpmds import guard, rescue, zeros
 from emds_lab.learning.metrics import dtw_distance, relative_velocity_error, reproduce
 from emds_lab.learning.synthetic import handwriting_demonstrations
 
@@ -112,7 +112,7 @@ def test_the_cut_halves_its_floor_while_the_grid_sees_a_zero(loop_cut):
         floor = gp._cut(X, 0.95)
         lowered = round(np.log2(0.95 / floor))
         assert floor == pytest.approx(0.95 / 2**lowered) and lowered >= 1
-        assert lowered <= gpmds_module._CUT_LOWERINGS
+        assert lowered <= zeros._CUT_LOWERINGS
         assert gp._zero_starts(X).size == 0
         gp._set_cut(gp.cut_points_, 2.0 * floor, gp.cut_sigma_)
         assert gp._zero_starts(X).size > 0
@@ -156,7 +156,7 @@ def test_the_zero_free_scale_is_where_the_zeros_go(loop_shrunk):
     current = 1.0
     try:
         free = gp._zero_free_scale(X)
-        np.testing.assert_allclose(free, scale / gpmds_module._ZERO_MARGIN, rtol=1e-9)
+        np.testing.assert_allclose(free, scale / rescue._ZERO_MARGIN, rtol=1e-9)
         for f, has_zero in ((1.0 / free, True), (1.1, True), (1.02, True), (0.95, False),
                             (0.9, False)):
             gp._shrink(f * free / current)
@@ -234,14 +234,12 @@ def loop_104():
 def _bench_converged(gp, demos) -> float:
     """The benchmark's check: 100 random starts (box doubled, seed 1), RK4 at the
     demonstrations' step for 10 durations, within 1 % of the extent."""
-    from emds_lab.bench.learning import _rollout_batch
-
     P = np.vstack([d.pos for d in demos])
     lo, hi = P.min(axis=0), P.max(axis=0)
     X0 = 0.5 * (lo + hi) + (2 * np.random.default_rng(1).uniform(0, 1, (100, 2)) - 1) * (hi - lo)
     dt = float(np.median(np.diff(demos[0].t)))
-    end = _rollout_batch(gp.predict, X0, dt, 10 * max(len(d) for d in demos))
-    return float(np.mean(np.linalg.norm(end - gp.od.attractor, axis=1) < 0.01 * np.max(hi - lo)))
+    return converges(gp, X0, dt, attractor=gp.od.attractor, tolerance=0.01 * np.max(hi - lo),
+                     max_steps=10 * max(len(d) for d in demos)).fraction
 
 
 def test_a_trap_in_the_identity_blend_is_seen_at_the_demonstrations_step(loop_104, monkeypatch):
@@ -255,7 +253,7 @@ def test_a_trap_in_the_identity_blend_is_seen_at_the_demonstrations_step(loop_10
     assert any("did not all converge" in r for r in gp.validation_.get("rejected", []))
     assert gp.identity_radius_ >= 0.1 * gp.data_length_scale_ * (1 - 1e-12)  # the ladder's 10 %
     assert _bench_converged(gp, demos) == 1.0
-    monkeypatch.setattr(gpmds_module, "_HANDOFF", 1.0)
+    monkeypatch.setattr(guard, "_HANDOFF", 1.0)
     former = GPMDS(od).fit(X, V, g)
     assert "rejected" not in former.validation_
     assert _bench_converged(former, demos) < 0.9

@@ -4,9 +4,10 @@ import numpy as np
 import pytest
 
 from emds_lab.learning import GPMDS, load_model, relative_velocity_error, save_model
-from emds_lab.learning import gpmds as gpmds_module
 from emds_lab.learning.gp import IncrementalGP
-from emds_lab.learning.gpmds import _DENSE_STRIDE, _GRID, _NOISE_RATIOS
+from emds_lab.learning.gpmds import support
+from emds_lab.learning.gpmds.hyperparameters import _GRID, _NOISE_RATIOS
+from emds_lab.learning.gpmds.support import _DENSE_STRIDE
 
 from .helpers import WRONG_OD
 
@@ -67,7 +68,7 @@ def test_dense_support_is_every_second_valid_point(train_xy, monkeypatch):
     assert set(map(tuple, capped.support_)) <= set(map(tuple, dense.support_))
     assert GPMDS(WRONG_OD, max_support=0, **fixed).fit(X, Xdot, groups).n_support_ == 0
     # without max_support the dense support stops at _DENSE_MAX points, evenly spaced
-    monkeypatch.setattr(gpmds_module, "_DENSE_MAX", 150)
+    monkeypatch.setattr(support, "_DENSE_MAX", 150)
     assert GPMDS(WRONG_OD, **fixed).fit(X, Xdot, groups).n_support_ == 150
     monkeypatch.undo()
     # the greedy selection is still there, and keeps fewer points on this easy field

@@ -95,7 +95,6 @@ def test_rollouts_start_round_the_zeros_where_a_map_traps_starts(snake, monkeypa
     refused at full strength and, with the whole-map shrink (``cut_width=0``), kept only
     shrunk until no zero is left (measured: to 0.58). (On the sparse map of
     ``SNAKE_SPARSE``, where this was found.)"""
-    from emds_lab.learning import gpmds as gpmds_module
 
     demos, (X, V, g), od = snake
     gp = GPMDS(od, cut_width=0.0, **SNAKE_SPARSE).fit(X, V, g)
@@ -103,7 +102,7 @@ def test_rollouts_start_round_the_zeros_where_a_map_traps_starts(snake, monkeypa
     assert gp.validation_["output_scale"] < 1.0 and gp._zero_starts(X).size == 0
     assert any("identity radius" in r for r in gp.validation_["rejected"])
     assert _converged_fraction(gp, demos) == 1.0
-    monkeypatch.setattr(gpmds_module.GPMDS, "_zero_starts", lambda self, X: np.empty((0, 2)))
+    monkeypatch.setattr(GPMDS, "_zero_starts", lambda self, X: np.empty((0, 2)))
     kept = GPMDS(od, cut_width=0.0, **SNAKE_SPARSE).fit(X, V, g)
     assert kept.n_support_ > 0 and kept.validation_["output_scale"] == 1.0, kept.validation_
     assert _converged_fraction(kept, demos) < 1.0

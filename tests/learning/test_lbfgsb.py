@@ -7,7 +7,8 @@ from scipy.optimize import minimize
 from emds_lab.bench.fit import scipy_minimize
 from emds_lab.learning import SEDS, _lbfgsb, stack_demonstrations
 from emds_lab.learning._lbfgsb import minimize_lbfgsb
-from emds_lab.learning.seds import FTOL, _bounds, _Layout, _objective
+from emds_lab.learning._seds_objective import Layout, box_bounds, objective
+from emds_lab.learning.seds import FTOL
 from emds_lab.learning.synthetic import handwriting_demonstrations
 
 needs_fast = pytest.mark.skipif(
@@ -21,10 +22,10 @@ def _seds_problem(case: int):
     n, K = int(rng.integers(20, 400)), int(rng.integers(1, 6))
     Z = rng.normal(size=(n, 2))
     Y = -Z @ np.array([[1.0, -0.8], [0.8, 1.0]]) + 0.3 * rng.normal(size=(n, 2))
-    lay = _Layout(K, 2)
-    bounds = _bounds(lay, Z, 1e-3)
+    lay = Layout(K, 2)
+    bounds = box_bounds(lay, Z, 1e-3)
     x0 = 0.3 * rng.normal(size=lay.size)
-    return _objective, x0, (Z, Y, lay, 0.3, 1.0 / (n * np.mean(np.sum(Y**2, axis=1))),
+    return objective, x0, (Z, Y, lay, 0.3, 1.0 / (n * np.mean(np.sum(Y**2, axis=1))),
                             20.0), bounds
 
 

@@ -12,6 +12,7 @@ from emds_lab.learning import (
     GPMDS,
     SEDS,
     StableLinearDS,
+    converges,
     fit_activation_from_samples,
     relative_velocity_error,
     reshaping_targets,
@@ -180,11 +181,7 @@ def test_seds_rollouts_at_the_demonstrations_step_stay_bounded_and_arrive(s_curv
     rng = np.random.default_rng(3)
     P = rng.uniform(-0.2, 0.1, (50, 2))
     start = np.linalg.norm(P - m.attractor, axis=1)
-    for _ in range(int(20 * demos[0].t[-1] / dt)):  # RK4 at the demonstrations' step
-        k1 = m.predict(P)
-        k2 = m.predict(P + 0.5 * dt * k1)
-        k3 = m.predict(P + 0.5 * dt * k2)
-        k4 = m.predict(P + dt * k3)
-        P = P + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-        assert np.all(np.linalg.norm(P - m.attractor, axis=1) <= start + 1e-9)  # |z| shrinks
-    assert np.all(np.linalg.norm(P - m.attractor, axis=1) < 1e-3 * start.max())
+    report = converges(m, P, dt, attractor=m.attractor, tolerance=1e-3 * start.max(),
+                       max_steps=int(20 * demos[0].t[-1] / dt))  # RK4 at the demos' step
+    assert np.all(report.farthest <= start + 1e-9)  # |z| never grows
+    assert report.all, report.final.max()

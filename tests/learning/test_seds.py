@@ -5,6 +5,7 @@ from scipy.optimize import check_grad
 from emds_lab.ds import rollout
 from emds_lab.learning import (
     SEDS,
+    converges,
     dtw_distance,
     load_model,
     make_demonstrations,
@@ -13,7 +14,7 @@ from emds_lab.learning import (
     stack_demonstrations,
 )
 from emds_lab.learning._seds_kernel import objective_2d
-from emds_lab.learning.seds import _Layout, _objective, _objective_batched
+from emds_lab.learning._seds_objective import Layout, objective, objective_batched
 from emds_lab.learning.synthetic import CurvedDS
 
 
@@ -27,29 +28,29 @@ def seds_fit(split_demos):
 @pytest.mark.parametrize("d", [2, 3])
 def test_analytic_gradient_matches_finite_differences(d):
     rng = np.random.default_rng(d)
-    lay = _Layout(3, d)
+    lay = Layout(3, d)
     theta = 0.5 * rng.normal(size=lay.size)
     Z, Y = rng.normal(size=(40, d)), rng.normal(size=(40, d))
-    f = lambda th: _objective(th, Z, Y, lay, 1e-3, 0.01, 0.5)[0]  # noqa: E731
-    g = lambda th: _objective(th, Z, Y, lay, 1e-3, 0.01, 0.5)[1]  # noqa: E731
+    f = lambda th: objective(th, Z, Y, lay, 1e-3, 0.01, 0.5)[0]  # noqa: E731
+    g = lambda th: objective(th, Z, Y, lay, 1e-3, 0.01, 0.5)[1]  # noqa: E731
     assert check_grad(f, g, theta) < 1e-5 * max(1.0, np.linalg.norm(g(theta)))
 
 
 @pytest.mark.parametrize("K, n, rate_cap", [(1, 60, 0.5), (4, 60, 0.5), (4, 60, 100.0),
                                              (6, 3, 0.5), (2, 900, 2.0)])
 def test_the_compiled_2d_objective_equals_the_batched_one(K, n, rate_cap):
-    """The compiled 2-D loss and gradient (what ``_objective`` runs in 2-D) are the batched
+    """The compiled 2-D loss and gradient (what ``objective`` runs in 2-D) are the batched
     numpy ones, rate cap active or not, for parameters near the bounds as well."""
     rng = np.random.default_rng(K + n)
-    lay = _Layout(K, 2)
+    lay = Layout(K, 2)
     Z, Y = rng.normal(size=(n, 2)), rng.normal(size=(n, 2))
     for spread in (0.3, 1.0, 3.0):
         theta = spread * rng.normal(size=lay.size)
-        Jk, gk = _objective(theta, Z, Y, lay, 0.1, 1.0 / n, rate_cap)
-        Jb, gb = _objective_batched(theta, Z, Y, lay, 0.1, 1.0 / n, rate_cap)
+        Jk, gk = objective(theta, Z, Y, lay, 0.1, 1.0 / n, rate_cap)
+        Jb, gb = objective_batched(theta, Z, Y, lay, 0.1, 1.0 / n, rate_cap)
         assert Jk == pytest.approx(Jb, rel=1e-12)
         np.testing.assert_allclose(gk, gb, rtol=1e-10, atol=1e-12 * np.abs(gb).max())
-    assert _objective(theta, Z, Y, lay, 0.1, 1.0 / n, rate_cap)[0] == objective_2d(
+    assert objective(theta, Z, Y, lay, 0.1, 1.0 / n, rate_cap)[0] == objective_2d(
         theta, Z, Y, K, 0.1, 1.0 / n, rate_cap)[0]  # the 2-D path is the kernel
 
 
@@ -80,20 +81,11 @@ def test_converges_from_many_start_points(seds_fit):
     radii = np.exp(rng.uniform(np.log(0.05), np.log(20.0), 100))
     ang = rng.uniform(0, 2 * np.pi, 100)
     X0 = np.column_stack([radii * np.cos(ang), radii * np.sin(ang)])
-    # Integrate all starts at once (vectorised RK4, 300 s).
-    X = X0 + seds_fit.attractor
-    dt = 0.1
-    f = seds_fit.predict
-    peak = np.linalg.norm(X0, axis=1)
-    for _ in range(3000):
-        k1 = f(X)
-        k2 = f(X + 0.5 * dt * k1)
-        k3 = f(X + 0.5 * dt * k2)
-        k4 = f(X + dt * k3)
-        X = X + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-        peak = np.maximum(peak, np.linalg.norm(X - seds_fit.attractor, axis=1))
-    assert np.all(peak <= np.linalg.norm(X0, axis=1) * (1 + 1e-6))  # bounded by the start
-    assert np.all(np.linalg.norm(X - seds_fit.attractor, axis=1) < 1e-6)
+    # all starts at once, RK4 for 300 s
+    report = converges(seds_fit, X0 + seds_fit.attractor, 0.1, attractor=seds_fit.attractor,
+                       tolerance=1e-6, max_time=300.0)
+    assert np.all(report.farthest <= np.linalg.norm(X0, axis=1) * (1 + 1e-6))  # bounded
+    assert report.all, report.final.max()  # every start within 1e-6 at the end
 
 
 def test_heldout_selection_and_seeded_reproducibility(split_demos):
