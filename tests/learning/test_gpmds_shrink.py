@@ -69,6 +69,7 @@ def test_a_loop_map_refused_for_its_zeros_is_kept_shrunk(loop_shrunk):
     scale = gp.validation_["output_scale"]
     assert gp.validation_["chosen"] != "od" and gp.n_support_ > 0, gp.validation_
     assert 0.0 < scale < 1.0, gp.validation_
+    assert gp.rescue_ == gp.validation_["rescue"] == "shrink"
     assert any("identity radius" in r and "did not all converge" in r
                for r in gp.validation_["rejected"]), gp.validation_["rejected"]
     assert gp._zero_starts(X).size == 0
@@ -91,6 +92,7 @@ def test_a_loop_map_with_zeros_is_cut_before_the_guard_and_kept(loop_cut, loop_s
     assert gp.validation_["chosen"] != "od" and gp.validation_["output_scale"] == 1.0
     assert 0.0 < cut["floor"] < 1.0 and cut["n_points"] == len(gp.cut_points_) > 0, cut
     assert "rejected" not in gp.validation_, gp.validation_["rejected"]
+    assert gp.rescue_ == gp.validation_["rescue"] == "cut"
     assert gp._zero_starts(X).size == 0
     assert _converged_fraction(gp, demos) == 1.0
     Xt, Vt, _ = stack_demonstrations(demos[4:])
@@ -257,3 +259,21 @@ def test_a_trap_in_the_identity_blend_is_seen_at_the_demonstrations_step(loop_10
     former = GPMDS(od).fit(X, V, g)
     assert "rejected" not in former.validation_
     assert _bench_converged(former, demos) < 0.9
+
+
+@pytest.mark.parametrize("which", ["loop_cut", "loop_shrunk"])
+def test_the_rescue_that_kept_the_map_round_trips_through_an_artifact(which, request, tmp_path):
+    """``rescue_`` names the step of ``RESCUES`` that made the map pass; saved and loaded
+    it is the same, and an artifact naming an unknown rescue is one clear error."""
+    from emds_lab.learning import ArtifactError, load_artifact, save_artifact
+    from emds_lab.learning.gpmds import RESCUES
+
+    gp = request.getfixturevalue(which)[3]
+    assert gp.rescue_ in [r.name for r in RESCUES]
+    save_model(tmp_path / "gp", gp)
+    assert load_model(tmp_path / "gp").rescue_ == gp.rescue_
+    kind, params, arrays = load_artifact(tmp_path / "gp")
+    assert params["rescue"] == gp.rescue_
+    save_artifact(tmp_path / "bad", kind, {**params, "rescue": "guess"}, arrays)
+    with pytest.raises(ArtifactError, match="'rescue' = 'guess', expected null or one of"):
+        load_model(tmp_path / "bad")

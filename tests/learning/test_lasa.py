@@ -73,6 +73,7 @@ def test_gpmds_grows_the_identity_ball_until_no_start_circles_the_attractor(ssha
     assert gp.validation_["chosen"] != "od" and gp.n_support_ > 0, gp.validation_
     assert gp.identity_radius_ > 0.05 * L * 1.01, gp.validation_
     assert gp.validation_["identity_radius"] == gp.identity_radius_
+    assert gp.rescue_ == "identity_ball"
     assert any("did not all converge" in r for r in gp.validation_["rejected"])
     assert _converged_fraction(gp, demos) == 1.0
 
