@@ -179,10 +179,9 @@ class SEDS(LearnedOD):
                 raise ValueError(f"{name} must be an integer >= 1, got {v!r}")
         if not int(self.max_components) >= 1:
             raise ValueError(f"max_components must be >= 1, got {self.max_components}")
-        # The products here are tiny (d <= 3): multi-threaded BLAS only adds overhead (10x
-        # slower fits were measured on a loaded 2-core machine).
-        # KMeans (the mixtures' initialisation) runs OpenMP threads: limited too
-        # (one thread: 3-30x faster KMeans on the shared machine, same result).
+        # The products here are tiny (d <= 3): multi-threaded BLAS only adds overhead.
+        # KMeans (the mixtures' initialisation) runs OpenMP threads: limited too (the same
+        # result).
         with threadpool_limits(limits=1):
             return self._fit(X, Xdot, groups, rng)
 

@@ -36,7 +36,8 @@ without refitting (each accepted point extends the Cholesky factor by one row).
 The choices are justified by tests: ``tests/learning/test_gpmds_heldout.py`` (complex
 form, guard), ``test_gpmds_shrink.py`` (zeros, cut, shrink), ``test_gpmds_support.py``
 (dense against sparse), ``test_lasa.py`` (identity ball on real handwriting), and by
-``emds-lab-bench learning`` and ``emds-lab-bench lasa``.
+``emds-lab-bench learning`` and ``emds-lab-bench lasa``; ``docs/learning.md`` gives the
+rationale at length.
 """
 
 from ._params import check_od
