@@ -2,8 +2,14 @@ import numpy as np
 import pytest
 from sklearn.exceptions import NotFittedError
 
-from emds_lab.ds import LinearDS, rollout
-from emds_lab.learning import StableLinearDS, load_model, make_demonstrations, save_model
+from emds_lab.ds import LinearDS
+from emds_lab.learning import (
+    StableLinearDS,
+    converges,
+    load_model,
+    make_demonstrations,
+    save_model,
+)
 from emds_lab.learning.stable_linear import _project_stable
 
 
@@ -52,9 +58,10 @@ def test_globally_stable_from_many_starts_and_attractor_moves():
     X = rng.uniform(-5, 5, (5000, 2))
     # |x - x*|^2 is a Lyapunov function: x . f(x) <= -margin |x|^2 everywhere.
     assert np.all(np.sum(X * m.predict(X), axis=1) <= -m.margin_ * np.sum(X**2, axis=1) + 1e-12)
-    for x0 in X[:5]:
-        traj = rollout(lambda _t, x: m(x), x0, 0.05, 4000)
-        assert np.linalg.norm(traj[-1]) < 1e-6 * np.linalg.norm(x0)
+    start = np.linalg.norm(X[:5], axis=1)
+    report = converges(m, X[:5], 0.05, attractor=np.zeros(2), tolerance=1e-6 * start.min(),
+                       max_steps=4000)
+    assert report.all and np.all(report.final < 1e-6 * start)
     m.attractor = [1.0, -1.0]
     np.testing.assert_allclose(m([1.0, -1.0]), 0.0)
     np.testing.assert_allclose(m([2.0, -1.0]), -m.A_[:, 0])
