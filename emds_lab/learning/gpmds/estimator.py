@@ -212,7 +212,6 @@ class GPMDS(HyperParameterSearch, SupportSelection, ZeroCut, RolloutGuard, Artif
                  self.n_skipped_, self.length_scale_, self.signal_std_, self.noise_std_)
         return self
 
-
     def partial_fit(
         self, X: np.ndarray, y: np.ndarray, groups: np.ndarray | None = None
     ) -> "GPMDS":
@@ -238,7 +237,6 @@ class GPMDS(HyperParameterSearch, SupportSelection, ZeroCut, RolloutGuard, Artif
                  self.gp_.n_support, self.gp_.n_support - n_before, self.n_seen_,
                  self.n_skipped_)
         return self
-
 
     # -- the reshaping-map protocol -----------------------------------------------------
     def _inputs(self, X: np.ndarray) -> np.ndarray:
@@ -345,4 +343,3 @@ class GPMDS(HyperParameterSearch, SupportSelection, ZeroCut, RolloutGuard, Artif
         self._check_fitted()
         X = check_points(X, self.n_features_in_)
         return self.as_emds().velocity_at_h(X, 1.0)
-

@@ -113,4 +113,3 @@ class HyperParameterSearch:
                  {i: round(e, 4) for i, e in results.items()})
         return [(i, cands[i]) for i in sorted(results, key=results.__getitem__)
                 if results[i] < od_err]
-

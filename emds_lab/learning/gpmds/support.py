@@ -74,7 +74,6 @@ class SupportSelection:
                 self.gp_.add(Xin[i], Y[i], update_alpha=False)
                 self.gp_.update_alpha()
 
-
     def _add_demonstration(self, X: np.ndarray, V: np.ndarray) -> None:
         F = self.od(X)
         tg = reshaping_targets(F, V, None, self.min_speed_)
@@ -106,4 +105,3 @@ class SupportSelection:
             return abs(pred[0] - y[0]) > self.angle_threshold
         d = rodrigues(pred[None, :3])[0] @ f_hat
         return float(np.arccos(np.clip(d @ v_hat, -1.0, 1.0))) > self.angle_threshold
-

@@ -169,4 +169,3 @@ class ZeroCut:
         angles = np.linspace(0.0, 2.0 * np.pi, 8, endpoint=False)
         ring = np.column_stack([np.cos(angles), np.sin(angles)]) * cell
         return (centres[:_ZERO_MAX, None, :] + ring[None, :, :]).reshape(-1, 2)
-
