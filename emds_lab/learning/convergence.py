@@ -229,7 +229,7 @@ class _Run:
         handed, handed_ids, handed_t = [], [], []
         empty = P[:0]
 
-        def out(miss, P_, ids_, dist_, reached):
+        def out(miss, ids_, dist_, reached):
             rec.end(ids_, dist_, reached)
             return (miss, np.vstack([empty] + handed), np.concatenate([ids[:0]] + handed_ids),
                     np.concatenate([t0[:0]] + handed_t))
@@ -257,9 +257,9 @@ class _Run:
             keep = ~inside
             P, dist, ids, t_start = P[keep], dist[keep], ids[keep], t_start[keep]
             if not len(P):
-                return out(0.0, P, ids, dist, True)
+                return out(0.0, ids, dist, True)
             if self.window is not None and k % _CHECK_EVERY == 0 and np.all(dist < tol):
-                return out(0.0, P, ids, dist, True)
+                return out(0.0, ids, dist, True)
             if per is not None and (k + 1) % per == 0:
                 stuck = _stuck(P, last[ids], dist, tol, (n_steps - k - 1) / per, every)
                 if stuck is not None:
@@ -268,4 +268,4 @@ class _Run:
                 last[ids] = P
         reached = dist < tol
         missed = dist[~reached]
-        return out(float(missed.max()) if missed.size else 0.0, P, ids, dist, reached)
+        return out(float(missed.max()) if missed.size else 0.0, ids, dist, reached)

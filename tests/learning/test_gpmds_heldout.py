@@ -104,6 +104,8 @@ def test_guard_freezing_converged_starts_changes_no_verdict(loop, fixed):
     kw = (dict(length_scale=0.1 * np.sqrt(np.mean(np.sum((X - od.attractor) ** 2, axis=1))),
                signal_std=1.0, noise_std=0.3, validate=False) if fixed else {})
     model = GPMDS(od, **kw).fit(X, V, g)
+    if fixed:  # not validated: never guarded, so no rescue
+        assert model.rescue_ is None and "rescue" not in model.validation_
     frozen = model._rollout_miss(X, V, g)
     model.od = _PlainOD(od)
     full = model._rollout_miss(X, V, g)
