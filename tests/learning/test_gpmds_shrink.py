@@ -8,9 +8,9 @@ is kept."""
 import numpy as np
 import pytest
 
-from emds_lab.learning import GPMDS, SEDS, load_model, save_model, stack_demonstrations
-from emds_lab.learning import gpmds as gpmds_module
+from emds_lab.learning import GPMDS, SEDS, converges, load_model, save_model, stack_demonstrations
 from emds_lab.learning.gp import IncrementalGP
+from emds_lab.learning.gpmds import guard, rescue, zeros
 from emds_lab.learning.metrics import dtw_distance, relative_velocity_error, reproduce
 from emds_lab.learning.synthetic import handwriting_demonstrations
 
@@ -69,6 +69,7 @@ def test_a_loop_map_refused_for_its_zeros_is_kept_shrunk(loop_shrunk):
     scale = gp.validation_["output_scale"]
     assert gp.validation_["chosen"] != "od" and gp.n_support_ > 0, gp.validation_
     assert 0.0 < scale < 1.0, gp.validation_
+    assert gp.rescue_ == gp.validation_["rescue"] == "shrink"
     assert any("identity radius" in r and "did not all converge" in r
                for r in gp.validation_["rejected"]), gp.validation_["rejected"]
     assert gp._zero_starts(X).size == 0
@@ -91,6 +92,7 @@ def test_a_loop_map_with_zeros_is_cut_before_the_guard_and_kept(loop_cut, loop_s
     assert gp.validation_["chosen"] != "od" and gp.validation_["output_scale"] == 1.0
     assert 0.0 < cut["floor"] < 1.0 and cut["n_points"] == len(gp.cut_points_) > 0, cut
     assert "rejected" not in gp.validation_, gp.validation_["rejected"]
+    assert gp.rescue_ == gp.validation_["rescue"] == "cut"
     assert gp._zero_starts(X).size == 0
     assert _converged_fraction(gp, demos) == 1.0
     Xt, Vt, _ = stack_demonstrations(demos[4:])
@@ -112,7 +114,7 @@ def test_the_cut_halves_its_floor_while_the_grid_sees_a_zero(loop_cut):
         floor = gp._cut(X, 0.95)
         lowered = round(np.log2(0.95 / floor))
         assert floor == pytest.approx(0.95 / 2**lowered) and lowered >= 1
-        assert lowered <= gpmds_module._CUT_LOWERINGS
+        assert lowered <= zeros._CUT_LOWERINGS
         assert gp._zero_starts(X).size == 0
         gp._set_cut(gp.cut_points_, 2.0 * floor, gp.cut_sigma_)
         assert gp._zero_starts(X).size > 0
@@ -156,7 +158,7 @@ def test_the_zero_free_scale_is_where_the_zeros_go(loop_shrunk):
     current = 1.0
     try:
         free = gp._zero_free_scale(X)
-        np.testing.assert_allclose(free, scale / gpmds_module._ZERO_MARGIN, rtol=1e-9)
+        np.testing.assert_allclose(free, scale / rescue._ZERO_MARGIN, rtol=1e-9)
         for f, has_zero in ((1.0 / free, True), (1.1, True), (1.02, True), (0.95, False),
                             (0.9, False)):
             gp._shrink(f * free / current)
@@ -234,14 +236,12 @@ def loop_104():
 def _bench_converged(gp, demos) -> float:
     """The benchmark's check: 100 random starts (box doubled, seed 1), RK4 at the
     demonstrations' step for 10 durations, within 1 % of the extent."""
-    from emds_lab.bench.learning import _rollout_batch
-
     P = np.vstack([d.pos for d in demos])
     lo, hi = P.min(axis=0), P.max(axis=0)
     X0 = 0.5 * (lo + hi) + (2 * np.random.default_rng(1).uniform(0, 1, (100, 2)) - 1) * (hi - lo)
     dt = float(np.median(np.diff(demos[0].t)))
-    end = _rollout_batch(gp.predict, X0, dt, 10 * max(len(d) for d in demos))
-    return float(np.mean(np.linalg.norm(end - gp.od.attractor, axis=1) < 0.01 * np.max(hi - lo)))
+    return converges(gp, X0, dt, attractor=gp.od.attractor, tolerance=0.01 * np.max(hi - lo),
+                     max_steps=10 * max(len(d) for d in demos)).fraction
 
 
 def test_a_trap_in_the_identity_blend_is_seen_at_the_demonstrations_step(loop_104, monkeypatch):
@@ -255,7 +255,25 @@ def test_a_trap_in_the_identity_blend_is_seen_at_the_demonstrations_step(loop_10
     assert any("did not all converge" in r for r in gp.validation_.get("rejected", []))
     assert gp.identity_radius_ >= 0.1 * gp.data_length_scale_ * (1 - 1e-12)  # the ladder's 10 %
     assert _bench_converged(gp, demos) == 1.0
-    monkeypatch.setattr(gpmds_module, "_HANDOFF", 1.0)
+    monkeypatch.setattr(guard, "_HANDOFF", 1.0)
     former = GPMDS(od).fit(X, V, g)
     assert "rejected" not in former.validation_
     assert _bench_converged(former, demos) < 0.9
+
+
+@pytest.mark.parametrize("which", ["loop_cut", "loop_shrunk"])
+def test_the_rescue_that_kept_the_map_round_trips_through_an_artifact(which, request, tmp_path):
+    """``rescue_`` names the step of ``RESCUES`` that made the map pass; saved and loaded
+    it is the same, and an artifact naming an unknown rescue is one clear error."""
+    from emds_lab.learning import ArtifactError, load_artifact, save_artifact
+    from emds_lab.learning.gpmds import RESCUES
+
+    gp = request.getfixturevalue(which)[3]
+    assert gp.rescue_ in [r.name for r in RESCUES]
+    save_model(tmp_path / "gp", gp)
+    assert load_model(tmp_path / "gp").rescue_ == gp.rescue_
+    kind, params, arrays = load_artifact(tmp_path / "gp")
+    assert params["rescue"] == gp.rescue_
+    save_artifact(tmp_path / "bad", kind, {**params, "rescue": "guess"}, arrays)
+    with pytest.raises(ArtifactError, match="'rescue' = 'guess', expected null or one of"):
+        load_model(tmp_path / "bad")
