@@ -1,4 +1,4 @@
-"""SEDS's parameterisation, loss and initialisation (the estimator is :mod:`.seds`).
+"""SEDS's parameterisation, bounds and loss (the estimator is :mod:`.seds`).
 
 ``theta`` packs, per component k, the prior logit, the mean, the log-diagonal Cholesky
 factor of Sigma_k and the factors ``L_k``, ``S_k`` of ``A_k = -(L_k L_k^T + margin I) +
@@ -13,10 +13,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._gmm import gaussian_mixture
 from ._seds_kernel import objective_2d
 
-__all__ = ["Layout", "box_bounds", "initial_theta", "log_resp", "lse", "objective", "unpack"]
+__all__ = ["Layout", "box_bounds", "log_resp", "lse", "objective", "unpack"]
 
 
 @dataclass
@@ -150,37 +149,3 @@ def box_bounds(lay: Layout, Z: np.ndarray, reg_covar: float) -> list[tuple]:
     for i in range(K):
         bounds[w.start + i] = (-30.0, 30.0)
     return bounds
-
-
-
-def initial_theta(Z, Y, lay: Layout, m_std: float, reg_covar: float,
-                  rng: np.random.Generator) -> np.ndarray:
-    """Parameters from a Gaussian mixture over ``[z; xdot]`` whose regression matrices
-    ``Sigma_xdot,z Sigma_zz^-1`` are projected onto the stable set."""
-    K, d = lay.K, lay.d
-    weights, means, covariances = gaussian_mixture(
-        np.hstack([Z, Y]), K, reg_covar, int(rng.integers(2**31 - 1)))
-    theta = np.zeros(lay.size)
-    w = np.log(np.maximum(weights, 1e-12))
-    mu = means[:, :d]
-    Cp = np.empty((K, len(lay.tril[0])))
-    Lp = np.empty((K, d, d))
-    Sp = np.empty((K, len(lay.stril[0])))
-    for k in range(K):
-        cov = covariances[k]
-        Sxx, Syx = cov[:d, :d], cov[d:, :d]
-        C = np.linalg.cholesky(Sxx + reg_covar * np.eye(d))
-        C[np.diag_indices(d)] = np.log(np.diag(C))
-        Cp[k] = C[lay.tril]
-        Ak = np.linalg.lstsq(Sxx.T + reg_covar * np.eye(d), Syx.T,
-                             rcond=None)[0].T
-        sym, skew = 0.5 * (Ak + Ak.T), 0.5 * (Ak - Ak.T)
-        ev, V = np.linalg.eigh(-sym - m_std * np.eye(d))
-        Lp[k] = V * np.sqrt(np.maximum(ev, 1e-6))
-        Sp[k] = skew[lay.stril]
-    theta[lay.slices["w"]] = w
-    theta[lay.slices["mu"]] = mu.ravel()
-    theta[lay.slices["C"]] = Cp.ravel()
-    theta[lay.slices["L"]] = Lp.ravel()
-    theta[lay.slices["S"]] = Sp.ravel()
-    return theta

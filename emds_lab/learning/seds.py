@@ -45,6 +45,7 @@ from typing import Any
 import numpy as np
 from threadpoolctl import threadpool_limits
 
+from ._gmm import gaussian_mixture
 from ._lbfgsb import minimize_lbfgsb
 from ._od_base import (
     LearnedOD,
@@ -55,7 +56,7 @@ from ._od_base import (
     standardise,
     unit_free,
 )
-from ._seds_objective import Layout, box_bounds, initial_theta, log_resp, lse, objective, unpack
+from ._seds_objective import Layout, box_bounds, log_resp, lse, objective, unpack
 from .artifacts import ArtifactError, check_param, check_shape
 from .stable_linear import resolve_margin
 
@@ -242,7 +243,7 @@ class SEDS(LearnedOD):
         lay = Layout(K, Zs.shape[1])
         bounds = box_bounds(lay, Zs, float(self.reg_covar))
         if theta0 is None:
-            theta0 = initial_theta(Zs, Ys, lay, m_std, float(self.reg_covar), rng)
+            theta0 = self._initial_theta(Zs, Ys, lay, m_std, rng)
         theta0 = np.clip(theta0, [b[0] if b[0] is not None else -np.inf for b in bounds],
                          [b[1] if b[1] is not None else np.inf for b in bounds])
         scale = 1.0 / (Zs.shape[0] * max(np.mean(np.sum(Ys**2, axis=1)), 1e-300))
@@ -276,6 +277,35 @@ class SEDS(LearnedOD):
                  [round(e, 4) for e in errors], K)
         return K, errors
 
+    def _initial_theta(self, Z, Y, lay: Layout, m_std: float,
+                       rng: np.random.Generator) -> np.ndarray:
+        K, d = lay.K, lay.d
+        weights, means, covariances = gaussian_mixture(
+            np.hstack([Z, Y]), K, float(self.reg_covar), int(rng.integers(2**31 - 1)))
+        theta = np.zeros(lay.size)
+        w = np.log(np.maximum(weights, 1e-12))
+        mu = means[:, :d]
+        Cp = np.empty((K, len(lay.tril[0])))
+        Lp = np.empty((K, d, d))
+        Sp = np.empty((K, len(lay.stril[0])))
+        for k in range(K):
+            cov = covariances[k]
+            Sxx, Syx = cov[:d, :d], cov[d:, :d]
+            C = np.linalg.cholesky(Sxx + float(self.reg_covar) * np.eye(d))
+            C[np.diag_indices(d)] = np.log(np.diag(C))
+            Cp[k] = C[lay.tril]
+            Ak = np.linalg.lstsq(Sxx.T + float(self.reg_covar) * np.eye(d), Syx.T,
+                                 rcond=None)[0].T
+            sym, skew = 0.5 * (Ak + Ak.T), 0.5 * (Ak - Ak.T)
+            ev, V = np.linalg.eigh(-sym - m_std * np.eye(d))
+            Lp[k] = V * np.sqrt(np.maximum(ev, 1e-6))
+            Sp[k] = skew[lay.stril]
+        theta[lay.slices["w"]] = w
+        theta[lay.slices["mu"]] = mu.ravel()
+        theta[lay.slices["C"]] = Cp.ravel()
+        theta[lay.slices["L"]] = Lp.ravel()
+        theta[lay.slices["S"]] = Sp.ravel()
+        return theta
     def _prepare(self) -> None:
         """Cache the inverse Cholesky factors and log normalisers used by predict."""
         d = self.means_.shape[1]
