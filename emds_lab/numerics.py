@@ -10,14 +10,22 @@ without it until this module pinned both (measured: the first differing sample 3
 into the Exp. 1 teacher's first run; the Exp.-2b demonstration from its first sample on,
 by 4e-8; each OpenBLAS kernel family available on an AVX2 CPU gave its own numbers).
 
-:func:`pin` runs when :mod:`emds_lab` is imported. On an x86-64 CPU with AVX2 and FMA it
-sets, unless already set, ``OPENBLAS_CORETYPE=Haswell`` and ``NPY_DISABLE_CPU_FEATURES``
-to numpy's AVX-512 targets. Both are read when numpy loads, so they act in this process
-only if numpy was not imported before emds_lab, and they act in every subprocess (the
-sweeps' workers, the teachers' runs). numba's kernel needs no pin (no fast-math: LLVM keeps
-IEEE results on every target; a 30-s drill trial with the distance-field kernel compiled for
-``NUMBA_CPU_NAME=generic`` and for the host's AVX2 gave the same x, h and xdot_des bit for
-bit); PyBullet's wheel is built for the SSE2 baseline.
+:func:`pin` sets, on an x86-64 CPU with AVX2 and FMA and unless already set,
+``OPENBLAS_CORETYPE=Haswell`` and ``NPY_DISABLE_CPU_FEATURES`` to numpy's AVX-512 targets.
+Both are read when numpy loads, so :func:`pin` acts in this process only if it runs before
+numpy is imported, and it acts in every subprocess started after it (the sweeps' workers, the
+teachers' runs). The command-line programs call it first thing (:mod:`emds_lab.cli.entry`);
+importing :mod:`emds_lab` does not. A script that wants the trials of ``emds-lab`` bit for
+bit starts with::
+
+    from emds_lab.numerics import pin
+    pin()          # before numpy, scipy or any emds_lab module that imports them
+    import numpy as np
+
+numba's kernel needs no pin (no fast-math: LLVM keeps IEEE results on every target; a 30-s
+drill trial with the distance-field kernel compiled for ``NUMBA_CPU_NAME=generic`` and for
+the host's AVX2 gave the same x, h and xdot_des bit for bit); PyBullet's wheel is built for
+the SSE2 baseline.
 ``EMDS_LAB_NATIVE_NUMERICS=1`` keeps every library's own choice (faster large BLAS calls on
 big CPUs; trials then may differ between machines). :func:`report` says what is in effect;
 it goes into every run's log (the ``run`` metadata record).

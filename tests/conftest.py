@@ -3,9 +3,16 @@ import subprocess
 import sys
 from pathlib import Path
 
-import pytest
+from emds_lab.numerics import pin
 
-import emds_lab.experiments  # noqa: F401  (registers the experiments' config schemas)
+# The tests run the programs as `python -m emds_lab.cli.main` etc., which inherit this pin
+# (the console scripts make it themselves, emds_lab.cli.entry); it also acts in this process
+# when numpy is not loaded yet.
+pin()
+
+import pytest  # noqa: E402
+
+import emds_lab.experiments  # noqa: E402, F401  (registers the experiments' config schemas)
 
 os.environ.setdefault("MPLBACKEND", "Agg")
 # Small matrices everywhere: BLAS threads only contend on a 2-core machine (10-20x slower).

@@ -56,16 +56,33 @@ def test_numpy_target_names_follow_the_numpy_version(monkeypatch):
 
 
 @pytest.mark.skipif(not AVX2, reason="the pin applies to x86-64 CPUs with AVX2 and FMA only")
-def test_importing_emds_lab_first_pins_this_process():
+def test_pin_before_numpy_pins_this_process():
     env = {k: v for k, v in os.environ.items()
            if k not in ("OPENBLAS_CORETYPE", "NPY_DISABLE_CPU_FEATURES", numerics.OPT_OUT)}
-    code = ("import emds_lab, numpy, scipy.linalg, json; "
+    code = ("from emds_lab.numerics import pin; pin(); import numpy, scipy.linalg, json; "
             "from emds_lab.numerics import report; print(json.dumps(report()))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          env=env, check=True).stdout
     got = json.loads(out)
     assert got["pinned"] and got["openblas_core"] == ["Haswell"]
     assert not any("512" in name or name == "X86_V4" for name in got["numpy_simd"])
+    assert got["numpy_loaded_before_pin"] is False
+
+
+@pytest.mark.skipif(not AVX2, reason="the pin applies to x86-64 CPUs with AVX2 and FMA only")
+def test_the_command_line_entry_point_pins_its_run(tmp_path):
+    """``emds-lab`` (here ``python -m emds_lab.cli``, the same entry) pins before numpy
+    loads, from an environment without the variables; its log records it."""
+    from emds_lab.log import read_run
+
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("OPENBLAS_CORETYPE", "NPY_DISABLE_CPU_FEATURES", numerics.OPT_OUT)}
+    proc = subprocess.run([sys.executable, "-m", "emds_lab.cli", "task=fig1a", "task.plot=false",
+                           f"hydra.run.dir={tmp_path}"], capture_output=True, text=True,
+                          env={**env, "MPLBACKEND": "Agg"}, cwd=tmp_path, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    got = json.loads(read_run(tmp_path / "run.mcap").metadata["run"]["numerics"])
+    assert got["pinned"] and got["openblas_core"] == ["Haswell"]
     assert got["numpy_loaded_before_pin"] is False
 
 

@@ -1,6 +1,7 @@
-"""emds_lab.cli: the command-line programs. They run their numerics single-threaded
-(:mod:`emds_lab.threads`), set here before numpy, scipy or scikit-learn load."""
+"""emds_lab.cli: the command-line programs.
 
-from emds_lab.threads import single_thread_env
-
-single_thread_env()
+The console scripts start in :mod:`emds_lab.cli.entry`, which pins the floating-point code
+paths (:mod:`emds_lab.numerics`) and sets one BLAS/OpenMP thread (:mod:`emds_lab.threads`)
+before numpy, scipy or scikit-learn load, then runs the program's ``main``. Importing this
+package or its modules sets nothing.
+"""

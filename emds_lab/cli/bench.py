@@ -14,7 +14,7 @@ import sys
 
 import numpy as np
 
-from emds_lab.cli.args import ArgumentParser
+from emds_lab.args import ArgumentParser
 from emds_lab.tasks.errors import strict_json
 
 BENCHMARKS = ["ds", "gp", "fit", "log", "learning", "sim", "pf", "field", "trial", "rate",

@@ -23,29 +23,11 @@ from omegaconf import DictConfig
 
 import emds_lab.experiments  # noqa: F401  (registers the experiments' config schemas)
 from emds_lab.cli.help import help_flag
-from emds_lab.paths import CONF_DIR
+from emds_lab.paths import CONF_DIR, missing_conf
 from emds_lab.tasks.errors import strict_json
 from emds_lab.tasks.schemas import ConfigError  # registers the schemas Hydra composes with
 
 log = logging.getLogger("emds_lab.cli")
-
-
-def _find_own_hydra_plugins() -> None:
-    """Let Hydra find this checkout's ``hydra_plugins/emds_lab_plugins`` (the default sweeper
-    and launcher) even when the editable install predates them (it maps only the packages
-    it had): the checkout goes last on ``sys.path``, which loky workers inherit."""
-    import importlib.util
-
-    root = CONF_DIR.parent
-    try:
-        found = importlib.util.find_spec("hydra_plugins.emds_lab_plugins") is not None
-    except ImportError:
-        found = False
-    if not found and (root / "hydra_plugins" / "emds_lab_plugins").is_dir():
-        sys.path.append(str(root))
-
-
-_find_own_hydra_plugins()
 
 
 @hydra.main(version_base="1.3", config_path=str(CONF_DIR), config_name="config")
@@ -91,9 +73,10 @@ def _run(cfg: DictConfig) -> dict:
 
 
 def main() -> None:
-    if not (CONF_DIR / "config.yaml").is_file():
-        sys.exit(f"emds-lab: config directory {CONF_DIR} not found; install emds_lab from a "
-                 "source checkout with 'pip install -e .'")
+    missing = missing_conf("emds-lab")
+    if missing:  # a broken installation: one line, exit 2
+        print(missing, file=sys.stderr)
+        raise SystemExit(2)
     argv = sys.argv[1:]
     if help_flag(argv) and "--hydra-help" not in argv:
         _print_help(argv)

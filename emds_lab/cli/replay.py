@@ -26,7 +26,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import emds_lab.experiments  # noqa: F401  (registers the experiments' config schemas)
-from emds_lab.cli.args import ArgumentParser
+from emds_lab.args import ArgumentParser
 from emds_lab.log import LogReadError, RunLog, read_run
 
 METRICS_TOPIC = "/metrics"

@@ -16,7 +16,7 @@ import logging
 import sys
 from pathlib import Path
 
-from emds_lab.cli.args import ArgumentParser
+from emds_lab.args import ArgumentParser
 from emds_lab.sweep.preset import find_preset, load_preset
 from emds_lab.sweep.report import analyse, write_report
 

@@ -24,7 +24,7 @@ import logging
 import sys
 from pathlib import Path
 
-from emds_lab.cli.args import ArgumentParser
+from emds_lab.args import ArgumentParser
 from emds_lab.experiments import results as R
 
 STUDIES = ("exp1", "exp2a", "exp2b", "eq6", "fig1", "all")

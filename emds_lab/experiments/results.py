@@ -124,7 +124,7 @@ def recorded_commit(sweep_dir: Path, default: str) -> str:
 
 def run_study(overrides: list[str], sweep_dir: Path, jobs: int) -> int:
     """Run (or resume) ``emds-lab -m OVERRIDES`` into ``sweep_dir``; its exit code."""
-    cmd = [sys.executable, "-m", "emds_lab.cli.main", "-m", *overrides,
+    cmd = [sys.executable, "-m", "emds_lab.cli", "-m", *overrides,
            f"hydra.sweep.dir={sweep_dir}", f"hydra.launcher.n_jobs={jobs}"]
     log.info("running %s", " ".join(cmd))
     return subprocess.run(cmd, check=False).returncode
@@ -484,7 +484,7 @@ def section_fig1(docs: Path, command: str, commit: str, root: Path) -> Path:
              ""]
     for name in ("fig1a", "fig1b", "fig1c", "fig1d"):
         run_dir = root / name
-        code = subprocess.run([sys.executable, "-m", "emds_lab.cli.main", f"task={name}",
+        code = subprocess.run([sys.executable, "-m", "emds_lab.cli", f"task={name}",
                                f"hydra.run.dir={run_dir}"], capture_output=True,
                               text=True, check=False).returncode
         pngs = sorted(run_dir.glob("*.png"))

@@ -92,7 +92,7 @@ def run_recipe(name: str, work: Path, out: Path, first: int | None = None) -> Pa
     offsets = recipe.offsets or (None,) * len(recipe.seeds)
     for k, (seed, offset) in enumerate(zip(recipe.seeds, offsets)):
         run_dir = work / f"{name}_{k}"
-        cmd = [sys.executable, "-m", "emds_lab.cli.main", f"task={recipe.task}", f"seed={seed}",
+        cmd = [sys.executable, "-m", "emds_lab.cli", f"task={recipe.task}", f"seed={seed}",
                "log.enabled=false", f"hydra.run.dir={run_dir}", *recipe.overrides]
         if offset is not None:
             cmd.append(f"task.demo_offset={offset}")
@@ -123,7 +123,7 @@ def same_head(new: Path, shipped: Path) -> bool:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from emds_lab.cli.args import ArgumentParser
+    from emds_lab.args import ArgumentParser
 
     parser = ArgumentParser(prog="python -m emds_lab.experiments.teachers",
                             description=__doc__.splitlines()[0])

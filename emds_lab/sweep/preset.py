@@ -14,7 +14,7 @@ A preset is a small YAML file (every key optional)::
 A reference value applies to every group whose overrides contain all of ``match``; the
 first matching entry wins. ``emds-lab-report`` takes a preset by path (``--preset FILE``)
 or by name: a preset registered with :func:`register_preset`, else the file
-``conf/report/<name>.yaml`` of the source checkout (e.g. ``--preset exp1_paper``). Without
+``conf/report/<name>.yaml`` of the shipped configs (e.g. ``--preset exp1_paper``). Without
 ``--preset`` the report uses the preset named like the runs' task (``task.name``), if one
 exists. ``--reference FILE`` takes a file with only ``label`` and ``values`` or a full
 preset (whose title, metrics and contrast then apply too, unless ``--preset`` is given).
@@ -28,8 +28,10 @@ from typing import Any
 
 import yaml
 
-#: Shipped presets: conf/report/ of the source checkout (beside the Hydra config groups).
-PRESET_DIR = Path(__file__).resolve().parents[2] / "conf" / "report"
+from emds_lab.paths import CONF_DIR
+
+#: Shipped presets: conf/report/, beside the Hydra config groups (:mod:`emds_lab.paths`).
+PRESET_DIR = CONF_DIR / "report"
 PRESETS: dict[str, "ReportPreset"] = {}
 
 

@@ -255,7 +255,7 @@ def merge_samples(
 
 def main(argv: list[str] | None = None) -> int:
     """``python -m emds_lab.experiments.exp1.teach_hs OUT.npz RUN_DIR... [--every N]``."""
-    from emds_lab.cli.args import ArgumentParser
+    from emds_lab.args import ArgumentParser
 
     parser = ArgumentParser(description=merge_samples.__doc__.splitlines()[0])
     parser.add_argument("out", type=Path)
