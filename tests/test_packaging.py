@@ -92,6 +92,18 @@ def test_the_installed_commands_run_from_any_folder(installed, tmp_path):
     proc = _run([installed / "emds-lab-replay", run / "run.mcap", "--check", "--json"],
                 cwd=tmp_path)
     assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
+    # a task of the user's own, composed with the shipped groups
+    mine = tmp_path / "my_configs" / "task"
+    mine.mkdir(parents=True)
+    (mine / "slow_spiral.yaml").write_text(
+        "# @package _global_\ndefaults:\n  - /task/rollout_schema@task\n  - override /od: linear\n"
+        "  - override /plant: kinematic\n  - _self_\n"
+        "task: {name: slow_spiral, duration: 2.0, x0: [1.0, -0.5], plot: false}\n")
+    proc = _run([installed / "emds-lab", "--config-dir", tmp_path / "my_configs",
+                 "task=slow_spiral", "log.enabled=false", f"hydra.run.dir={tmp_path / 'mine'}"],
+                cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert (tmp_path / "mine" / "metrics.json").is_file()
     # a sweep through the project's sweeper and launcher (hydra_plugins, from the wheel)
     sweep = tmp_path / "sweep"
     proc = _run([installed / "emds-lab", "-m", "task=fig1a", "task.plot=false", "seed=1,2",
@@ -100,6 +112,8 @@ def test_the_installed_commands_run_from_any_folder(installed, tmp_path):
     assert proc.returncode == 0, proc.stderr[-3000:]
     trials = [json.loads(p.read_text()) for p in sweep.glob("*/metrics.json")]
     assert len(trials) == 2 and all(t["converged"] for t in trials)
+    proc = _run([installed / "emds-lab-report", sweep, "--no-plots"], cwd=tmp_path)
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
 
 
 def test_an_installation_without_its_configs_is_one_line_and_exit_2(installed, tmp_path):

@@ -1,5 +1,6 @@
-"""The package layers: generic tasks below the paper's experiments, no import cycles among
-their modules, and the benchmarks independent of the CLIs."""
+"""No import cycles among the modules of the generic tasks and the paper's experiments, and
+the experiments' schemas registered from their own packages (the layers themselves:
+tests/test_layers.py)."""
 
 import ast
 import subprocess
@@ -51,28 +52,6 @@ def test_no_import_cycles_among_tasks_and_experiments():
         TopologicalSorter(graph).prepare()
     except CycleError as err:
         raise AssertionError(f"import cycle: {' -> '.join(err.args[1])}") from None
-
-
-def test_generic_tasks_never_import_the_experiments():
-    graph = _graph("emds_lab.tasks", "emds_lab.experiments")
-    wrong = [(a, b) for a, b in _edges(graph)
-             if a.startswith("emds_lab.tasks") and b.startswith("emds_lab.experiments")]
-    assert wrong == []
-
-
-def test_bench_does_not_import_the_cli():
-    graph = _graph("emds_lab.bench", "emds_lab.cli")
-    wrong = [(a, b) for a, b in _edges(graph)
-             if a.startswith("emds_lab.bench") and b.startswith("emds_lab.cli")]
-    assert wrong == []
-    # and not transitively either: import every benchmark in a fresh interpreter
-    code = ("import sys, pkgutil, importlib, emds_lab.bench as b\n"
-            "for m in pkgutil.iter_modules(b.__path__):\n"
-            "    importlib.import_module(f'{b.__name__}.{m.name}')\n"
-            "print(sorted(m for m in sys.modules if m.startswith('emds_lab.cli')))")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         cwd=ROOT, timeout=120, check=True).stdout
-    assert out.strip() == "[]"
 
 
 def test_experiment_schemas_register_without_the_generic_schemas_importing_them():
