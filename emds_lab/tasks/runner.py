@@ -94,19 +94,24 @@ class LoopLogger:
 
 @functools.lru_cache(maxsize=1)
 def git_commit() -> str:
-    """The commit of the emds_lab checkout, or '' outside a git checkout (asked once per
-    process: a sweep worker runs many trials)."""
+    """The commit of the emds_lab checkout, or '' when the package is not a checkout's (an
+    installed wheel, even inside another repository; asked once per process: a sweep worker
+    runs many trials)."""
+    package = Path(emds_lab.__file__).resolve().parent
     try:
         out = subprocess.run(
-            ["git", "rev-parse", "HEAD"],
-            cwd=Path(emds_lab.__file__).parent,
+            ["git", "rev-parse", "HEAD", "--show-toplevel"],
+            cwd=package,
             capture_output=True,
             text=True,
             timeout=5,
         )
-        return out.stdout.strip() if out.returncode == 0 else ""
     except (OSError, subprocess.SubprocessError):
         return ""
+    lines = out.stdout.split()
+    if out.returncode != 0 or len(lines) != 2 or Path(lines[1]).resolve() != package.parent:
+        return ""
+    return lines[0]
 
 
 def live_options(log_cfg: Any, write_log: bool = True) -> dict[str, Any]:
