@@ -70,20 +70,27 @@ def test_pin_before_numpy_pins_this_process():
 
 
 @pytest.mark.skipif(not AVX2, reason="the pin applies to x86-64 CPUs with AVX2 and FMA only")
-def test_the_command_line_entry_point_pins_its_run(tmp_path):
+@pytest.mark.parametrize("sweep", [False, True], ids=["run", "sweep_workers"])
+def test_the_command_line_entry_point_pins_its_runs(tmp_path, sweep):
     """``emds-lab`` (here ``python -m emds_lab.cli``, the same entry) pins before numpy
-    loads, from an environment without the variables; its log records it."""
+    loads, from an environment without the variables, and a sweep's workers inherit the
+    pin; every run's log records it."""
     from emds_lab.log import read_run
 
     env = {k: v for k, v in os.environ.items()
            if k not in ("OPENBLAS_CORETYPE", "NPY_DISABLE_CPU_FEATURES", numerics.OPT_OUT)}
-    proc = subprocess.run([sys.executable, "-m", "emds_lab.cli", "task=fig1a", "task.plot=false",
-                           f"hydra.run.dir={tmp_path}"], capture_output=True, text=True,
+    where = (["-m", "seed=1,2", f"hydra.sweep.dir={tmp_path}", "hydra.launcher.n_jobs=2"]
+             if sweep else [f"hydra.run.dir={tmp_path}"])
+    proc = subprocess.run([sys.executable, "-m", "emds_lab.cli", *where, "task=fig1a",
+                           "task.plot=false"], capture_output=True, text=True,
                           env={**env, "MPLBACKEND": "Agg"}, cwd=tmp_path, timeout=300)
     assert proc.returncode == 0, proc.stderr[-2000:]
-    got = json.loads(read_run(tmp_path / "run.mcap").metadata["run"]["numerics"])
-    assert got["pinned"] and got["openblas_core"] == ["Haswell"]
-    assert got["numpy_loaded_before_pin"] is False
+    logs = sorted(tmp_path.glob("**/run.mcap"))
+    assert len(logs) == (2 if sweep else 1)
+    for log in logs:
+        got = json.loads(read_run(log).metadata["run"]["numerics"])
+        assert got["pinned"] and got["openblas_core"] == ["Haswell"]
+        assert not any("512" in name or name == "X86_V4" for name in got["numpy_simd"])
 
 
 TRIAL = """
