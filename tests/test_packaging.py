@@ -81,6 +81,7 @@ def test_the_wheel_holds_the_configs_and_data(installed, tmp_path):
         assert ours and ours == theirs, folder
 
 
+@pytest.mark.slow
 def test_the_installed_commands_run_from_any_folder(installed, tmp_path):
     proc = _run([installed / "emds-lab", "--help"], cwd=tmp_path, timeout=120)
     assert proc.returncode == 0 and "emds-lab" in proc.stdout, proc.stderr[-2000:]
@@ -114,6 +115,10 @@ def test_the_installed_commands_run_from_any_folder(installed, tmp_path):
     assert len(trials) == 2 and all(t["converged"] for t in trials)
     proc = _run([installed / "emds-lab-report", sweep, "--no-plots"], cwd=tmp_path)
     assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
+    proc = _run([installed / "emds-lab-bench", "ds", "--quick"], cwd=tmp_path)
+    assert proc.returncode == 0 and "ds" in json.loads(proc.stdout), proc.stderr[-2000:]
+    proc = _run([installed / "emds-lab-results", "--help"], cwd=tmp_path)
+    assert proc.returncode == 0 and "--docs" in proc.stdout, proc.stderr[-2000:]
 
 
 def test_an_installation_without_its_configs_is_one_line_and_exit_2(installed, tmp_path):
