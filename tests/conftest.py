@@ -3,9 +3,16 @@ import subprocess
 import sys
 from pathlib import Path
 
-import pytest
+from emds_lab.numerics import pin
 
-import emds_lab.experiments  # noqa: F401  (registers the experiments' config schemas)
+# The tests run the programs as `python -m emds_lab.cli.main` etc., which inherit this pin
+# (the console scripts make it themselves, emds_lab.cli.entry); it also acts in this process
+# when numpy is not loaded yet.
+pin()
+
+import pytest  # noqa: E402
+
+import emds_lab.experiments  # noqa: E402, F401  (registers the experiments' config schemas)
 
 os.environ.setdefault("MPLBACKEND", "Agg")
 # Small matrices everywhere: BLAS threads only contend on a 2-core machine (10-20x slower).
@@ -30,6 +37,6 @@ def cli():
 def fig1a_run(tmp_path_factory):
     """A real fig1a run directory (run.mcap made by emds-lab itself)."""
     d = tmp_path_factory.mktemp("fig1a") / "run"
-    proc = run_cli("emds_lab.cli.main", "task=fig1a", "task.plot=false", f"hydra.run.dir={d}")
+    proc = run_cli("emds_lab.cli", "task=fig1a", "task.plot=false", f"hydra.run.dir={d}")
     assert proc.returncode == 0, proc.stderr[-2000:]
     return d

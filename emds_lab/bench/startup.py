@@ -45,7 +45,7 @@ def run(quick: bool = False) -> dict:
     for _ in range(repeat):
         samples.setdefault("python_pass_s", []).append(_wall(["-c", "pass"])[0])
         for case, argv in CASES.items():
-            wall, code = _wall(["-m", "emds_lab.cli.main", *argv])
+            wall, code = _wall(["-m", "emds_lab.cli", *argv])
             samples.setdefault(f"{case}_s", []).append(wall)
             out[f"{case}_exit_code"] = code
     for key, values in samples.items():

@@ -41,7 +41,7 @@ MACHINERY = {
 def _launch(overrides: list[str], sweep_dir: Path, n_jobs: int | None,
             machinery: str) -> float:
     env = {**os.environ, "CI": "true", "MPLBACKEND": "Agg", "HYDRA_FULL_ERROR": "0"}
-    args = [sys.executable, "-m", "emds_lab.cli.main", "-m", *MACHINERY[machinery],
+    args = [sys.executable, "-m", "emds_lab.cli", "-m", *MACHINERY[machinery],
             *overrides, f"hydra.sweep.dir={sweep_dir}"]
     if n_jobs is not None:
         args.append(f"hydra.launcher.n_jobs={n_jobs}")
@@ -61,7 +61,7 @@ def _first_trial_end(overrides: list[str], sweep_dir: Path, machinery: str,
                      timeout_s: float = 900.0) -> float | None:
     """Seconds from launching a sweep until its first trial ends; the sweep is then stopped."""
     env = {**os.environ, "CI": "true", "MPLBACKEND": "Agg", "HYDRA_FULL_ERROR": "0"}
-    args = [sys.executable, "-m", "emds_lab.cli.main", "-m", *MACHINERY[machinery],
+    args = [sys.executable, "-m", "emds_lab.cli", "-m", *MACHINERY[machinery],
             *overrides, f"hydra.sweep.dir={sweep_dir}"]
     start = time.perf_counter()
     proc = subprocess.Popen(args, env=env, stdout=subprocess.DEVNULL,

@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from emds_lab.cli.args import ArgumentParser
+from emds_lab.args import ArgumentParser
 from emds_lab.tasks.errors import strict_json
 
 BENCHMARKS = ["ds", "log", "sim", "pf", "trial", "learning", "lasa", "sweep", "study",

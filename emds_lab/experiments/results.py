@@ -286,7 +286,7 @@ def section_fig1(docs: Path, command: str, commit: str, root: Path) -> Path:
              ""]
     for name in ("fig1a", "fig1b", "fig1c", "fig1d"):
         run_dir = root / name
-        code = subprocess.run([sys.executable, "-m", "emds_lab.cli.main", f"task={name}",
+        code = subprocess.run([sys.executable, "-m", "emds_lab.cli", f"task={name}",
                                f"hydra.run.dir={run_dir}"], capture_output=True,
                               text=True, check=False).returncode
         pngs = sorted(run_dir.glob("*.png"))

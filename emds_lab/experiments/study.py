@@ -104,7 +104,7 @@ def recorded_commit(sweep_dir: Path, default: str) -> str:
 
 def run_study(overrides: list[str], sweep_dir: Path, jobs: int) -> int:
     """Run (or resume) ``emds-lab -m OVERRIDES`` into ``sweep_dir``; its exit code."""
-    cmd = [sys.executable, "-m", "emds_lab.cli.main", "-m", *overrides,
+    cmd = [sys.executable, "-m", "emds_lab.cli", "-m", *overrides,
            f"hydra.sweep.dir={sweep_dir}", f"hydra.launcher.n_jobs={jobs}"]
     log.info("running %s", " ".join(cmd))
     return subprocess.run(cmd, check=False).returncode

@@ -34,7 +34,7 @@ def probe(*argv: str) -> dict:
 
 
 def test_help_lists_the_groups_and_the_config_the_overrides_compose():
-    proc = run_cli("emds_lab.cli.main", "--help", "task=fig1a", "seed=7")
+    proc = run_cli("emds_lab.cli", "--help", "task=fig1a", "seed=7")
     assert proc.returncode == 0, proc.stderr
     out = proc.stdout
     assert "emds-lab -m [OVERRIDES...]" in out
@@ -46,7 +46,7 @@ def test_help_lists_the_groups_and_the_config_the_overrides_compose():
 
 
 def test_help_with_a_bad_override_is_a_config_error():
-    proc = run_cli("emds_lab.cli.main", "--help", "task=nope")
+    proc = run_cli("emds_lab.cli", "--help", "task=nope")
     assert proc.returncode == 2
     assert "config error" in proc.stderr and "task/nope" in proc.stderr
     assert "Traceback" not in proc.stderr

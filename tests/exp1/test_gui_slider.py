@@ -128,7 +128,7 @@ def test_gui_slider_drives_h_and_is_recorded(tmp_path, display):
     person = Person(env, shot, run_dir)
     person.start()
     proc = subprocess.run(
-        [sys.executable, "-m", "emds_lab.cli.main", "task=teach_hs_exp1", "plant.world.gui=true",
+        [sys.executable, "-m", "emds_lab.cli", "task=teach_hs_exp1", "plant.world.gui=true",
          "task.duration=60", "task.plot=false", "estimator.n_particles=100",
          "log.flush_interval_s=0.5",
          f"hydra.run.dir={run_dir}"],

@@ -68,7 +68,7 @@ def test_lmds_approaches_from_above():
 
 def test_cli_trial_writes_mcap_and_metrics(cli, tmp_path):
     run_dir = tmp_path / "run"
-    proc = cli("emds_lab.cli.main", "task=search_grasp", "task.duration=4",
+    proc = cli("emds_lab.cli", "task=search_grasp", "task.duration=4",
                f"hydra.run.dir={run_dir}")
     assert proc.returncode == 0, proc.stderr[-3000:]
     metrics = json.loads((run_dir / "metrics.json").read_text())
@@ -100,7 +100,7 @@ def test_foxglove_layout_shows_logged_topics_and_fields(cli, tmp_path):
     layout = json.loads((CONF_DIR / "foxglove" / "exp1_layout.json").read_text())
     panels = layout["configById"]
     run_dir = tmp_path / "run"
-    proc = cli("emds_lab.cli.main", "task=search_grasp", "task.duration=1", "task.plot=false",
+    proc = cli("emds_lab.cli", "task=search_grasp", "task.duration=1", "task.plot=false",
                f"hydra.run.dir={run_dir}")
     assert proc.returncode == 0, proc.stderr[-3000:]
     log = read_run(run_dir / "run.mcap")

@@ -10,7 +10,7 @@ from emds_lab.log import read_run
 
 
 def run(cli, run_dir, *overrides):
-    proc = cli("emds_lab.cli.main", f"hydra.run.dir={run_dir}", *overrides)
+    proc = cli("emds_lab.cli", f"hydra.run.dir={run_dir}", *overrides)
     assert proc.returncode == 0, proc.stderr[-3000:]
     return json.loads((run_dir / "metrics.json").read_text())
 

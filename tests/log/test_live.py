@@ -93,7 +93,7 @@ def test_live_run_serves_channels_and_messages_then_ends_cleanly(tmp_path: Path)
     port, run_dir = _free_port(), tmp_path / "run"
     env = {**os.environ, "MPLBACKEND": "Agg", "HYDRA_FULL_ERROR": "0"}
     proc = subprocess.Popen(
-        [sys.executable, "-m", "emds_lab.cli.main", "task=search_grasp", "task.duration=10",
+        [sys.executable, "-m", "emds_lab.cli", "task=search_grasp", "task.duration=10",
          "task.plot=false", "log.live=true", f"log.live_port={port}", "log.live_wait_s=60",
          f"hydra.run.dir={run_dir}"],
         cwd=REPO, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
@@ -146,7 +146,7 @@ def _check_live_layout(channels: dict) -> None:
 
 
 def test_live_port_out_of_range_is_a_config_error(cli, tmp_path: Path) -> None:
-    proc = cli("emds_lab.cli.main", "task=fig1a", "log.live=true", "log.live_port=70000",
+    proc = cli("emds_lab.cli", "task=fig1a", "log.live=true", "log.live_port=70000",
                f"hydra.run.dir={tmp_path / 'run'}")
     assert proc.returncode == 2
     assert "log.live_port" in proc.stderr and "0..65535" in proc.stderr
@@ -158,7 +158,7 @@ def test_live_port_in_use_is_a_config_error(cli, tmp_path: Path) -> None:
         busy.bind(("127.0.0.1", 0))
         busy.listen()
         port = busy.getsockname()[1]
-        proc = cli("emds_lab.cli.main", "task=fig1a", "log.live=true", f"log.live_port={port}",
+        proc = cli("emds_lab.cli", "task=fig1a", "log.live=true", f"log.live_port={port}",
                    f"hydra.run.dir={tmp_path / 'run'}")
     assert proc.returncode == 2
     assert f"log.live_port': cannot serve the live view on 127.0.0.1:{port}" in proc.stderr

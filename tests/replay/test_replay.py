@@ -13,7 +13,7 @@ def run_dir(tmp_path_factory):
     from tests.conftest import run_cli
 
     d = tmp_path_factory.mktemp("replay") / "fig1b"
-    proc = run_cli("emds_lab.cli.main", "task=fig1b", f"hydra.run.dir={d}")
+    proc = run_cli("emds_lab.cli", "task=fig1b", f"hydra.run.dir={d}")
     assert proc.returncode == 0, proc.stderr[-2000:]
     return d
 
@@ -28,7 +28,7 @@ def test_check_reruns_to_zero_difference(cli, run_dir):
 
 def test_plot_redraws_even_when_the_run_drew_nothing(cli, tmp_path):
     run = tmp_path / "noplot"
-    proc = cli("emds_lab.cli.main", "task=fig1a", "task.plot=false", f"hydra.run.dir={run}")
+    proc = cli("emds_lab.cli", "task=fig1a", "task.plot=false", f"hydra.run.dir={run}")
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert not list(run.glob("*.png"))
     proc = cli("emds_lab.cli.replay", str(run), "--plot", str(tmp_path / "out"))

@@ -49,7 +49,7 @@ def test_interrupted_sweep_leaves_no_orphans_and_marks_its_trials(how, tmp_path)
     env = {**os.environ, "MPLBACKEND": "Agg", "HYDRA_FULL_ERROR": "0"}
     with out.open("w") as fo, err.open("w") as fe:
         proc = subprocess.Popen(
-            [sys.executable, "-m", "emds_lab.cli.main", "-m", "seed=0,1,2", "task=fig1a",
+            [sys.executable, "-m", "emds_lab.cli", "-m", "seed=0,1,2", "task=fig1a",
              "task.duration=3000", "task.plot=false", "hydra.launcher.n_jobs=2",
              f"hydra.sweep.dir={sweep_dir}"],
             stdout=fo, stderr=fe, cwd=REPO, env=env, start_new_session=True)
@@ -100,7 +100,7 @@ def test_interrupted_single_run_closes_its_log(signum, tmp_path):
     run_dir = tmp_path / "run"
     env = {**os.environ, "MPLBACKEND": "Agg", "HYDRA_FULL_ERROR": "0"}
     proc = subprocess.Popen(
-        [sys.executable, "-m", "emds_lab.cli.main", "task=fig1a", "task.duration=3000",
+        [sys.executable, "-m", "emds_lab.cli", "task=fig1a", "task.duration=3000",
          "task.plot=false", f"hydra.run.dir={run_dir}"],
         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, cwd=REPO, env=env,
         # as from a terminal: a shell that starts the test suite in the background (CI

@@ -61,7 +61,7 @@ def _sweep(env: dict, sweep_dir: Path) -> subprocess.CompletedProcess:
     old = dict(os.environ)
     os.environ.update(env)  # run_cli passes os.environ to the sweep
     try:
-        return run_cli("emds_lab.cli.main", "-m", *SWEEP, f"hydra.sweep.dir={sweep_dir}",
+        return run_cli("emds_lab.cli", "-m", *SWEEP, f"hydra.sweep.dir={sweep_dir}",
                        timeout=400)
     finally:
         os.environ.clear()

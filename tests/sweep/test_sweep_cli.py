@@ -26,12 +26,12 @@ def overrides_of(run_dir: Path) -> list[str]:
 @pytest.fixture(scope="module")
 def sweep(tmp_path_factory):
     sweep_dir = tmp_path_factory.mktemp("sweep") / "multirun"
-    first = run_cli("emds_lab.cli.main", "-m", *SWEEP, f"hydra.sweep.dir={sweep_dir}")
+    first = run_cli("emds_lab.cli", "-m", *SWEEP, f"hydra.sweep.dir={sweep_dir}")
     runs = sorted(p for p in sweep_dir.iterdir() if p.is_dir())
     done = [r for r in runs if (r / "metrics.json").exists()]
     before = {(r.name, f): (r / f).stat().st_mtime_ns for r in done for f in RESULT_FILES}
     contents = {(r.name, f): (r / f).read_bytes() for r in done for f in RESULT_FILES}
-    second = run_cli("emds_lab.cli.main", "-m", *SWEEP, f"hydra.sweep.dir={sweep_dir}")
+    second = run_cli("emds_lab.cli", "-m", *SWEEP, f"hydra.sweep.dir={sweep_dir}")
     return {"dir": sweep_dir, "first": first, "second": second, "runs": runs,
             "mtimes": before, "contents": contents}
 

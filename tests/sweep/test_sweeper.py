@@ -80,7 +80,7 @@ def test_every_job_config_equals_hydras_composition():
 
 def test_a_bad_value_late_in_a_sweep_stops_it_before_any_trial(tmp_path):
     sweep_dir = tmp_path / "sweep"
-    proc = run_cli("emds_lab.cli.main", "-m", "task=fig1a", "task.duration=0.05,0.1,oops",
+    proc = run_cli("emds_lab.cli", "-m", "task=fig1a", "task.duration=0.05,0.1,oops",
                    "seed=0,1", f"hydra.sweep.dir={sweep_dir}")
     assert proc.returncode != 0
     assert "oops" in proc.stderr and "task.duration" in proc.stderr
@@ -89,7 +89,7 @@ def test_a_bad_value_late_in_a_sweep_stops_it_before_any_trial(tmp_path):
 
 def test_default_sweeper_is_emds_and_runs_the_jobs(tmp_path):
     sweep_dir = tmp_path / "sweep"
-    proc = run_cli("emds_lab.cli.main", "-m", "task=fig1a", "task.duration=0.05",
+    proc = run_cli("emds_lab.cli", "-m", "task=fig1a", "task.duration=0.05",
                    "task.plot=false", "seed=0,1,2", "hydra.launcher.n_jobs=2",
                    f"hydra.sweep.dir={sweep_dir}")
     assert proc.returncode == 0, proc.stderr[-2000:]

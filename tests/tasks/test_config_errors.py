@@ -15,7 +15,7 @@ from emds_lab.tasks.runner import run_task
     ("modulation.locality.radius=wide", "modulation.locality.radius"),
 ])
 def test_cli_rejects_misspelt_keys_and_wrong_types(cli, tmp_path, override, key):
-    proc = cli("emds_lab.cli.main", override, f"hydra.run.dir={tmp_path}")
+    proc = cli("emds_lab.cli", override, f"hydra.run.dir={tmp_path}")
     assert proc.returncode != 0
     assert key in proc.stderr
 
@@ -29,7 +29,7 @@ def test_cli_rejects_wrong_types_of_filter_keys(cli, tmp_path, override, key):
     """The filter's schema is derived from ParticleFilterConfig's type hints: a value of the
     wrong type is a config error naming the key (it used to reach the dataclass as a string
     and fail there with a TypeError traceback)."""
-    proc = cli("emds_lab.cli.main", "task=search_grasp", override, f"hydra.run.dir={tmp_path}")
+    proc = cli("emds_lab.cli", "task=search_grasp", override, f"hydra.run.dir={tmp_path}")
     assert proc.returncode == 2, proc.stderr[-2000:]
     assert key in proc.stderr and "Traceback" not in proc.stderr
 
@@ -49,7 +49,7 @@ def test_user_yaml_without_schema_is_validated_by_target(cli, tmp_path):
     (tmp_path / "od").mkdir()
     (tmp_path / "od" / "mine.yaml").write_text(
         "_target_: emds_lab.tasks.components.linear_od\nA: 3.0\nattractor: [0, 0]\nmax_sped: 2\n")
-    proc = cli("emds_lab.cli.main", "--config-dir", str(tmp_path), "od=mine",
+    proc = cli("emds_lab.cli", "--config-dir", str(tmp_path), "od=mine",
                f"hydra.run.dir={tmp_path / 'run'}")
     assert proc.returncode == 2
     assert "od.max_sped" in proc.stderr and "max_speed" in proc.stderr

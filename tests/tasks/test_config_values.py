@@ -116,7 +116,7 @@ def test_builder_bug_is_a_run_failure_not_a_config_error(tmp_path):
     ("od.max_sped=1.0", "emds-lab: config error: od.max_sped: expected one of the keys"),
 ])
 def test_cli_prints_one_line_and_exits_2(cli, tmp_path, override, first_words):
-    proc = cli("emds_lab.cli.main", "task=fig1a", override, f"hydra.run.dir={tmp_path}")
+    proc = cli("emds_lab.cli", "task=fig1a", override, f"hydra.run.dir={tmp_path}")
     assert proc.returncode == 2, proc.stderr
     lines = [line for line in proc.stderr.splitlines() if line.strip()]
     assert len(lines) == 1 and lines[0].startswith(first_words), proc.stderr
@@ -124,7 +124,7 @@ def test_cli_prints_one_line_and_exits_2(cli, tmp_path, override, first_words):
 
 
 def test_cli_builder_bug_exits_1_with_traceback_in_error_txt(cli, tmp_path):
-    proc = cli("emds_lab.cli.main", "task=fig1a",
+    proc = cli("emds_lab.cli", "task=fig1a",
                "od._target_=tests.tasks.buggy_builders.od_with_a_bug", f"hydra.run.dir={tmp_path}")
     assert proc.returncode == 1, proc.stderr
     assert "config error" not in proc.stderr
@@ -132,7 +132,7 @@ def test_cli_builder_bug_exits_1_with_traceback_in_error_txt(cli, tmp_path):
 
 
 def test_cli_metrics_are_strict_and_consistent_json(cli, tmp_path):
-    proc = cli("emds_lab.cli.main", "task=fig1a", "task.duration=0.05", "task.plot=false",
+    proc = cli("emds_lab.cli", "task=fig1a", "task.duration=0.05", "task.plot=false",
                f"hydra.run.dir={tmp_path}")
     assert proc.returncode == 0, proc.stderr
 
@@ -158,7 +158,7 @@ def test_every_command_exits_2_on_bad_input(cli, tmp_path):
     with pytest.raises(SystemExit) as info:
         bench_main(["no_such_benchmark"])
     assert info.value.code == 2
-    assert cli("emds_lab.cli.main", "task=no_such_task",
+    assert cli("emds_lab.cli", "task=no_such_task",
                f"hydra.run.dir={tmp_path}").returncode == 2
 
 

@@ -9,7 +9,7 @@ from emds_lab.log import FORMAT_VERSION, read_run
 
 def run_task(cli, tmp_path, task, *overrides):
     run_dir = tmp_path / task
-    proc = cli("emds_lab.cli.main", f"task={task}", f"hydra.run.dir={run_dir}", *overrides)
+    proc = cli("emds_lab.cli", f"task={task}", f"hydra.run.dir={run_dir}", *overrides)
     assert proc.returncode == 0, proc.stderr[-3000:]
     metrics = json.loads((run_dir / "metrics.json").read_text())
     return run_dir, metrics

@@ -13,7 +13,7 @@ def test_learn_chain_od_gpmds_hs_then_rollout(cli, tmp_path):
         ("learn_hs", []),
     ]:
         run_dir = tmp_path / task
-        proc = cli("emds_lab.cli.main", f"task={task}", f"hydra.run.dir={run_dir}", *extra)
+        proc = cli("emds_lab.cli", f"task={task}", f"hydra.run.dir={run_dir}", *extra)
         assert proc.returncode == 0, proc.stderr[-3000:]
         runs[task] = json.loads((run_dir / "metrics.json").read_text())
         assert (run_dir / "run.mcap").stat().st_size > 0
@@ -33,7 +33,7 @@ def test_learn_chain_od_gpmds_hs_then_rollout(cli, tmp_path):
 
     rollout = tmp_path / "rollout"
     proc = cli(
-        "emds_lab.cli.main",
+        "emds_lab.cli",
         "task=rollout",
         f"hydra.run.dir={rollout}",
         "od=learned",
@@ -54,6 +54,6 @@ def test_learn_chain_od_gpmds_hs_then_rollout(cli, tmp_path):
 
 
 def test_missing_artifact_path_is_a_clear_error(cli, tmp_path):
-    proc = cli("emds_lab.cli.main", "task=learn_gpmds", f"hydra.run.dir={tmp_path}")
+    proc = cli("emds_lab.cli", "task=learn_gpmds", f"hydra.run.dir={tmp_path}")
     assert proc.returncode != 0
     assert "od_artifact" in proc.stderr
