@@ -13,6 +13,40 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 REPO = Path(__file__).resolve().parents[1]
 
+# The tiers: plain `pytest` runs the fast tier, every test not carrying one of these markers
+# (registered in pyproject.toml); `pytest --all` runs everything, `pytest -m EXPR` what EXPR
+# selects (e.g. `-m "slow or gui or cluster or bench"`: all but the fast tier).
+TIERS = ("slow", "gui", "cluster", "bench")
+
+
+def pytest_addoption(parser):
+    parser.addoption("--all", action="store_true", default=False,
+                     help=f"run every test, also those marked {', '.join(TIERS)} (deselected "
+                          "unless --all or -m is given)")
+
+
+def _fast_tier_only(config) -> bool:
+    return not (config.getoption("--all") or config.option.markexpr)
+
+
+def pytest_report_header(config):
+    if _fast_tier_only(config):
+        return (f"fast tier: tests marked {', '.join(TIERS)} are deselected "
+                "(pytest --all runs them too)")
+    return None
+
+
+def pytest_collection_modifyitems(config, items):
+    if not _fast_tier_only(config):
+        return
+    kept, deselected = [], []
+    for item in items:
+        tiered = any(item.get_closest_marker(name) for name in TIERS)
+        (deselected if tiered else kept).append(item)
+    if deselected:
+        config.hook.pytest_deselected(items=deselected)
+        items[:] = kept
+
 
 def run_cli(module: str, *args: str, timeout: float = 300) -> subprocess.CompletedProcess:
     """Run an emds_lab console entry point in a subprocess (as a user would)."""

@@ -83,6 +83,7 @@ print(hashlib.sha256(t.x.tobytes() + t.h.tobytes() + t.xdot_des.tobytes()).hexdi
 """
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not AVX2, reason="compares numba's code for this AVX2 CPU with generic x86-64")
 def test_the_field_kernel_gives_the_same_trial_compiled_for_any_x86_target(tmp_path):
     """numba is not pinned (emds_lab.numerics): its code for the host CPU and for generic

@@ -18,7 +18,9 @@ def _private_cache(tmp_path, monkeypatch):
     monkeypatch.setenv("EMDS_LAB_CACHE", str(tmp_path / "cache"))
 
 
-@pytest.mark.parametrize("name", sorted(TRUE_POSES))
+# one object in the fast tier, the others slow
+@pytest.mark.parametrize("name", [n if n == "cylinder" else pytest.param(n, marks=pytest.mark.slow)
+                                  for n in sorted(TRUE_POSES)])
 def test_field_agrees_with_live_queries_on_touches(make_worlds, name):
     true_pose = np.array(TRUE_POSES[name])
     main, clone = make_worlds(name, tuple(true_pose))
@@ -129,6 +131,7 @@ def test_four_dof_filter_estimates_height_and_is_deterministic(make_worlds):
         ParticleFilterConfig(pose_dof=6)
 
 
+@pytest.mark.slow
 def test_link_samples_are_memoised_per_hand_and_equal_a_fresh_cast(make_worlds):
     from emds_lab.sim import clone_field
     from emds_lab.sim.clone import CloneConfig

@@ -23,9 +23,9 @@ import pytest
 from emds_lab.learning.activation_learning import load_activation_samples
 from emds_lab.log import read_run
 
-pytestmark = pytest.mark.skipif(
+pytestmark = [pytest.mark.gui, pytest.mark.skipif(
     shutil.which("Xvfb") is None or shutil.which("xdotool") is None,
-    reason="needs Xvfb and xdotool (apt-get install -y xvfb xauth xdotool)")
+    reason="needs Xvfb and xdotool (apt-get install -y xvfb xauth xdotool)")]
 
 WIDTH, HEIGHT = 1024, 768
 # PyBullet's "Params" panel: the first slider's handle (value 0) and its right end (value
@@ -120,7 +120,6 @@ class Person(threading.Thread):
             self.error = repr(err)
 
 
-@pytest.mark.slow
 def test_gui_slider_drives_h_and_is_recorded(tmp_path, display):
     env = {**os.environ, "DISPLAY": display}
     run_dir = tmp_path / "teach"

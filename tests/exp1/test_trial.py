@@ -66,11 +66,20 @@ def test_lmds_approaches_from_above():
     assert alt[k] < GRASP_Z + 0.03
 
 
-def test_cli_trial_writes_mcap_and_metrics(cli, tmp_path):
-    run_dir = tmp_path / "run"
-    proc = cli("emds_lab.cli.main", "task=search_grasp", "task.duration=4",
-               f"hydra.run.dir={run_dir}")
+@pytest.fixture(scope="module")
+def cli_trial(tmp_path_factory):
+    """A 4-s trial through the CLI: (the process, its run directory)."""
+    from tests.conftest import run_cli
+
+    run_dir = tmp_path_factory.mktemp("cli_trial") / "run"
+    proc = run_cli("emds_lab.cli.main", "task=search_grasp", "task.duration=4",
+                   f"hydra.run.dir={run_dir}")
     assert proc.returncode == 0, proc.stderr[-3000:]
+    return proc, run_dir
+
+
+def test_cli_trial_writes_mcap_and_metrics(cli_trial):
+    proc, run_dir = cli_trial
     metrics = json.loads((run_dir / "metrics.json").read_text())
     assert set(METRIC_KEYS) <= set(metrics)
     assert metrics["n_filter_updates"] >= 5
@@ -94,16 +103,12 @@ def test_cli_trial_writes_mcap_and_metrics(cli, tmp_path):
     assert (run_dir / "fig7_s_h_altitude.png").stat().st_size > 10_000
 
 
-def test_foxglove_layout_shows_logged_topics_and_fields(cli, tmp_path):
+def test_foxglove_layout_shows_logged_topics_and_fields(cli_trial):
     from emds_lab.paths import CONF_DIR
 
     layout = json.loads((CONF_DIR / "foxglove" / "exp1_layout.json").read_text())
     panels = layout["configById"]
-    run_dir = tmp_path / "run"
-    proc = cli("emds_lab.cli.main", "task=search_grasp", "task.duration=1", "task.plot=false",
-               f"hydra.run.dir={run_dir}")
-    assert proc.returncode == 0, proc.stderr[-3000:]
-    log = read_run(run_dir / "run.mcap")
+    log = read_run(cli_trial[1] / "run.mcap")
     topics = log.topics()
     assert set(panels["3D!exp1"]["topics"]) <= set(topics)
     plotted = [p["value"] for k, v in panels.items() if k.startswith("Plot!") for p in v["paths"]]

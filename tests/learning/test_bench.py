@@ -1,5 +1,7 @@
 import json
 
+import pytest
+
 from emds_lab.bench.learning_cost import run
 
 
@@ -13,6 +15,7 @@ def test_quick_benchmark_reports_json_figures(capsys):
     assert out["gpmds_100_support"] == 100 and out["gpmds_300_support"] == 300
 
 
+@pytest.mark.bench
 def test_handwriting_benchmark_quick_is_unit_invariant_json(monkeypatch):
     import emds_lab.bench.learning as bench
 
@@ -34,6 +37,7 @@ def test_handwriting_benchmark_quick_is_unit_invariant_json(monkeypatch):
     assert shape["m"]["linear_gpmds"]["velocity_rmse"] <= shape["m"]["linear"]["velocity_rmse"]
 
 
+@pytest.mark.bench
 def test_population_floor_is_below_every_learner_on_the_s_curve():
     """The population floor (E[xdot | x] under the generator, from 700 fresh
     demonstrations) is an estimate of what no first-order field can beat: it is below the

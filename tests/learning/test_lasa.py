@@ -63,6 +63,7 @@ def sshape_sparse(sshape):
     return demos, od, GPMDS(od, cut_width=0.0, **SSHAPE_SPARSE).fit(X, V, g)
 
 
+@pytest.mark.slow
 def test_gpmds_grows_the_identity_ball_until_no_start_circles_the_attractor(sshape_sparse):
     """With the 5 % identity ball every candidate sparse map let random starts circle the
     attractor about 9 mm away (0.26 L; measured: 21 of 104 starts), and GP-MDS used to fall
@@ -88,6 +89,7 @@ def snake():
     return demos, (X, V, g), load_model(Path(__file__).parent / "data" / "snake_seds.json")
 
 
+@pytest.mark.slow
 def test_rollouts_start_round_the_zeros_where_a_map_traps_starts(snake, monkeypatch):
     """LASA's Snake: without starts round the zeros of 1 + p + i q the guard's 100 random
     starts all converge and the map is kept, yet starts beside a zero 46 mm (1.5 L) from
@@ -128,6 +130,7 @@ def test_gpmds_on_real_data_cuts_the_held_out_error_with_no_worse_rollouts(sshap
     assert dtw(gp.predict) < dtw(od.predict)
 
 
+@pytest.mark.slow
 def test_a_given_identity_radius_is_never_grown(sshape_sparse):
     demos, od, _ = sshape_sparse
     X, V, g = stack_demonstrations(demos[:4])
@@ -178,6 +181,7 @@ def test_a_file_without_the_dataset_layout_is_one_clear_error(tmp_path, monkeypa
         lasa.lasa_demonstrations("../Numbers")
 
 
+@pytest.mark.slow
 def test_coverage_says_where_the_test_demonstrations_pass():
     """``bench.lasa.coverage``: on Multi_Models_2 the training demonstrations (0-3) all start
     in one region and the test ones (4-6) in another, so few test points lie near a training

@@ -42,7 +42,8 @@ def _started(sweep_dir: Path, n: int) -> bool:
 
 
 @pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs Linux /proc")
-@pytest.mark.parametrize("how", ["ctrl_c", "sigterm", "sigkill"])
+@pytest.mark.parametrize("how", ["ctrl_c", pytest.param("sigterm", marks=pytest.mark.slow),
+                                 "sigkill"])
 def test_interrupted_sweep_leaves_no_orphans_and_marks_its_trials(how, tmp_path):
     sweep_dir = tmp_path / "sweep"
     out, err = tmp_path / "stdout.txt", tmp_path / "stderr.txt"

@@ -18,6 +18,8 @@ from pathlib import Path
 
 import pytest
 
+pytestmark = pytest.mark.cluster
+
 pytest.importorskip("ray", reason="ray is not installed (pip install -e '.[test,ray]')")
 pytest.importorskip("hydra_plugins.hydra_ray_launcher",
                     reason="hydra-ray-launcher is not installed (pip install -e '.[test,ray]')")

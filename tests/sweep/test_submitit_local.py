@@ -5,7 +5,11 @@ Needs the ``slurm`` extra (``pip install -e '.[slurm]'``): hydra-submitit-launch
 
 import json
 
+import pytest
+
 from tests.conftest import run_cli
+
+pytestmark = pytest.mark.cluster
 
 
 def test_submitit_sweep_isolates_a_failure_and_resumes(tmp_path):

@@ -42,6 +42,7 @@ def _run(threads: str | None) -> str:
     return out.stdout.split()[-1]
 
 
+@pytest.mark.slow
 @pytest.mark.skipif((os.cpu_count() or 1) < 2, reason="needs 2 cores for a second thread")
 def test_the_same_trajectory_whatever_threads_the_process_allows():
     assert _run(None) == _run("1")
