@@ -12,8 +12,9 @@ with what runs instead and why; the mapping is asserted, not assumed:
   keep a few trials; the full command's trial count is computed from the composed config
   (Hydra's basic sweeper splitting its ``hydra.sweeper.params`` and overrides) and must be
   the number the README states.
-- ``Smaller``: the benchmarks run with ``--quick`` (same benchmarks, smaller sizes);
-  ``SubsetOf``: a command naming some of them is checked against that output.
+- ``Smaller``: run with arguments appended that make it smaller (``emds-lab-bench``: the
+  smallest benchmark, ``--quick``; tests/bench runs each benchmark ``--quick``);
+  ``Benchmarks``: a command naming some benchmarks is checked to name ``emds-lab-bench``'s.
 - ``Substitute``: placeholders (``runs/<date>/<time>_fig1a``) become the outputs of the
   commands before, ``...`` a small sweep.
 - ``ComposeOnly``: needs what a test machine lacks (a SLURM cluster, a Ray cluster); the
@@ -24,6 +25,9 @@ with what runs instead and why; the mapping is asserted, not assumed:
   while a loopback Foxglove WebSocket client (``tests/log/test_live.py``) connects to the
   port the run logs, subscribes, and must receive the run's messages.
 
+A block holding a command listed in :data:`SLOW` is marked ``slow`` (``pytest --all`` runs
+it): another test of the fast tier runs the same code.
+
 A command not in the table must run as written within :data:`DEFAULT_TIMEOUT` seconds and
 must not contain a placeholder; a longer new example fails with a message saying to add it
 to the table. A table entry that no longer matches a README command fails too.
@@ -31,7 +35,6 @@ to the table. A table entry that no longer matches a README command fails too.
 
 from __future__ import annotations
 
-import json
 import os
 import re
 import shlex
@@ -44,6 +47,7 @@ import pytest
 from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 
+from emds_lab.cli.bench import BENCHMARKS
 from emds_lab.paths import CONF_DIR
 from emds_lab.sweep.progress import count_trials
 
@@ -86,10 +90,8 @@ class Smaller:
 
 
 @dataclass
-class SubsetOf:
-    """The named benchmarks ran already in ``command`` (its JSON output has them)."""
-
-    command: str
+class Benchmarks:
+    """The named benchmarks are ``emds-lab-bench``'s."""
 
 
 @dataclass
@@ -158,9 +160,9 @@ SPECIAL: dict[str, object] = {
     "emds-lab-replay runs/<date>/<time>_fig1a/run.mcap --check": Substitute(
         {"runs/<date>/<time>_fig1a": "run:fig1a"}),
     "emds-lab log.live=true log.live_port=0 log.live_wait_s=30": Watched(),
-    "emds-lab-bench": Smaller(["--quick"], why="every benchmark at full size takes minutes; "
-                                               "--quick runs the same ones at smaller sizes"),
-    "emds-lab-bench ds log pf trial": SubsetOf("emds-lab-bench"),
+    "emds-lab-bench": Smaller(["ds", "--quick"], why="every benchmark takes minutes; the CLI "
+                              "with the smallest (tests/bench runs each one --quick)"),
+    "emds-lab-bench ds log pf trial": Benchmarks(),
     "emds-lab-results exp1 --seeds 6000:6050": Smaller(
         ["--seeds", "1000:1001"],
         why="300 trials per attractor; the same study, one seed per object and condition "
@@ -176,6 +178,16 @@ SPECIAL: dict[str, object] = {
     "python -m emds_lab.experiments.teachers all --check": Smaller(
         ["--first", "1"], why="22 teaching runs; the first run of each file, compared with "
                               "the head of the shipped file byte for byte"),
+}
+
+#: README commands whose blocks are in the slow tier, and the fast test that runs the same code
+SLOW: dict[str, str] = {
+    "emds-lab task=learn_od": "tests/tasks/test_learn_tasks.py (the same chain, and replay)",
+    "emds-lab -m experiment=exp1": "tests/sweep (small sweeps and their reports)",
+    "python -m emds_lab.experiments.teachers all --check":
+        "tests/exp1/test_teachers_reproducible.py (the first exp1 teaching run)",
+    "emds-lab-results exp1 --seeds 6000:6050": "tests/sweep/test_results_page.py",
+    "emds-lab log.live=true log.live_port=0 log.live_wait_s=30": "tests/log/test_live.py",
 }
 
 
@@ -224,7 +236,6 @@ class Workspace:
         self.root = root
         self.sweeps: list[tuple[str, Path]] = []  # (command, sweep dir) in creation order
         self.done: set[str] = set()  # commands run so far
-        self.stdout: dict[str, str] = {}  # README command -> what it printed
         self.env = {**os.environ, "MPLBACKEND": "Agg", "HYDRA_FULL_ERROR": "0", "CI": "true",
                     "PYTHONPATH": os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")])}
 
@@ -376,12 +387,10 @@ def run_command(command: str, ws: Workspace) -> None:
         assert len(list(sweep.glob("*/metrics.json"))) == special.trials, sweep
         ws.sweeps[n_before] = (command, sweep)
     elif isinstance(special, Smaller):
-        ws.stdout[command] = ws.run(f"{command} {' '.join(special.extra)}", LONG_TIMEOUT).stdout
-    elif isinstance(special, SubsetOf):
-        assert special.command in ws.stdout, f"{special.command!r} must run before {command!r}"
-        results = json.loads(ws.stdout[special.command])
+        ws.run(f"{command} {' '.join(special.extra)}", LONG_TIMEOUT)
+    elif isinstance(special, Benchmarks):
         names = shlex.split(command)[1:]
-        assert names and all(name in results for name in names), (names, sorted(results))
+        assert names and set(names) <= set(BENCHMARKS), (names, BENCHMARKS)
     elif isinstance(special, Substitute):
         ws.run(substitute(command, special.rules, ws), special.timeout)
     elif isinstance(special, Watched):
@@ -407,10 +416,17 @@ def test_the_special_table_matches_the_readme():
     found = {c for b in BLOCKS if b.lang == "bash" for c in commands(b.text)}
     stale = sorted(set(SPECIAL) - found)
     assert not stale, f"SPECIAL lists commands that are not in README.md: {stale}"
+    stale = sorted(set(SLOW) - found)
+    assert not stale, f"SLOW lists commands that are not in README.md: {stale}"
     assert any(b.lang == "yaml" for b in BLOCKS) and any(b.lang == "bash" for b in BLOCKS)
 
 
-@pytest.mark.parametrize("block", BLOCKS, ids=[b.id for b in BLOCKS])
+def _tiered(block: Block):
+    slow = block.lang == "bash" and any(c in SLOW for c in commands(block.text))
+    return pytest.param(block, id=block.id, marks=[pytest.mark.slow] if slow else [])
+
+
+@pytest.mark.parametrize("block", [_tiered(b) for b in BLOCKS])
 def test_readme_block(block: Block, workspace: Workspace):
     if block.lang == "yaml":
         header = re.search(r"^#\s*(\S+\.yaml)\s*$", block.text, re.M)
