@@ -25,7 +25,6 @@ def test_shipped_file_records_its_runs(name):
         assert data["h"].size > 100
 
 
-@pytest.mark.slow
 def test_first_exp1_teaching_run_regenerates_the_head_of_the_shipped_file(tmp_path,
                                                                           monkeypatch):
     file_name, recipe = RECIPES["exp1"]

@@ -78,17 +78,23 @@ def test_demonstration_recovers_h_and_writes_samples(tmp_path, cli):
     assert (tmp_path / "d" / "demo_navigate_angle_hs.png").is_file()
 
 
-def test_exp2a_teaching_demo_and_demo_condition_run(tmp_path, cli):
-    """teach_avoid_over, demo_avoid_over and condition=exp2a_demo end to end."""
-    common = ["task.duration=8", "seed=0"]
-    m_t = run(cli, tmp_path / "t", "task=teach_avoid_over", *common)
+EXP2A = ["task.duration=8", "seed=0"]
+
+
+def test_exp2a_teaching_run_records_the_teachers_samples(tmp_path, cli):
+    m_t = run(cli, tmp_path / "t", "task=teach_avoid_over", *EXP2A)
     S, H = load_activation_samples(tmp_path / "t" / "teach_avoid_over_samples.npz")
     assert m_t["n_collisions"] >= 1 and H.size == m_t["n_samples"] > 10
     assert H.max() > 0.8  # the teacher pushed the slider up after the collision
-    m_d = run(cli, tmp_path / "d", "task=demo_avoid_over", *common)
+
+
+@pytest.mark.slow
+def test_exp2a_demo_and_demo_condition_run(tmp_path, cli):
+    """demo_avoid_over and condition=exp2a_demo end to end."""
+    m_d = run(cli, tmp_path / "d", "task=demo_avoid_over", *EXP2A)
     S, H = load_activation_samples(tmp_path / "d" / "demo_avoid_over_samples.npz")
     assert H.size == m_d["n_samples"] > 10
     assert m_d["eq6_valid_fraction"] >= 0.3 and m_d["eq6_mean_abs_error"] < 0.2, m_d
-    m_c = run(cli, tmp_path / "c", "task=avoid_over", "condition=exp2a_demo", *common)
+    m_c = run(cli, tmp_path / "c", "task=avoid_over", "condition=exp2a_demo", *EXP2A)
     h = [msg["h"] for _, msg in read_run(tmp_path / "c" / "run.mcap").messages("/loop/state")]
     assert m_c["n_collisions"] >= 1 and max(h) > 0.5  # the demo-learned h_s avoids
