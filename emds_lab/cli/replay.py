@@ -28,6 +28,7 @@ from pathlib import Path
 import emds_lab.experiments  # noqa: F401  (registers the experiments' config schemas)
 from emds_lab.cli.args import ArgumentParser
 from emds_lab.log import LogReadError, RunLog, read_run
+from emds_lab.replay.rerun import RerunError
 
 METRICS_TOPIC = "/metrics"
 METRICS_SCHEMA = "emds_lab.Metrics"
@@ -177,11 +178,18 @@ def _print_check(result: dict) -> None:
                   if first.get("logged") is not None or first.get("rerun") is not None else "")
         print(f"  first difference  {where}{' - ' if where else ''}{_clean(first['what'])}"
               f"{values}")
-    for key in ("rows_logged", "rows_rerun", "rows_compared", "max_abs_diff",
-                "metrics_compared", "metrics_max_abs_diff", "salvaged", "damaged",
-                "lost_messages", "excluded_wall_clock", "excluded_outputs"):
+    for key in ("differences", "topics_compared", "messages_compared", "rows_logged",
+                "rows_rerun", "rows_compared", "max_abs_diff", "metrics_compared",
+                "metrics_max_abs_diff", "run_keys_compared", "salvaged", "damaged",
+                "lost_messages"):
         if key in result:
-            print(f"  {key}  {_format_value(result[key])}")
+            value = result[key]
+            shown = ", ".join(map(str, value)) if isinstance(value, list) else value
+            print(f"  {key}  {_clean(_format_value(shown))}")
+    if result.get("excepted"):
+        print("  excepted (not compared)")
+        for item in result["excepted"]:
+            print(f"    {_clean(item)}")
 
 
 def _run_actions(args: argparse.Namespace, run_log: RunLog, out: dict) -> int:
@@ -226,11 +234,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     out: dict = {}
     status = 0
     try:
-        run_log = read_run(args.path)
+        run_log = read_run(args.path, warn=False)  # the note is printed here, once
         if run_log.salvaged:
             print(f"emds-lab-replay: {_clean(run_log.path)} was incomplete or damaged: "
-                  f"salvaged {run_log.n_messages} messages; {_clean(run_log.salvage_note)}",
-                  file=sys.stderr)
+                  f"{_clean(run_log.salvage_note)}", file=sys.stderr)
         if want_summary:
             summary = summarize(run_log)
             if args.json:
@@ -244,7 +251,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                         "lost_messages": run_log.lost_messages, "problems": run_log.problems})
         if args.plot is not None or args.check:
             status = _run_actions(args, run_log, out)
-    except (LogReadError, ValueError, KeyError, OSError, ImportError) as exc:
+    except (LogReadError, ValueError, KeyError, OSError, ImportError, RerunError) as exc:
         msg = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
         print(f"emds-lab-replay: error: {_clean(msg)}", file=sys.stderr)
         return 2

@@ -3,9 +3,9 @@
 A protobuf channel's schema record holds a ``FileDescriptorSet``: a
 description of the message fields, which is data. The message class is built
 from it with protobuf's own descriptor pool and message factory (no code from
-the file runs), and a decoded message is turned into the same plain dict the
-JSON logs written before the SDK hold, so every reader of a log sees one
-shape whatever the encoding:
+the file runs), and a decoded message is turned into a plain dict of Foxglove's
+JSON form, the shape of the project's JSON topics too, so every reader of a log
+sees one shape whatever the encoding:
 
 - times and durations ``{"sec": int, "nsec": int}``,
 - enums as their integer value,

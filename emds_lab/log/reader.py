@@ -71,6 +71,9 @@ class RunLog:
         The MCAP file read.
     metadata : dict of str to dict of str to str
         Metadata records by name (the last record wins if a name repeats).
+    metadata_names : list of str
+        The name of every metadata record read, in file order (a repeated name is listed
+        each time).
     salvaged : bool
         True if the file was incomplete (no valid footer) or damaged.
     salvage_note : str or None
@@ -87,6 +90,7 @@ class RunLog:
 
     path: Path
     metadata: dict[str, dict[str, str]]
+    metadata_names: list[str] = field(default_factory=list)
     salvaged: bool = False
     salvage_note: str | None = None
     problems: list[dict] = field(default_factory=list)
@@ -219,6 +223,7 @@ class _Collector:
         self.messages: list[Message] = []
         self.metadata: dict[str, dict[str, str]] = {}
         self.metadata_at: dict[int, Metadata] = {}
+        self.metadata_names: list[str] = []
         self.n_unknown_channel = 0
 
     def collect(self) -> None:
@@ -243,6 +248,7 @@ class _Collector:
                 self._check_message_index(offset, record, by_chunk.get(last_chunk, []))
             elif isinstance(record, Metadata):
                 self.metadata[record.name] = dict(record.metadata)
+                self.metadata_names.append(record.name)
                 self.metadata_at[offset] = record
             elif isinstance(record, Message) and not has_chunks:
                 self.messages.append(record)
@@ -318,7 +324,8 @@ class _Collector:
                                     f"messages, {n_read} were read").as_dict())
             salvaged = True
         note = _salvage_note(self.scan, problems, n_read, expected) if salvaged else None
-        return RunLog(path=path, metadata=self.metadata, salvaged=salvaged, salvage_note=note,
+        return RunLog(path=path, metadata=self.metadata, metadata_names=self.metadata_names,
+                      salvaged=salvaged, salvage_note=note,
                       problems=problems, expected_messages=expected,
                       _schemas=schemas, _codecs=codecs, _raw=raw)
 
@@ -374,13 +381,16 @@ def _read_bytes(path: Path, size: int) -> bytes:
         raise LogReadError(path, f"file is {size} bytes, more than the {MAX_FILE_BYTES} read")
     return path.read_bytes()
 
-def read_run(path: str | Path) -> RunLog:
+def read_run(path: str | Path, warn: bool = True) -> RunLog:
     """Read a run log.
 
     Parameters
     ----------
     path : str or Path
         A run directory holding ``run.mcap``, or an ``.mcap`` file.
+    warn : bool
+        Log a warning with the salvage note when the file was incomplete or damaged (a
+        caller that reports the note itself passes False).
 
     Returns
     -------
@@ -405,6 +415,6 @@ def read_run(path: str | Path) -> RunLog:
     collector = _Collector(scan(data))
     collector.collect()
     run_log = collector.to_run_log(file)
-    if run_log.salvaged:
+    if run_log.salvaged and warn:
         _log.warning("%s was incomplete or damaged: %s", file, run_log.salvage_note)
     return run_log

@@ -10,19 +10,22 @@ below :mod:`emds_lab.sweep` and :mod:`emds_lab.cli`; nothing below imports it.
 - :mod:`emds_lab.replay.check`: the comparison of a rerun with the log, and its verdict.
 """
 
-from .check import DEFAULT_TOLERANCE
+from .check import DEFAULT_TOLERANCE, LogCompareError, compare_logs
 from .logged_config import LogConfigError, config_from_text
 from .rerun import (
     LogFormatError,
+    RerunError,
     check_format_version,
     check_run,
     config_from_log,
     plot_run,
     replay_config,
+    rerun_config,
     safe_name,
     trajectory_from_log,
 )
 
-__all__ = ["DEFAULT_TOLERANCE", "LogConfigError", "LogFormatError", "check_format_version",
-           "check_run", "config_from_log", "config_from_text", "plot_run", "replay_config",
-           "safe_name", "trajectory_from_log"]
+__all__ = ["DEFAULT_TOLERANCE", "LogCompareError", "LogConfigError", "LogFormatError",
+           "RerunError", "check_format_version", "check_run", "compare_logs", "config_from_log",
+           "config_from_text", "plot_run", "replay_config", "rerun_config", "safe_name",
+           "trajectory_from_log"]

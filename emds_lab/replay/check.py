@@ -1,185 +1,362 @@
-"""The verdict of ``emds-lab-replay --check``: does a rerun reproduce the log?
+"""The verdict of ``emds-lab-replay --check``: does a rerun reproduce everything the log records?
 
-The rerun matches when it has as many ``/loop/state`` rows as the log, every logged field
-of every row is within the tolerance (``|logged - rerun| <= tol * max(1, |rerun|)``, NaN
-equal to NaN), the ``/metrics`` message is equal (numbers within the same tolerance) and
-the log itself is intact. A log cut short (a killed run: fewer rows, no metrics) never
-matches, but ``prefix_ok`` says whether every row it holds is reproduced. Wall-clock
-timings (:func:`is_wall_clock`) cannot repeat, and the names of files the run wrote
-(:data:`OUTPUT_METRICS`; the rerun writes none) are not compared; the result says so.
+The rerun writes a log of its own and the two are compared record by record:
+
+- metadata: the same record names; the ``run`` record's every key (task, seed, emds_lab
+  version, format version, log level) but :data:`MACHINE_KEYS`;
+- topics: the same set, each with the same schema and the same number of messages;
+- messages: on every topic, message by message, the same time and the same fields at every
+  level (a field only one of them has is a difference), strings and booleans equal,
+  numbers within the tolerance (:data:`TOLERANCE_RULE`; a NaN is logged as null and equals
+  null); the metrics message is one of them, so every metric key of either run counts.
+
+Excepted, and listed in the result (``excepted``): wall-clock timings (:func:`is_wall_clock`,
+on any topic), which cannot repeat; in ``foxglove.Log`` lines the source file's path, the
+directories of absolute paths in the text (the checkout and the run directory differ) and
+the numbers after wall-clock keys in the text (a task may log its metrics), and the lines
+of the live view (:data:`LIVE_VIEW_LOGGER`: whether Foxglove was connected); the
+run record's :data:`MACHINE_KEYS`. A log cut short (a killed run: fewer messages, no
+metrics) never matches, but ``prefix_ok`` says whether every message it holds is reproduced.
 """
 
 from __future__ import annotations
 
-import json
 import math
+import re
 from typing import Any
 
-import numpy as np
-
-from emds_lab.log.encoding import encode_message
+from emds_lab.log.foxglove import unpack_point_cloud
 from emds_lab.log.reader import RunLog
-from emds_lab.tasks.loop import Trajectory
 
 #: Default tolerance of --check (a rerun on the same machine is bit-identical).
 DEFAULT_TOLERANCE = 1e-9
-STATE_FIELDS = ("t", "x", "xdot", "xdot_des", "s", "h", "attractor")
-#: Metrics that name a file the run wrote (a rerun without a run directory writes none).
-OUTPUT_METRICS = ("artifact",)
+TOLERANCE_RULE = "|logged - rerun| <= tol * max(1, |rerun|)"
+STATE_TOPIC = "/loop/state"
+METRICS_TOPIC = "/metrics"
+#: Keys of the ``run`` record that describe the checkout and the machine, not the run.
+MACHINE_KEYS = ("git_commit", "numerics")
+#: The logger of the live view's own lines (waiting for Foxglove to connect).
+LIVE_VIEW_LOGGER = "emds_lab.log.writer"
+#: The metadata records a log of this format holds, each once.
+METADATA_RECORDS = ("config", "run")
+
+_ABS_DIR = re.compile(r"(?<![\w.~-])/(?:[^\s/'\"]+/)+")
+_NUMBER = r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"
+_WALL_CLOCK_VALUE = re.compile(r"""(\b\w*(?:time_s|update_s|wall_s)\b['"]?\s*[:=]\s*)""" + _NUMBER)
+
+
+class LogCompareError(ValueError):
+    """The log cannot be compared in full with a rerun (the message says why)."""
 
 
 def is_wall_clock(key: str) -> bool:
-    """Whether a logged field or metric is a wall-clock timing (``*_time_s``, ``*update_s``)."""
+    """Whether a logged field or metric is a wall-clock timing (``*time_s``, ``*update_s``,
+    ``wall_s``)."""
     return key.endswith("time_s") or key.endswith("update_s") or key == "wall_s"
 
 
-def _close(a: np.ndarray, b: np.ndarray, tol: float) -> np.ndarray:
-    """Elementwise match of logged ``a`` and rerun ``b`` (NaN equals NaN)."""
-    with np.errstate(invalid="ignore"):
-        same = np.abs(a - b) <= tol * np.maximum(1.0, np.abs(b))
-    return same | (np.isnan(a) & np.isnan(b))
+def check_metadata_names(run_log: RunLog) -> None:
+    """Refuse a log with a metadata record of the same name twice (which one would count?).
+
+    Raises
+    ------
+    LogCompareError
+        Naming the repeated record.
+    """
+    seen: set[str] = set()
+    for name in run_log.metadata_names:
+        if name in seen:
+            raise LogCompareError(f"{run_log.path}: the metadata record {name!r} appears more "
+                                  "than once; a log holds one of each")
+        seen.add(name)
 
 
-def _fields(traj: Trajectory) -> dict[str, np.ndarray]:
-    out = {name: np.asarray(getattr(traj, name), dtype=float) for name in STATE_FIELDS}
-    out.update({f"extra.{k}": np.asarray(v, dtype=float) for k, v in traj.extra.items()
-                if not is_wall_clock(k)})
-    return out
-
-
-def _difference(topic: str, field: str, t: float | None, logged: Any, rerun: Any,
+def _difference(kind: str, topic: str, field: str, t: float | None, logged: Any, rerun: Any,
                 what: str) -> dict[str, Any]:
-    return {"topic": topic, "field": field, "t": t, "logged": logged, "rerun": rerun,
-            "what": what}
+    return {"kind": kind, "topic": topic, "field": field, "t": t, "logged": logged,
+            "rerun": rerun, "what": what}
 
 
-def compare_states(logged: Trajectory, rerun: Trajectory, every: int, tol: float,
-                   topic: str) -> dict[str, Any]:
-    """Compare the logged state rows with the rerun's rows ``::every``."""
-    theirs = Trajectory(**{n: getattr(rerun, n)[::every] for n in STATE_FIELDS},
-                        extra={k: v[::every] for k, v in rerun.extra.items()})
-    mine, other = _fields(logged), _fields(theirs)
-    n_log, n_rerun = len(logged.t), len(theirs.t)
-    n = min(n_log, n_rerun)
-    first: tuple[int, str, Any, Any] | None = None
-    by_field: dict[str, float] = {}
-    # A field the rerun adds (newer code logs more) is listed, not a failure: the verdict is
-    # about what the log holds. A logged field the rerun lacks fails.
-    new_fields = sorted(set(other) - set(mine))
-    for name in sorted(mine, key=lambda k: (k.startswith("extra."), k)):
-        if name not in other:
-            only = _difference(topic, name, None, None, None, "field only in the log")
-            return _result(False, n_log, n_rerun, n, by_field, only, tol, sorted(mine),
-                           new_fields)
-        a, b = mine[name][:n], other[name][:n]
-        if a.shape != b.shape:
-            bad = _difference(topic, name, None, list(a.shape), list(b.shape),
-                              "shapes differ")
-            return _result(False, n_log, n_rerun, n, by_field, bad, tol, sorted(mine),
-                           new_fields)
-        if n:
-            with np.errstate(invalid="ignore"):
-                diff = np.nan_to_num(np.abs(a - b), nan=0.0, posinf=np.inf)
-            by_field[name] = float(np.max(diff))
-            rows = ~_close(a, b, tol).reshape(n, -1).all(axis=1)
-            if rows.any():
-                i = int(np.argmax(rows))
-                if first is None or i < first[0]:
-                    first = (i, name, _value(a[i]), _value(b[i]))
-    difference = None
-    if first is not None:
-        i, name, va, vb = first
-        difference = _difference(topic, name, float(logged.t[i]), va, vb,
-                                 f"row {i} differs by more than the tolerance")
-    elif n_log != n_rerun:
-        t_missing = float((logged.t if n_log > n_rerun else theirs.t)[n])
-        difference = _difference(topic, "rows", t_missing, n_log, n_rerun,
-                                 f"the log has {n_log} rows, the rerun {n_rerun}")
-    return _result(difference is None, n_log, n_rerun, n, by_field, difference, tol,
-                   sorted(mine), new_fields)
+def _numeric(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
 
 
-def _value(a: np.ndarray) -> Any:
-    out = a.tolist()
-    if isinstance(out, float):
-        return None if math.isnan(out) else out
-    return [None if isinstance(v, float) and math.isnan(v) else v for v in np.ravel(a).tolist()]
+def _numeric_list(v: Any) -> bool:
+    return isinstance(v, list) and all(x is None or _numeric(x) for x in v)
 
 
-def _result(ok: bool, n_log: int, n_rerun: int, n: int, by_field: dict[str, float],
-            difference: dict | None, tol: float, fields: list[str],
-            new_fields: list[str]) -> dict[str, Any]:
-    """``max_abs_diff`` is the largest difference of the state ``x`` (as it always was);
-    ``max_abs_diff_by_field`` has every compared field's."""
-    return {"ok": ok, "rows_logged": n_log, "rows_rerun": n_rerun, "rows_compared": n,
-            "max_abs_diff": by_field.get("x", float("nan")) if n else float("nan"),
-            "max_abs_diff_by_field": by_field, "fields_compared": fields,
-            "fields_only_in_rerun": new_fields, "first_difference": difference,
-            "tolerance": tol}
+class _Comparer:
+    """Field-by-field comparison of two decoded messages within a tolerance."""
+
+    def __init__(self, tol: float) -> None:
+        self.tol = tol
+        self.excepted: set[str] = set()
+        self.max_diff: dict[tuple[str, str], float] = {}
+
+    def _close(self, a: float, b: float) -> bool:
+        return abs(a - b) <= self.tol * max(1.0, abs(b))
+
+    def _note(self, topic: str, field: str, diff: float) -> None:
+        key = (topic, field)
+        if diff > self.max_diff.get(key, 0.0) or key not in self.max_diff:
+            self.max_diff[key] = diff
+
+    def value(self, topic: str, path: str, a: Any, b: Any) -> tuple[str, Any, Any, str] | None:
+        """The first difference of logged ``a`` and rerun ``b`` at ``path``, or None:
+        ``(field, logged, rerun, what)``."""
+        if isinstance(a, dict) and isinstance(b, dict):
+            return self.mapping(topic, path, a, b)
+        if _numeric_list(a) and _numeric_list(b):
+            if len(a) != len(b):
+                return path, a, b, f"{len(a)} numbers in the log, {len(b)} in the rerun"
+            same = True
+            for x, y in zip(a, b):
+                if x is None or y is None:
+                    same = same and x is None and y is None
+                    continue
+                self._note(topic, path, abs(x - y))
+                same = same and self._close(x, y)
+            return None if same else (path, a, b, "differs by more than the tolerance")
+        if isinstance(a, list) and isinstance(b, list):
+            if len(a) != len(b):
+                return path, len(a), len(b), "lists of different lengths"
+            for i, (x, y) in enumerate(zip(a, b)):
+                found = self.value(topic, f"{path}[{i}]", x, y)
+                if found is not None:
+                    return found
+            return None
+        if _numeric(a) and _numeric(b):
+            self._note(topic, path, abs(a - b))
+            return None if self._close(a, b) else (path, a, b,
+                                                   "differs by more than the tolerance")
+        if type(a) is type(b) and isinstance(a, (str, bool, type(None))):
+            return None if a == b else (path, a, b, "differs")
+        if isinstance(a, (dict, list, str, bool, int, float, type(None))) and \
+                isinstance(b, (dict, list, str, bool, int, float, type(None))):
+            return path, a, b, f"a {type(a).__name__} in the log, a {type(b).__name__} " \
+                               "in the rerun"
+        raise LogCompareError(f"{topic} field {path}: a {type(a).__name__} value cannot be "
+                              "compared")
+
+    def mapping(self, topic: str, path: str, a: dict, b: dict
+                ) -> tuple[str, Any, Any, str] | None:
+        for key in [*a, *(k for k in b if k not in a)]:
+            field = f"{path}.{key}" if path else str(key)
+            if is_wall_clock(str(key)):
+                self.excepted.add(f"{topic} {field}")
+                continue
+            if key not in b:
+                return field, a[key], None, "field only in the log"
+            if key not in a:
+                return field, None, b[key], "field only in the rerun"
+            found = self.value(topic, field, a[key], b[key])
+            if found is not None:
+                return found
+        return None
 
 
-def compare_metrics(logged: dict[str, Any] | None, rerun: dict[str, Any],
-                    tol: float, topic: str = "/metrics") -> dict[str, Any]:
-    """Compare the logged metrics with the rerun's (after the same JSON encoding)."""
-    rerun = json.loads(encode_message(rerun))
-    if logged is None:
-        return {"ok": False, "metrics_compared": 0, "metrics_max_abs_diff": float("nan"),
-                "first_difference": _difference(topic, "", None, None, None,
-                                                "the log has no metrics message")}
-    keys = sorted(k for k in logged if not is_wall_clock(k) and k not in OUTPUT_METRICS)
-    new_metrics = sorted(k for k in set(rerun) - set(logged)
-                         if not is_wall_clock(k) and k not in OUTPUT_METRICS)
-    max_diff, first = 0.0, None
-    for key in keys:  # every logged metric; one only the rerun has is listed, not compared
-        a, b = logged.get(key, "<missing>"), rerun.get(key, "<missing>")
-        numeric = all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in (a, b))
-        if numeric:
-            max_diff = max(max_diff, abs(float(a) - float(b)))
-            same = bool(_close(np.float64(a), np.float64(b), tol))
-        else:
-            same = a == b
-        if not same and first is None:
-            first = _difference(topic, key, None, a, b, "metric differs")
-    return {"ok": first is None, "metrics_compared": len(keys),
-            "metrics_max_abs_diff": max_diff if keys else float("nan"),
-            "metrics_only_in_rerun": new_metrics, "first_difference": first}
+def _prepared(schema: str, topic: str, messages: list[tuple[float, dict]],
+              excepted: set[str]) -> list[tuple[float, dict]]:
+    """The messages as compared: log lines without their environment, point clouds unpacked."""
+    if schema == "foxglove.Log":
+        out = []
+        for t, m in messages:
+            if m.get("name") == LIVE_VIEW_LOGGER:
+                excepted.add(f"{topic} lines of {LIVE_VIEW_LOGGER}")
+                continue
+            m = dict(m)
+            if "file" in m:
+                m.pop("file")
+                excepted.add(f"{topic} file")
+            text = m.get("message")
+            if isinstance(text, str) and _ABS_DIR.search(text):
+                text = _ABS_DIR.sub("<dir>/", text)
+                excepted.add(f"{topic} message: directories of absolute paths")
+            if isinstance(text, str) and _WALL_CLOCK_VALUE.search(text):
+                text = _WALL_CLOCK_VALUE.sub(r"\1<wall clock>", text)
+                excepted.add(f"{topic} message: values of wall-clock keys")
+            m["message"] = text
+            out.append((t, m))
+        return out
+    if schema == "foxglove.PointCloud":
+        out = []
+        for t, m in messages:
+            try:
+                points = unpack_point_cloud(m).ravel().tolist()
+            except (KeyError, TypeError, ValueError):
+                raise LogCompareError(f"{topic}: a point cloud at t = {t:.6g} s cannot be "
+                                      "unpacked") from None
+            out.append((t, {**m, "data": points}))
+        return out
+    return messages
 
 
-TOLERANCE_RULE = "|logged - rerun| <= tol * max(1, |rerun|)"
+def _compare_topic(comparer: _Comparer, topic: str, schema: str, logged: list, rerun: list,
+                   out: list[dict]) -> int:
+    """Compare one topic's messages; append its differences to ``out``; returns how many
+    messages were compared."""
+    logged = _prepared(schema, topic, logged, comparer.excepted)
+    rerun = _prepared(schema, topic, rerun, comparer.excepted)
+    n = min(len(logged), len(rerun))
+    for i in range(n):
+        (ta, a), (tb, b) = logged[i], rerun[i]
+        if not comparer._close(ta, tb):
+            out.append(_difference("content", topic, "t", ta, ta, tb,
+                                   f"message {i} has another time"))
+            break
+        found = comparer.value(topic, "", a, b)
+        if found is not None:
+            field, va, vb, what = found
+            out.append(_difference("content", topic, field, ta, va, vb, f"message {i}: {what}"))
+            break
+    if len(logged) != len(rerun):
+        longer = logged if len(logged) > len(rerun) else rerun
+        out.append(_difference("shorter" if len(logged) < len(rerun) else "longer", topic,
+                               "rows", longer[n][0], len(logged), len(rerun),
+                               f"the log has {len(logged)} messages, the rerun {len(rerun)}"))
+    return n
 
 
-def verdict(run_log: RunLog, state: dict[str, Any] | None, metrics: dict[str, Any],
-            tol: float) -> dict[str, Any]:
-    """Combine the state and metric comparisons and the log's integrity into one result."""
-    out: dict[str, Any] = dict(state or {})
-    first = (state or {}).get("first_difference") or metrics["first_difference"]
-    out.update({k: v for k, v in metrics.items() if k != "first_difference"})
-    if state is None:  # a task without a loop: the metrics are all there is to compare
-        out["max_abs_diff"] = metrics["metrics_max_abs_diff"]
-    if first is None and run_log.damaged:
-        first = _difference("", "", None, None, None,
-                            f"the log is damaged ({run_log.salvage_note})")
-    out["ok"] = first is None
-    # A run killed before its end leaves a log with fewer rows and no metrics: the verdict
-    # cannot be "reproduced", but whether the rows it holds are is worth saying.
-    out["prefix_ok"] = bool(
-        state is not None and state["rows_compared"] > 0
-        and state["rows_logged"] < state["rows_rerun"]
-        and (state.get("first_difference") or {}).get("field") == "rows"
-        and metrics.get("metrics_compared") == 0)
-    if out["prefix_ok"]:
-        rows = state["first_difference"]
+def _compare_metadata(logged: RunLog, rerun: RunLog, excepted: set[str],
+                      out: list[dict]) -> list[str]:
+    """Compare the metadata records; returns the ``run`` keys compared."""
+    names_a, names_b = sorted(logged.metadata), sorted(rerun.metadata)
+    if names_a != names_b:
+        out.append(_difference("metadata", "", "metadata", None, names_a, names_b,
+                               "the logs hold other metadata records"))
+    excepted.add("metadata config (the rerun's input, read from the log)")
+    run_a, run_b = logged.metadata.get("run", {}), rerun.metadata.get("run", {})
+    compared = []
+    for key in [*run_a, *(k for k in run_b if k not in run_a)]:
+        if key in MACHINE_KEYS:
+            excepted.add(f"metadata run.{key}")
+            continue
+        compared.append(key)
+        if run_a.get(key) != run_b.get(key):
+            out.append(_difference("metadata", "", f"run.{key}", None, run_a.get(key),
+                                   run_b.get(key), "the run record differs"))
+    return compared
+
+
+def compare_logs(logged: RunLog, rerun: RunLog, tol: float = DEFAULT_TOLERANCE
+                 ) -> dict[str, Any]:
+    """Compare a log with the log of its rerun: the verdict of ``--check``.
+
+    Parameters
+    ----------
+    logged, rerun : RunLog
+        The log checked and the rerun's log.
+    tol : float
+        Numbers match when ``|logged - rerun| <= tol * max(1, |rerun|)``.
+
+    Returns
+    -------
+    dict
+        ``ok`` (True only if nothing differs and the log is intact), ``first_difference``
+        (``{"kind", "topic", "field", "t", "logged", "rerun", "what"}`` or None: metadata
+        and topic differences first, then the earliest in time), ``differences`` (how many
+        topics or records differ), ``topics_compared``, ``messages_compared``,
+        ``rows_logged`` / ``rows_rerun`` / ``rows_compared`` (of ``/loop/state``),
+        ``max_abs_diff`` (of its ``x``; of the metrics without a loop),
+        ``max_abs_diff_by_field``, ``metrics_compared``, ``metrics_max_abs_diff``,
+        ``run_keys_compared``, ``excepted`` (what was not compared, and why),
+        ``prefix_ok``, ``salvaged``, ``damaged``, ``recovered_messages``, ``lost_messages``,
+        ``tolerance``, ``tolerance_rule``.
+
+    Raises
+    ------
+    LogCompareError
+        A message cannot be compared (e.g. a point cloud that cannot be unpacked).
+    LogReadError
+        A message of either log cannot be decoded.
+    """
+    comparer = _Comparer(tol)
+    differences: list[dict] = []
+    run_keys = _compare_metadata(logged, rerun, comparer.excepted, differences)
+    topics_a, topics_b = logged.topics(), rerun.topics()
+    counts = {}
+    for topic in sorted(set(topics_a) | set(topics_b)):
+        if topic not in topics_b:
+            differences.append(_difference("topic_only_in_log", topic, "", None,
+                                           topics_a[topic]["count"], None,
+                                           "topic only in the log"))
+            continue
+        if topic not in topics_a:
+            differences.append(_difference("topic_only_in_rerun", topic, "", None, None,
+                                           topics_b[topic]["count"],
+                                           "topic only in the rerun"))
+            continue
+        schema_a, schema_b = topics_a[topic]["schema"], topics_b[topic]["schema"]
+        if schema_a != schema_b:
+            differences.append(_difference("schema", topic, "", None, schema_a, schema_b,
+                                           "the topic has another schema"))
+            continue
+        counts[topic] = _compare_topic(comparer, topic, schema_a, logged.messages(topic),
+                                       rerun.messages(topic), differences)
+    return _verdict(logged, rerun, comparer, differences, counts, run_keys, tol)
+
+
+def _verdict(logged: RunLog, rerun: RunLog, comparer: _Comparer, differences: list[dict],
+             counts: dict[str, int], run_keys: list[str], tol: float) -> dict[str, Any]:
+    """The result of :func:`compare_logs` from the differences found."""
+    topics_a, topics_b = logged.topics(), rerun.topics()
+
+    def count(topics: dict, topic: str) -> int:
+        return topics.get(topic, {}).get("count", 0)
+
+    by_field = {field: diff for (topic, field), diff in comparer.max_diff.items()
+                if topic == STATE_TOPIC}
+    metrics_diff = [diff for (topic, _), diff in comparer.max_diff.items()
+                    if topic == METRICS_TOPIC]
+    metric_keys: set[str] = set()
+    if counts.get(METRICS_TOPIC):
+        for run_log in (logged, rerun):
+            metric_keys.update(k for k in run_log.messages(METRICS_TOPIC)[-1][1]
+                               if not is_wall_clock(k))
+    # a cut log (a killed run): shorter topics or topics not reached, no metrics, and every
+    # message it holds reproduced
+    prefix_ok = bool(differences) and not count(topics_a, METRICS_TOPIC) and all(
+        d["kind"] in ("shorter", "topic_only_in_rerun") for d in differences) \
+        and sum(counts.values()) > 0
+    ordered = sorted(differences, key=lambda d: (d["t"] is not None, d["t"] or 0.0))
+    first = ordered[0] if ordered else None
+    if first is None and logged.damaged:
+        first = _difference("damaged", "", "", None, None, None,
+                            "the log is damaged: what could be read is reproduced, "
+                            "what was lost cannot be")
+    if prefix_ok:
+        rows = next((d for d in ordered if d["kind"] == "shorter"), ordered[0])
         first = _difference(
-            rows["topic"], "rows", rows["t"], state["rows_logged"], state["rows_rerun"],
-            f"the log ends early (no metrics: the run was cut); its {state['rows_logged']} "
-            f"rows are reproduced, the rerun has {state['rows_rerun']}")
-    out["first_difference"] = first
-    out["salvaged"] = run_log.salvaged
-    out["damaged"] = run_log.damaged
-    out["recovered_messages"] = run_log.n_messages if run_log.salvaged else None
-    out["lost_messages"] = run_log.lost_messages
-    out["tolerance"] = tol
-    out["tolerance_rule"] = TOLERANCE_RULE
-    out["excluded_wall_clock"] = "fields and metrics named *time_s, *update_s"
-    out["excluded_outputs"] = list(OUTPUT_METRICS)
-    return out
+            "cut", rows["topic"], "rows", rows["t"], rows["logged"], rows["rerun"],
+            f"the log ends early (no metrics: the run was cut); its "
+            f"{sum(counts.values())} messages are reproduced, the rerun has "
+            f"{sum(t['count'] for t in topics_b.values())}")
+    has_state = STATE_TOPIC in counts
+    return {
+        "ok": first is None,
+        "first_difference": first,
+        "differences": len(differences),
+        "topics_compared": sorted(counts),
+        "messages_compared": sum(counts.values()),
+        "rows_logged": count(topics_a, STATE_TOPIC),
+        "rows_rerun": count(topics_b, STATE_TOPIC),
+        "rows_compared": counts.get(STATE_TOPIC, 0),
+        "max_abs_diff": (by_field.get("x", math.nan) if has_state
+                         else max(metrics_diff, default=math.nan)),
+        "max_abs_diff_by_field": by_field,
+        "metrics_compared": len(metric_keys),
+        "metrics_max_abs_diff": max(metrics_diff, default=math.nan),
+        "run_keys_compared": run_keys,
+        "excepted": sorted(comparer.excepted),
+        "prefix_ok": prefix_ok,
+        "salvaged": logged.salvaged,
+        "damaged": logged.damaged,
+        "recovered_messages": logged.n_messages if logged.salvaged else None,
+        "lost_messages": logged.lost_messages,
+        "tolerance": tol,
+        "tolerance_rule": TOLERANCE_RULE,
+    }
+
+
+__all__ = ["DEFAULT_TOLERANCE", "LogCompareError", "MACHINE_KEYS", "TOLERANCE_RULE",
+           "check_metadata_names", "compare_logs", "is_wall_clock"]

@@ -1,33 +1,48 @@
 """Replay a run from its log alone: redraw its figures, or re-run it and compare.
 
-Used by ``emds-lab-replay --plot`` and ``--check``. The config comes from the log's
-``config`` metadata record, read as data by :mod:`emds_lab.replay.logged_config` (no
-resolvers, no tags, only the project's own components unless the caller allows any
-target). Figures go into the folder the caller names and nowhere else: the names a
-task builds file names from (``task.name``, ``task.*_file``) are sanitised first and
-every path written is checked to lie inside that folder.
+Used by ``emds-lab-replay --plot`` and ``--check``. Only logs of this format version
+(:data:`emds_lab.log.FORMAT_VERSION`) with each metadata record once are replayed. The
+config comes from the log's ``config`` metadata record, read as data by
+:mod:`emds_lab.replay.logged_config` (no resolvers, no tags, only the project's own
+components unless the caller allows any target). Figures go into the folder the caller
+names and nowhere else: the names a task builds file names from (``task.name``,
+``task.*_file``) are sanitised first and every path written is checked to lie inside that
+folder. ``--check`` reruns into a temporary directory, with its log, at the run's log level,
+and compares the two logs (:mod:`emds_lab.replay.check`).
 """
 
 from __future__ import annotations
 
+import copy
+import logging
 import re
+import shutil
+import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from hydra.utils import instantiate
-from omegaconf import DictConfig
+from omegaconf import DictConfig, open_dict
 
 from emds_lab.log import FORMAT_VERSION
-from emds_lab.log.reader import RunLog
+from emds_lab.log.reader import RunLog, read_run
+from emds_lab.tasks.errors import ConfigError
 from emds_lab.tasks.loop import Trajectory
-from emds_lab.tasks.runner import METRICS_TOPIC, STATE_TOPIC, run_task
+from emds_lab.tasks.runner import STATE_TOPIC, run_task
 from emds_lab.tasks.schemas import validate
 
-from .check import DEFAULT_TOLERANCE, compare_metrics, compare_states, verdict
+from .check import DEFAULT_TOLERANCE, LogCompareError, check_metadata_names, compare_logs
 from .logged_config import LogConfigError, config_from_text
 
 _UNSAFE = re.compile(r"[^A-Za-z0-9_.\-]+")
+_LEVELS = ("DEBUG", "INFO", "WARNING", "ERROR", "CRITICAL")
+
+
+class RerunError(RuntimeError):
+    """The rerun of a log raised; the message names the error and where its traceback is."""
 
 
 class LogFormatError(ValueError):
@@ -62,11 +77,14 @@ def replay_config(run_log: RunLog, allow_any_target: bool = False
 
     Raises
     ------
+    LogCompareError
+        A metadata record appears twice.
     LogFormatError
         The log is of another format version (:func:`check_format_version`).
     LogConfigError
         No config record, or a config that is refused (the message says why).
     """
+    check_metadata_names(run_log)
     check_format_version(run_log)
     record = run_log.metadata.get("config")
     if not record or "yaml" not in record:
@@ -156,40 +174,76 @@ def plot_run(run_log: RunLog, out_dir: str | Path, allow_any_target: bool = Fals
     return paths
 
 
+def rerun_config(cfg: DictConfig) -> DictConfig:
+    """The config of the rerun: the logged one with its log written and no live view (what
+    the live view serves is what the log holds), the file names it builds sanitised."""
+    cfg = copy.deepcopy(cfg)
+    _sanitise_task_names(cfg)
+    with open_dict(cfg):
+        if not isinstance(cfg.get("log"), DictConfig):
+            cfg.log = {}
+        cfg.log.enabled = True
+        cfg.log.live = False
+    return cfg
+
+
+def _log_level(run_log: RunLog) -> int:
+    """The level of the ``emds_lab`` loggers of the run (its ``/log`` lines depend on it)."""
+    name = (run_log.metadata.get("run") or {}).get("log_level")
+    level = logging.getLevelName(name) if isinstance(name, str) else None
+    if not isinstance(level, int) or name not in _LEVELS:
+        raise LogCompareError(f"{run_log.path}: the run record's log_level is {name!r}, "
+                              f"expected one of {', '.join(_LEVELS)}")
+    return level
+
+
+@contextmanager
+def _level(level: int) -> Iterator[None]:
+    logger = logging.getLogger("emds_lab")
+    before = logger.level
+    logger.setLevel(level)
+    try:
+        yield
+    finally:
+        logger.setLevel(before)
+
+
 def check_run(run_log: RunLog, allow_any_target: bool = False,
               tolerance: float = DEFAULT_TOLERANCE, cfg: DictConfig | None = None
               ) -> dict[str, Any]:
-    """Re-run from the stored config and compare it with the log: a verdict.
+    """Re-run from the stored config, with its log, and compare everything the logs record.
+
+    The rerun runs in a temporary directory, removed afterwards; if the rerun fails, its
+    directory is kept: ``error.txt`` and its log hold the traceback.
 
     Returns
     -------
     dict
-        ``ok`` (True only if the rerun has the same ``/loop/state`` rows, every logged
-        field within ``tolerance``, equal metrics, and the log is intact),
-        ``first_difference`` (``{"topic", "field", "t", "logged", "rerun", "what"}`` or
-        None), ``tolerance``, ``rows_logged``, ``rows_rerun``, ``rows_compared``,
-        ``max_abs_diff``, ``metrics_compared``, ``salvaged``, ``damaged``,
-        ``lost_messages``, ``prefix_ok`` (a log cut short, no metrics: every row it holds
-        is reproduced).
+        The verdict of :func:`emds_lab.replay.check.compare_logs`.
+
+    Raises
+    ------
+    RerunError
+        The rerun raised (the message names the error and where its traceback is).
+    LogCompareError
+        The log cannot be compared in full.
     """
     if cfg is None:
         cfg, _ = replay_config(run_log, allow_any_target)
-    last = run_log.last_message(METRICS_TOPIC)
-    logged_metrics = last[1] if last is not None else None
-    if STATE_TOPIC not in run_log.topics():  # a task without a loop (learning): metrics only
-        if logged_metrics is None:
-            raise ValueError(f"{run_log.path}: neither loop state nor metrics to compare")
-        rerun = run_task(cfg, run_dir=None, write_log=False)
-        return verdict(run_log, None, compare_metrics(logged_metrics, rerun.metrics,
-                                                      tolerance), tolerance)
-    every = cfg.log.state_every
-    if not isinstance(every, int) or isinstance(every, bool) or not 1 <= every <= 10**6:
-        raise LogConfigError(f"{run_log.path}: config key 'log.state_every' is {every!r}, "
-                             "expected an integer from 1 to 1000000")
-    logged = trajectory_from_log(run_log)
-    rerun = run_task(cfg, run_dir=None, write_log=False)
-    if rerun.trajectory is None:
-        raise ValueError(f"{run_log.path}: the log has {STATE_TOPIC} but the rerun has no loop")
-    state = compare_states(logged, rerun.trajectory, every, tolerance, STATE_TOPIC)
-    return verdict(run_log, state, compare_metrics(logged_metrics, rerun.metrics, tolerance),
-                   tolerance)
+    level = _log_level(run_log)
+    work = Path(tempfile.mkdtemp(prefix="emds-lab-replay-"))
+    keep = False
+    try:
+        try:
+            with _level(level):
+                run_task(rerun_config(cfg), run_dir=work, write_log=True)
+        except ConfigError:
+            raise
+        except Exception as exc:
+            keep = True
+            raise RerunError(f"{run_log.path}: the rerun failed ({type(exc).__name__}: "
+                             f"{exc}); its traceback is in {work / 'error.txt'}") from None
+        return compare_logs(run_log, read_run(work / "run.mcap"), tolerance)
+    finally:
+        if not keep:
+            shutil.rmtree(work, ignore_errors=True)

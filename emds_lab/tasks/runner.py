@@ -206,6 +206,9 @@ def run_task(
                 "emds_lab_version": emds_lab.__version__,
                 "git_commit": git_commit(),
                 "numerics": json.dumps(numerics, sort_keys=True),
+                # what reaches /log: emds-lab-replay --check reruns at the same level
+                "log_level": logging.getLevelName(logging.getLogger("emds_lab")
+                                                  .getEffectiveLevel()),
             })
         task.run_dir = run_dir
         task.logger = logger

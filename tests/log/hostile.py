@@ -19,6 +19,7 @@ from mcap.writer import CompressionType, Writer
 MAGIC = b"\x89MCAP0\r\n"
 
 Edit = Callable[[str, float, dict], dict | None]  # (topic, t, message) -> message or None
+RawEdit = Callable[[str, float, bytes], bytes | None]  # (topic, t, data) -> data or None
 
 
 def read_all(path: Path) -> tuple[dict, list[tuple]]:
@@ -32,9 +33,20 @@ def read_all(path: Path) -> tuple[dict, list[tuple]]:
 
 
 def rewrite(src: Path, dst: Path, config_yaml: str | None = None, edit: Edit | None = None,
-            metadata: dict | None = None) -> Path:
-    """Copy a run log with another config text, or messages changed/dropped by ``edit``."""
+            metadata: dict | None = None, edit_raw: RawEdit | None = None,
+            extra_metadata: list[tuple[str, dict]] = (),
+            extra_messages: list[tuple[str, str, int, bytes]] = ()) -> Path:
+    """Copy a run log with another config text, or messages changed/dropped by ``edit``
+    (JSON messages as dicts) or ``edit_raw`` (any message's bytes).
+
+    ``metadata`` replaces records by name; ``extra_metadata`` adds records after them (a
+    name may repeat). ``extra_messages``: ``(topic, like_topic, log_time_ns, data)`` adds
+    messages on ``topic`` with the schema and encoding of the log's ``like_topic``.
+    """
     meta, messages = read_all(src)
+    likes = {topic: (schema, channel) for topic, schema, channel, _, _ in messages}
+    messages = messages + [(topic, *likes[like], data, log_time)
+                           for topic, like, log_time, data in extra_messages]
     if config_yaml is not None:
         meta["config"] = {"yaml": config_yaml}
     if metadata is not None:
@@ -43,7 +55,7 @@ def rewrite(src: Path, dst: Path, config_yaml: str | None = None, edit: Edit | N
     with dst.open("wb") as fh:
         writer = Writer(fh, chunk_size=64 * 1024, compression=CompressionType.ZSTD)
         writer.start(profile="", library="hostile-test")
-        for name, data in meta.items():
+        for name, data in [*meta.items(), *extra_metadata]:
             writer.add_metadata(name, data)
         schemas: dict[str, int] = {}
         channels: dict[str, int] = {}
@@ -53,6 +65,10 @@ def rewrite(src: Path, dst: Path, config_yaml: str | None = None, edit: Edit | N
                 if message is None:
                     continue
                 data = json.dumps(message).encode()
+            if edit_raw is not None:
+                data = edit_raw(topic, log_time / 1e9, data)
+                if data is None:
+                    continue
             if schema.name not in schemas:
                 schemas[schema.name] = writer.register_schema(schema.name, schema.encoding,
                                                               schema.data)

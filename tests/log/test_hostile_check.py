@@ -1,6 +1,6 @@
-"""``emds-lab-replay --check`` is a verdict (issue 10): exit 0 only when the rerun matches
-the log (same rows, every logged field within the stated tolerance, equal metrics);
-exit 1 naming the first differing topic, field and time; ``--json`` carries ``ok``."""
+"""``emds-lab-replay --check`` is a verdict: exit 0 only when the rerun matches the log (same
+rows, every logged field within the stated tolerance, equal metrics); exit 1 naming the
+first differing topic, field and time; ``--json`` carries ``ok``."""
 
 from __future__ import annotations
 
@@ -85,25 +85,3 @@ def test_tolerance_is_an_option(fig1a_run, tmp_path, cli):
     bad = cli("emds_lab.cli.replay", str(log), "--check", "--tolerance", "-1", timeout=60)
     assert bad.returncode == 2 and "--tolerance" in bad.stderr
 
-
-def test_a_field_only_the_rerun_has_is_listed_and_a_logged_one_it_lacks_fails():
-    """Newer code may log more; what the log holds must still all be reproduced."""
-    import numpy as np
-
-    from emds_lab.replay.check import compare_metrics, compare_states
-    from emds_lab.tasks.loop import Trajectory
-
-    def traj(extra):
-        n = 3
-        return Trajectory(t=np.arange(n) * 0.1, x=np.zeros((n, 2)), xdot=np.zeros((n, 2)),
-                          xdot_des=np.zeros((n, 2)), s=np.zeros((n, 1)), h=np.zeros(n),
-                          attractor=np.zeros((n, 2)), extra=extra)
-
-    logged, newer = traj({"a": np.ones(3)}), traj({"a": np.ones(3), "b": np.ones(3)})
-    ok = compare_states(logged, newer, 1, 1e-9, "/loop/state")
-    assert ok["ok"] and ok["fields_only_in_rerun"] == ["extra.b"]
-    bad = compare_states(newer, logged, 1, 1e-9, "/loop/state")
-    assert not bad["ok"] and bad["first_difference"]["field"] == "extra.b"
-    m = compare_metrics({"x": 1.0}, {"x": 1.0, "y": 2.0}, 1e-9)
-    assert m["ok"] and m["metrics_only_in_rerun"] == ["y"]
-    assert not compare_metrics({"x": 1.0, "y": 2.0}, {"x": 1.0}, 1e-9)["ok"]

@@ -1,4 +1,4 @@
-"""emds-lab-replay on logs whose config was crafted by someone else (issue 10).
+"""emds-lab-replay on logs whose config was crafted by someone else.
 
 Each crafted log is a real fig1a log with its config record replaced. Whatever the
 config holds, replay must: exit 2 with one clear line (no traceback), run nothing the
