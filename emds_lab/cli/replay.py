@@ -64,6 +64,12 @@ def _clean(text: object) -> str:
     return "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
 
 
+def _short(value: object, limit: int = 200) -> str:
+    """A value from a log for one line of text: escaped, cut at ``limit`` characters."""
+    text = _clean(value)
+    return text if len(text) <= limit else f"{text[:limit]}... ({len(text)} characters)"
+
+
 def _metrics(run_log: RunLog) -> dict | None:
     """The last message on /metrics, if it has the Metrics schema."""
     topics = run_log.topics()
@@ -174,7 +180,7 @@ def _print_check(result: dict) -> None:
             f"topic {_clean(first['topic'])}" if first.get("topic") else "",
             f"field {_clean(first['field'])}" if first.get("field") else "",
             f"t = {first['t']:.6g} s" if first.get("t") is not None else "") if x)
-        values = (f": log {_clean(first['logged'])}, rerun {_clean(first['rerun'])}"
+        values = (f": log {_short(first['logged'])}, rerun {_short(first['rerun'])}"
                   if first.get("logged") is not None or first.get("rerun") is not None else "")
         print(f"  first difference  {where}{' - ' if where else ''}{_clean(first['what'])}"
               f"{values}")

@@ -93,13 +93,13 @@ class _Comparer:
         self.excepted: set[str] = set()
         self.max_diff: dict[tuple[str, str], float] = {}
 
-    def _close(self, a: float, b: float) -> bool:
+    def close(self, a: float, b: float) -> bool:
+        """Whether logged ``a`` matches rerun ``b`` (:data:`TOLERANCE_RULE`)."""
         return abs(a - b) <= self.tol * max(1.0, abs(b))
 
     def _note(self, topic: str, field: str, diff: float) -> None:
         key = (topic, field)
-        if diff > self.max_diff.get(key, 0.0) or key not in self.max_diff:
-            self.max_diff[key] = diff
+        self.max_diff[key] = max(diff, self.max_diff.get(key, diff))
 
     def value(self, topic: str, path: str, a: Any, b: Any) -> tuple[str, Any, Any, str] | None:
         """The first difference of logged ``a`` and rerun ``b`` at ``path``, or None:
@@ -115,7 +115,7 @@ class _Comparer:
                     same = same and x is None and y is None
                     continue
                 self._note(topic, path, abs(x - y))
-                same = same and self._close(x, y)
+                same = same and self.close(x, y)
             return None if same else (path, a, b, "differs by more than the tolerance")
         if isinstance(a, list) and isinstance(b, list):
             if len(a) != len(b):
@@ -127,7 +127,7 @@ class _Comparer:
             return None
         if _numeric(a) and _numeric(b):
             self._note(topic, path, abs(a - b))
-            return None if self._close(a, b) else (path, a, b,
+            return None if self.close(a, b) else (path, a, b,
                                                    "differs by more than the tolerance")
         if type(a) is type(b) and isinstance(a, (str, bool, type(None))):
             return None if a == b else (path, a, b, "differs")
@@ -169,13 +169,14 @@ def _prepared(schema: str, topic: str, messages: list[tuple[float, dict]],
                 m.pop("file")
                 excepted.add(f"{topic} file")
             text = m.get("message")
-            if isinstance(text, str) and _ABS_DIR.search(text):
-                text = _ABS_DIR.sub("<dir>/", text)
-                excepted.add(f"{topic} message: directories of absolute paths")
-            if isinstance(text, str) and _WALL_CLOCK_VALUE.search(text):
-                text = _WALL_CLOCK_VALUE.sub(r"\1<wall clock>", text)
-                excepted.add(f"{topic} message: values of wall-clock keys")
-            m["message"] = text
+            if isinstance(text, str):
+                if _ABS_DIR.search(text):
+                    text = _ABS_DIR.sub("<dir>/", text)
+                    excepted.add(f"{topic} message: directories of absolute paths")
+                if _WALL_CLOCK_VALUE.search(text):
+                    text = _WALL_CLOCK_VALUE.sub(r"\1<wall clock>", text)
+                    excepted.add(f"{topic} message: values of wall-clock keys")
+                m["message"] = text
             out.append((t, m))
         return out
     if schema == "foxglove.PointCloud":
@@ -200,7 +201,7 @@ def _compare_topic(comparer: _Comparer, topic: str, schema: str, logged: list, r
     n = min(len(logged), len(rerun))
     for i in range(n):
         (ta, a), (tb, b) = logged[i], rerun[i]
-        if not comparer._close(ta, tb):
+        if not comparer.close(ta, tb):
             out.append(_difference("content", topic, "t", ta, ta, tb,
                                    f"message {i} has another time"))
             break
