@@ -7,6 +7,7 @@ Examples
     emds-lab-replay runs/2026-01-01/12-00-00_search_grasp            # summary
     emds-lab-replay runs/.../run.mcap --summary --json               # one JSON object
     emds-lab-replay runs/.../run.mcap --plot out/ --check
+    emds-lab-replay runs/.../run.mcap --animate search.gif
 
 Exit codes: 0 success, 1 ``--check`` reported a mismatch (``"ok": false``),
 2 the log could not be read, its config was refused, or a requested action failed.
@@ -44,10 +45,15 @@ def _parser() -> argparse.ArgumentParser:
                         "(the default when no other action is given)")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.add_argument("--plot", metavar="DIR", type=Path, help="draw the run's plots into DIR")
+    p.add_argument("--animate", metavar="FILE.gif", type=Path,
+                   help="write an animated GIF of the run to FILE.gif and nowhere else: the "
+                        "top view of an Exp. 1 trial (search_grasp) or the path of a 2-D "
+                        "rollout over its field (fig1a-fig1d); 20 to 200 frames of "
+                        "640 x 480 pixels at 10 frames/s (pillow, no ffmpeg)")
     p.add_argument("--check", action="store_true",
                    help="re-run the logged loop and compare it with the log")
     p.add_argument("--allow-any-target", action="store_true",
-                   help="with --check / --plot: instantiate any _target_ in the logged config, "
+                   help="with --check / --plot / --animate: instantiate any _target_ in the logged config, "
                         "not only emds_lab's own components (prints what it will run)")
     p.add_argument("--tolerance", type=float, default=None, metavar="TOL",
                    help="with --check: a logged number matches the rerun when "
@@ -185,7 +191,7 @@ def _print_check(result: dict) -> None:
 
 
 def _run_actions(args: argparse.Namespace, run_log: RunLog, out: dict) -> int:
-    """--plot and --check; returns 1 if the check failed."""
+    """--plot, --animate and --check; returns 1 if the check failed."""
     import copy
 
     from emds_lab.tasks.replay import check_run, plot_run, replay_config
@@ -203,6 +209,12 @@ def _run_actions(args: argparse.Namespace, run_log: RunLog, out: dict) -> int:
         if not args.json:
             for p in paths:
                 print(f"plot      {_clean(p)}")
+    if args.animate is not None:
+        from emds_lab.tasks.animate import animate_run
+
+        out["animation"] = str(animate_run(run_log, args.animate, copy.deepcopy(cfg)))
+        if not args.json:
+            print(f"animation {_clean(out['animation'])}")
     if args.check:
         kwargs = {} if args.tolerance is None else {"tolerance": args.tolerance}
         result = _jsonable(check_run(run_log, cfg=copy.deepcopy(cfg), **kwargs))
@@ -222,7 +234,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"emds-lab-replay: error: --tolerance must be a number >= 0, got "
               f"{args.tolerance}", file=sys.stderr)
         return 2
-    want_summary = args.summary or (args.plot is None and not args.check)
+    acting = args.plot is not None or args.animate is not None or args.check
+    want_summary = args.summary or not acting
     out: dict = {}
     status = 0
     try:
@@ -242,7 +255,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                         "damaged": run_log.damaged,
                         "recovered_messages": run_log.n_messages if run_log.salvaged else None,
                         "lost_messages": run_log.lost_messages, "problems": run_log.problems})
-        if args.plot is not None or args.check:
+        if acting:
             status = _run_actions(args, run_log, out)
     except (LogReadError, ValueError, KeyError, OSError, ImportError) as exc:
         msg = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc

@@ -229,8 +229,8 @@ def _pivot(rep: SweepReport, metric: str) -> list[str]:
                     for c in cols]
         if pair:
             stratum = dict(zip(others, rest))
-            p = [t.p for t in pair if t.stratum == stratum]
-            row.append(_fmt(p[0]) if p else "")
+            p = [t for t in pair if t.stratum == stratum]
+            row.append((_fmt(p[0].p) if p[0].p is not None else "no variance") if p else "")
         lines_rows.append(row)
     return _table(header, lines_rows)
 
@@ -257,6 +257,11 @@ def _markdown(rep: SweepReport, plots: dict[str, str]) -> str:
         out.append(f"- tests between values of `{rep.contrast}` within each group of the other "
                    f"keys: Mann-Whitney U (two-sided) for numbers, Fisher's exact test for "
                    f"booleans; {len(rep.tests)} tests, Holm-adjusted p in the Tests section")
+        untested = sum(t.p is None for t in rep.tests)
+        if untested:
+            out.append(f"- {untested} of them without a p-value: a group whose runs all have "
+                       "the same value (no variance: identical runs) is no sample of "
+                       "independent trials")
     out += [f"- {note}" for note in rep.notes] + ["", "## Runs per group", ""]
     rows = [[*g, str(len(rs)), str(rep.count("completed", rs)), str(rep.count("failed", rs)),
              str(rep.count("incomplete", rs))] for g, rs in rep.groups.items()]
@@ -272,10 +277,11 @@ def _markdown(rep: SweepReport, plots: dict[str, str]) -> str:
         out += ["## Success rates", "", f"![success rates]({plots['__rates__']})", ""]
     if rep.tests:
         out += ["## Tests", ""] + _table(
-            ["metric", "within", "a", "b", "test", "statistic", "n_a", "n_b", "p", "p (Holm)"],
+            ["metric", "within", "a", "b", "test", "statistic", "n_a", "n_b", "p", "p (Holm)",
+             "note"],
             [[t.metric, ", ".join(f"{k}={v}" for k, v in t.stratum.items()) or "all", t.a, t.b,
-              t.test, _fmt(t.statistic), str(t.n_a), str(t.n_b), _fmt(t.p), _fmt(t.p_holm)]
-             for t in rep.tests])
+              t.test, _fmt(t.statistic), str(t.n_a), str(t.n_b), _fmt(t.p), _fmt(t.p_holm),
+              t.note] for t in rep.tests])
     failed = [r for r in rep.runs if r.status == "failed"]
     out += [f"## Failed trials ({len(failed)})", ""]
     out += _table(["run", "overrides", "error"],
@@ -308,10 +314,12 @@ def _write_tests(rep: SweepReport, path: Path) -> None:
     with path.open("w", newline="") as f:
         w = csv.writer(f)
         w.writerow(["metric", "within", "contrast", "a", "b", "test", "statistic", "n_a", "n_b",
-                    "p", "p_holm"])
+                    "p", "p_holm", "note"])
         for t in rep.tests:
             w.writerow([t.metric, ";".join(f"{k}={v}" for k, v in t.stratum.items()),
-                        rep.contrast, t.a, t.b, t.test, t.statistic, t.n_a, t.n_b, t.p, t.p_holm])
+                        rep.contrast, t.a, t.b, t.test, "" if t.statistic is None else t.statistic,
+                        t.n_a, t.n_b, "" if t.p is None else t.p,
+                        "" if t.p_holm is None else t.p_holm, t.note])
 
 
 def write_report(rep: SweepReport, out_dir: str | Path, plots: bool = True) -> list[Path]:

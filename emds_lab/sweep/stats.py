@@ -7,7 +7,10 @@ values (e.g. a time that was never reached) are left out and counted as missing.
 
 Tests compare the groups that differ only in the *contrast* key (e.g. ``condition``):
 two-sided Mann-Whitney U for numeric metrics, Fisher's exact test for bool metrics, with
-Holm's step-down adjustment over all tests of a report.
+Holm's step-down adjustment over all tests of a report. A rank test needs spread within
+each group: a group of several runs that all have the same value of a numeric metric
+(identical runs, e.g. a deterministic task whose seed changes nothing) is no sample of
+independent trials, so such a comparison is listed with the reason and no p-value.
 """
 
 from __future__ import annotations
@@ -51,11 +54,12 @@ class GroupTest:
     a: str
     b: str
     test: str  # "mann-whitney-u" | "fisher-exact"
-    statistic: float
-    p: float
+    statistic: float | None
+    p: float | None  # None: not tested (see ``note``)
     n_a: int
     n_b: int
-    p_holm: float = math.nan
+    p_holm: float | None = math.nan
+    note: str = ""  # why there is no p-value, e.g. a group without variance
 
 
 def _is_number(v: Any) -> bool:
@@ -110,6 +114,22 @@ def group_runs(runs: list[Run], keys: list[str]) -> dict[GroupKey, list[Run]]:
     return groups
 
 
+def no_variance(x: np.ndarray) -> bool:
+    """True for several values that are all equal (identical runs), shape (n,)."""
+    return x.size > 1 and float(np.ptp(x)) == 0.0
+
+
+def _untestable(xa: np.ndarray, xb: np.ndarray, a: str, b: str, kind: str) -> str:
+    """Why two groups of a numeric metric cannot be rank-tested, or ``""``."""
+    if kind != "numeric":
+        return ""
+    flat = [f"{name} ({x.size} runs, all {x[0]:.6g})" for name, x in ((a, xa), (b, xb))
+            if no_variance(x)]
+    if not flat:
+        return ""
+    return "no variance in " + " and ".join(flat) + ": identical runs, no p-value"
+
+
 def _test(xa: np.ndarray, xb: np.ndarray, kind: str) -> tuple[str, float, float]:
     if kind == "bool":
         ka, kb = int(xa.sum()), int(xb.sum())
@@ -152,12 +172,20 @@ def contrast_tests(groups: dict[GroupKey, list[Run]], keys: list[str], contrast:
                 xa, xb = metric_values(by_value[a], metric), metric_values(by_value[b], metric)
                 if xa.size == 0 or xb.size == 0:
                     continue
+                stratum = dict(zip(others, rest))
+                note = _untestable(xa, xb, str(a), str(b), kind)
+                if note:
+                    tests.append(GroupTest(metric, stratum, a, b, "mann-whitney-u", None, None,
+                                           xa.size, xb.size, None, note))
+                    continue
                 name, statistic, p = _test(xa, xb, kind)
-                tests.append(GroupTest(metric, dict(zip(others, rest)), a, b, name, statistic,
-                                       p, xa.size, xb.size))
-    adjusted = holm([t.p for t in tests])
-    return [GroupTest(**{**t.__dict__, "p_holm": q}) for t, q in zip(tests, adjusted)]
+                tests.append(GroupTest(metric, stratum, a, b, name, statistic, p, xa.size,
+                                       xb.size))
+    tested = [t for t in tests if t.p is not None]
+    adjusted = dict(zip(map(id, tested), holm([t.p for t in tested])))
+    return [GroupTest(**{**t.__dict__, "p_holm": adjusted[id(t)]}) if t.p is not None else t
+            for t in tests]
 
 
 __all__ = ["GroupTest", "MetricSummary", "contrast_tests", "group_runs", "holm",
-           "metric_kinds", "metric_values", "summarize"]
+           "metric_kinds", "metric_values", "no_variance", "summarize"]

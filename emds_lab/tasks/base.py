@@ -152,6 +152,18 @@ class Task:
     def plots(self, traj: Trajectory, out_dir: Path, cfg: DictConfig | None = None) -> list[Path]:
         return []
 
+    def animate(self, traj: Trajectory, path: Path, cfg: DictConfig | None = None) -> Path:
+        """Write an animated GIF of the run to ``path`` (``emds-lab-replay --animate``).
+
+        Raises
+        ------
+        ValueError
+            For a task without an animation (the default).
+        """
+        raise ValueError(f"task {self.name!r} ({type(self).__name__}) has no animation; "
+                         "--animate draws Experiment 1 (search_grasp) and the rollouts "
+                         "(fig1a-fig1d, rollout)")
+
     def close(self, parts: LoopParts) -> None:
         parts.plant.close()
 

@@ -67,6 +67,10 @@ class Trajectory:
     s : array, shape (T, m)
     h : array, shape (T,)
     extra : dict of arrays, shape (T,)
+    clouds : dict of list of (float, array)
+        Point sets recorded at some steps, by log topic (e.g. the particles,
+        ``/filter/particles``): ``(t, data)`` with ``data`` of shape (n, 4), the columns
+        x, y, z and a value per point (e.g. the weight), as logged (float32 precision).
     """
 
     t: np.ndarray
@@ -77,6 +81,7 @@ class Trajectory:
     h: np.ndarray
     attractor: np.ndarray
     extra: dict[str, np.ndarray]
+    clouds: dict[str, list[tuple[float, np.ndarray]]] = field(default_factory=dict)
 
     @classmethod
     def from_steps(cls, steps: list[Step]) -> Trajectory:

@@ -46,6 +46,8 @@ def plot_rollout_2d(traj: Trajectory, ds: EMDS, path: Path, title: str = "",
     ax, ax2 = fig.subplots(2, 1, gridspec_kw={"height_ratios": [3, 1]})
     ax.imshow(locality_image(ds, xs, ys), extent=extent, origin="lower", cmap="Greys",
               alpha=0.5, vmin=0, vmax=1.5, aspect="auto")
+    ax.fill_between([], [], color="0.55", alpha=0.5,
+                    label="modulation strength $|M(x, 1) - I|$ (locality)")
     X, Y = np.meshgrid(xs[::6], ys[::6])
     V = ds.velocity_at_h(np.c_[X.ravel(), Y.ravel()], 1.0)
     ax.streamplot(X, Y, V[:, 0].reshape(X.shape), V[:, 1].reshape(X.shape), color="0.6",

@@ -18,6 +18,7 @@ import numpy as np
 from hydra.utils import instantiate
 from omegaconf import DictConfig
 
+from emds_lab.log.foxglove import unpack_point_cloud
 from emds_lab.log.reader import RunLog
 
 from .log_config import LogConfigError, config_from_text
@@ -69,7 +70,7 @@ def safe_name(name: object, default: str = "run") -> str:
 
 
 def trajectory_from_log(run_log: RunLog) -> Trajectory:
-    """The loop state rows logged on ``/loop/state``."""
+    """The loop state rows logged on ``/loop/state``, and the logged point clouds."""
     rows = [m for _, m in run_log.messages(STATE_TOPIC)]
     if not rows:
         raise ValueError(f"{run_log.path}: no messages on {STATE_TOPIC}")
@@ -89,9 +90,12 @@ def trajectory_from_log(run_log: RunLog) -> Trajectory:
         except (TypeError, ValueError):
             raise ValueError(f"{run_log.path}: {STATE_TOPIC} extra.{k} is not numbers") from None
 
+    clouds = {topic: [(t, unpack_point_cloud(m)) for t, m in run_log.messages(topic)]
+              for topic, info in run_log.topics().items()
+              if info["schema"] == "foxglove.PointCloud"}
     return Trajectory(t=arr("t"), x=arr("x"), xdot=arr("xdot"), xdot_des=arr("xdot_des"),
                       s=np.atleast_2d(arr("s").T).T, h=arr("h"), attractor=arr("attractor"),
-                      extra={k: extra(k) for k in keys})
+                      extra={k: extra(k) for k in keys}, clouds=clouds)
 
 
 def _sanitise_task_names(cfg: DictConfig) -> None:

@@ -142,3 +142,9 @@ class RolloutTask(Task):
         log.warning("%s: no figure for a %d-D rollout%s", self.name, d,
                     "" if d != 2 else " without its config (the field needs it)")
         return []
+
+    def animate(self, traj: Trajectory, path: Path, cfg: DictConfig | None = None) -> Path:
+        """The path over the field (:func:`~emds_lab.tasks.animate.animate_rollout`)."""
+        from .animate import animate_rollout
+        ds = build_ds(cfg) if cfg is not None and traj.x.shape[1] == 2 else None
+        return animate_rollout(traj, path, ds, self.name, self.plot_extent)

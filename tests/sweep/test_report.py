@@ -212,3 +212,40 @@ def test_a_full_preset_given_as_reference_brings_its_metrics_and_contrast(study,
     assert md.startswith("# Toy") and "## success" in md and "## time" not in md
     assert "tests between values of `object`" in md and "| paper: cube | paper: cross |" in md
     assert {r["reference"] for r in csv.DictReader((out / "summary.csv").open())} == {"0.7"}
+
+
+def test_groups_of_identical_runs_get_no_p_value(tmp_path):
+    """A task that ignores the seed gives the same value in every run of a group: the rank
+    test of such groups would report a small p from copies of one trial. The report names
+    the group without variance and gives no p-value; a varying metric is still tested."""
+    sweep = tmp_path / "fig1a"
+    num = 0
+    for cond, value in (("emds", 3.0), ("lmds", 4.0)):
+        for seed in range(5):
+            write_run(sweep, num, [f"condition={cond}", f"seed={seed}"],
+                      {"time": value, "spread": value + 0.1 * seed * (1 + (cond == "lmds"))})
+            num += 1
+    assert stats.mannwhitneyu([3.0] * 5, [4.0] * 5).pvalue < 0.05  # what would be reported
+    rep = analyse([sweep])
+    flat = next(t for t in rep.tests if t.metric == "time")
+    assert flat.p is None and flat.p_holm is None and flat.statistic is None
+    assert "no variance in emds (5 runs, all 3)" in flat.note
+    assert "lmds (5 runs, all 4)" in flat.note
+    varying = next(t for t in rep.tests if t.metric == "spread")
+    assert varying.p is not None and varying.note == ""
+    assert varying.p_holm == pytest.approx(varying.p)  # Holm over the tested ones only
+    out = tmp_path / "out"
+    write_report(rep, out, plots=False)
+    md = (out / "report.md").read_text()
+    assert "1 of them without a p-value" in md and "no variance in emds" in md
+    row = next(r for r in csv.DictReader((out / "tests.csv").open()) if r["metric"] == "time")
+    assert row["p"] == "" and row["p_holm"] == "" and "identical runs" in row["note"]
+
+
+def test_one_group_without_variance_is_enough_to_withhold_the_p_value(tmp_path):
+    sweep = tmp_path / "s"
+    for i, (cond, value) in enumerate([("a", 1.0)] * 4 + [("b", v) for v in (2.0, 2.5, 3.0)]):
+        write_run(sweep, i, [f"condition={cond}", f"seed={i}"], {"time": value})
+    (t,) = analyse([sweep]).tests
+    assert t.p is None and t.note.startswith("no variance in a (4 runs, all 1)")
+    assert " b " not in t.note

@@ -122,6 +122,8 @@ def test_rollout_figures(saved, tmp_path):
         cfg = compose("config", overrides=["task=fig1a"])
     plot_rollout_2d(trajectory(2), build_ds(cfg), tmp_path / "a.png", "fig1a")
     assert_readable(saved[-1], colorbar=True)
+    legend = [t.get_text() for t in plot_axes(saved[-1])[0].get_legend().get_texts()]
+    assert any("locality" in t for t in legend), legend  # the grey shading is named
     plot_rollout_3d(trajectory(3), tmp_path / "b.png", "3-D")
     assert_readable(saved[-1], colorbar=True)
     assert plot_axes(saved[-1])[0].name == "3d"

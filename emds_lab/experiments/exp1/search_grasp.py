@@ -18,7 +18,11 @@ grasp point: its position at the grasp height, m), ``contact_links``, ``finger_c
 line, ``grasp_line_error`` (rad, the angle from the hand's closing line to the object's
 true grasp line, modulo their symmetries) and ``estimate_error_on_line`` (m, the part of
 ``estimate_error`` along that line: what a grasp's contacts measure; the rest lies across
-it, along the drill's body).
+it, along the drill's body). For the top view (Fig. 6): ``estimate_x``, ``estimate_y``,
+``estimate_yaw`` (the filter mean, m and rad), ``object_x``, ``object_y``, ``object_yaw``
+(the true pose, from the ground truth) and ``contact_x``, ``contact_y`` (the centroid of
+the contacts above the table margin, m; NaN without one). The particle clouds logged on
+:data:`PARTICLES_TOPIC` are kept in ``Trajectory.clouds`` as well.
 
 Two behaviours of the hand serve the grasp. The wrist turns the hand so that its fingers
 close across the object's grasp line (:mod:`.wrist`; objects declare the line in
@@ -46,6 +50,7 @@ from emds_lab.tasks.robot import RobotTask
 from emds_lab.types import GroundTruth
 from emds_lab.vec import norm
 
+from .plots import PARTICLES_TOPIC
 from .schemas import TABLE_MARGIN
 from .unblock import LiftWhenBlocked
 from .wrist import HAND_PERIOD, axial_mean, nearest_wrist_yaw, turn_weight, wrap
@@ -229,6 +234,7 @@ class SearchGraspTask(RobotTask):
         self._grasp_since: float | None = None
         self._timings: list[dict] = []
         self._n_scene = 0
+        self._clouds: list[tuple[float, np.ndarray]] = []
 
     # --- assembly ------------------------------------------------------------------------
     def execute(self, cfg: DictConfig, rng: np.random.Generator,
@@ -238,7 +244,10 @@ class SearchGraspTask(RobotTask):
         from threadpoolctl import threadpool_limits
 
         with threadpool_limits(limits=1):
-            return super().execute(cfg, rng, observers)
+            metrics, traj = super().execute(cfg, rng, observers)
+        if traj is not None:
+            traj.clouds[PARTICLES_TOPIC] = self._clouds
+        return metrics, traj
 
     def build(self, cfg: DictConfig, rng: np.random.Generator) -> LoopParts:
         parts = super().build(cfg, rng)
@@ -259,6 +268,7 @@ class SearchGraspTask(RobotTask):
         self._target_xy = None
         self._timings = []
         self._n_scene = 0
+        self._clouds = []
         return parts
 
     def build_estimator(self, cfg: DictConfig, plant: Any, rng: np.random.Generator) -> Any:
@@ -296,6 +306,8 @@ class SearchGraspTask(RobotTask):
         wrist = self._turn_wrist(plant, obs, h, grasp_point, bool(links)) \
             if self._grasp_line else 0.0
         upd = bool(belief.updated)
+        above = [c.position for c in obs.contacts if c.position[2] > self._table + TABLE_MARGIN]
+        touch = np.mean(above, axis=0) if above else np.full(3, np.nan)
         step.extra.update({
             "altitude": float(obs.x[2] - self._table),
             "contact_links": float(len(links)),
@@ -305,6 +317,11 @@ class SearchGraspTask(RobotTask):
             "filter_update_s": float(belief.extra.get("update_s", 0.0)) if upd else 0.0,
             "wrist_yaw": wrist,
             "lifting": float(lift > 0.0),
+            "estimate_x": float(belief.mean[0]),
+            "estimate_y": float(belief.mean[1]),
+            "estimate_yaw": float(belief.mean[2]),
+            "contact_x": float(touch[0]),
+            "contact_y": float(touch[1]),
         })
         if upd:
             self._timings.append({
@@ -317,6 +334,8 @@ class SearchGraspTask(RobotTask):
     def on_truth(self, step: Step, truth: GroundTruth, parts: LoopParts) -> None:
         """The errors against the true object position, and when the grasp first holds."""
         true_xy = np.asarray(truth.object_poses)[0, :2]
+        step.extra["object_x"], step.extra["object_y"] = float(true_xy[0]), float(true_xy[1])
+        step.extra["object_yaw"] = float(np.asarray(truth.object_poses)[0, 2])
         step.extra["estimate_error"] = norm(step.belief.mean[:2] - true_xy)
         step.extra["reach_distance"] = norm(step.obs.x[:2] - true_xy)
         step.extra["reach_distance_3d"] = norm(
@@ -392,8 +411,11 @@ class SearchGraspTask(RobotTask):
         if self._n_scene % self.particles_every == 0:
             pts = np.column_stack([belief.particles[:, :2],
                                    np.full(len(belief.particles), self._table + 0.005)])
-            logger.write("/filter/particles", "foxglove.PointCloud",
+            logger.write(PARTICLES_TOPIC, "foxglove.PointCloud",
                          fg.point_cloud(t, "world", pts, belief.weights, "weight"), t)
+            # as logged (float32), so that a replay draws the same figures
+            cloud = np.column_stack([pts, belief.weights]).astype("<f4").astype(float)
+            self._clouds.append((float(t), cloud))
         self._n_scene += 1
 
     # --- results -------------------------------------------------------------------------
@@ -403,9 +425,17 @@ class SearchGraspTask(RobotTask):
     def plots(self, traj: Trajectory, out_dir: Path, cfg: DictConfig | None = None) -> list[Path]:
         if not self.plot:
             return []
-        from .plots import plot_fig7
-        return [plot_fig7(traj, Path(out_dir) / "fig7_s_h_altitude.png", self.name,
-                          self.tolerance)]
+        from .plots import object_footprint, plot_fig6, plot_fig7
+        out_dir = Path(out_dir)
+        return [plot_fig7(traj, out_dir / "fig7_s_h_altitude.png", self.name, self.tolerance),
+                plot_fig6(traj, out_dir / "fig6_search.png", object_footprint(cfg), self.name)]
+
+
+    def animate(self, traj: Trajectory, path: Path, cfg: DictConfig | None = None) -> Path:
+        """The top view over time (:func:`~emds_lab.experiments.exp1.animate.animate_search`)."""
+        from .animate import animate_search
+        from .plots import object_footprint
+        return animate_search(traj, path, object_footprint(cfg), self.name)
 
 
 def grasp_holds(extra: dict[str, np.ndarray], tolerance: float = 0.015) -> np.ndarray:

@@ -1,0 +1,170 @@
+"""Animated GIFs of a run from its trajectory (``emds-lab-replay RUN --animate FILE.gif``).
+
+A GIF holds between :data:`MIN_FRAMES` and :data:`MAX_FRAMES` frames of
+:data:`FRAME_SIZE` pixels, at steps spread evenly over the run; frames are encoded by
+pillow through matplotlib's ``PillowWriter`` (no ffmpeg) and kept in memory until the
+one file is written. :func:`animate_rollout` is the 2-D view of a kinematic rollout (the
+state's path over the modulated field, as in Fig. 1); the tasks' ``animate`` methods pick
+their view.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from emds_lab.ds import EMDS
+
+from .loop import Trajectory
+
+#: Fewest and most frames of an animation.
+MIN_FRAMES, MAX_FRAMES = 20, 200
+#: Width and height of a frame (pixels).
+FRAME_SIZE = (640, 480)
+#: Frames per second of the GIF.
+FPS = 10
+_DPI = 100
+
+
+def frame_steps(n_steps: int, wanted: int | None = None) -> np.ndarray:
+    """Step indices of the frames: ``wanted`` (default ``n_steps``) clipped to
+    [MIN_FRAMES, MAX_FRAMES], spread evenly over the steps (repeated for a short run)."""
+    if n_steps < 1:
+        raise ValueError("no steps to animate")
+    n = int(np.clip(n_steps if wanted is None else wanted, MIN_FRAMES, MAX_FRAMES))
+    return np.linspace(0, n_steps - 1, n).round().astype(int)
+
+
+def gif_path(path: str | Path) -> Path:
+    """The GIF to write, checked: a ``.gif`` name in an existing folder (nothing else is
+    created)."""
+    path = Path(path)
+    if path.suffix.lower() != ".gif":
+        raise ValueError(f"--animate {path}: expected a file name ending in .gif")
+    if not path.parent.is_dir():
+        raise ValueError(f"--animate {path}: folder {path.parent} does not exist")
+    if path.is_dir():
+        raise ValueError(f"--animate {path}: is a folder, expected a .gif file name")
+    return path
+
+
+def new_frame_figure() -> Figure:
+    """A figure of :data:`FRAME_SIZE` pixels."""
+    return Figure(figsize=(FRAME_SIZE[0] / _DPI, FRAME_SIZE[1] / _DPI), dpi=_DPI)
+
+
+def write_gif(fig: Figure, draw: Callable[[int], None], steps: np.ndarray,
+              path: str | Path) -> Path:
+    """Draw ``draw(k)`` for each step index of ``steps`` on ``fig`` and write the GIF.
+
+    Parameters
+    ----------
+    fig : Figure
+        Of :data:`FRAME_SIZE`; ``draw`` updates its artists for step ``k``.
+    steps : array of int, shape (n,)
+        From :func:`frame_steps`.
+    path : path
+        Checked by :func:`gif_path`; the only file written.
+    """
+    from matplotlib.animation import PillowWriter
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    path = gif_path(path)
+    FigureCanvasAgg(fig)
+    writer = PillowWriter(fps=FPS)
+    with writer.saving(fig, str(path), dpi=_DPI):
+        for k in steps:
+            draw(int(k))
+            writer.grab_frame()
+    return path
+
+
+def animate_rollout(traj: Trajectory, path: str | Path, ds: EMDS | None = None,
+                    title: str = "", extent: list[float] | None = None) -> Path:
+    """The state's path over the field, growing step by step, with s and h in the title.
+
+    Parameters
+    ----------
+    traj : Trajectory
+        ``x`` of shape (T, d), d >= 2; a 3-D or higher state is shown on (x_1, x_2)
+        without the field.
+    path : path
+        The GIF (:func:`write_gif`).
+    ds : EMDS, optional
+        For a 2-D state: the modulation strength |M(x, 1) - I| as grey shading and the
+        field at h = 1 as streamlines behind the path.
+    extent : [x0, x1, y0, y1], optional
+        Axis limits; default the path and the attractor with a margin.
+    """
+    from .plotting import locality_image
+
+    x = traj.x
+    if x.ndim != 2 or x.shape[1] < 2:
+        raise ValueError(f"a rollout of dimension {x.shape[1] if x.ndim == 2 else 0} has no "
+                         "2-D view to animate")
+    if extent is None:
+        lo = np.minimum(x[:, :2].min(axis=0), traj.attractor[:, :2].min(axis=0))
+        hi = np.maximum(x[:, :2].max(axis=0), traj.attractor[:, :2].max(axis=0))
+        pad = 0.15 * np.max(hi - lo) + 1e-9
+        extent = [lo[0] - pad, hi[0] + pad, lo[1] - pad, hi[1] + pad]
+    fig = new_frame_figure()
+    ax = fig.add_subplot(1, 1, 1)
+    if ds is not None and x.shape[1] == 2:
+        xs, ys = np.linspace(*extent[:2], 100), np.linspace(*extent[2:], 100)
+        ax.imshow(locality_image(ds, xs, ys), extent=extent, origin="lower", cmap="Greys",
+                  alpha=0.5, vmin=0, vmax=1.5, aspect="auto")
+        ax.fill_between([], [], color="0.55", alpha=0.5,
+                        label="modulation strength $|M(x, 1) - I|$ (locality)")
+        X, Y = np.meshgrid(xs[::5], ys[::5])
+        V = ds.velocity_at_h(np.c_[X.ravel(), Y.ravel()], 1.0)
+        ax.streamplot(X, Y, V[:, 0].reshape(X.shape), V[:, 1].reshape(X.shape), color="0.6",
+                      density=0.8, linewidth=0.6, arrowsize=0.6)
+        ax.plot([], [], color="0.6", linewidth=0.6, label="field at h = 1")
+    (line,) = ax.plot([], [], color="k", lw=1.2, label="trajectory")
+    (now,) = ax.plot([], [], marker="o", color="tab:red", linestyle="none", label="state now")
+    (goal,) = ax.plot([], [], marker="*", color="gold", markersize=14, markeredgecolor="k",
+                      linestyle="none", label="attractor")
+    ax.set_xlim(extent[:2])
+    ax.set_ylim(extent[2:])
+    ax.set_aspect("equal")
+    ax.set_xlabel("$x_1$ [-]")
+    ax.set_ylabel("$x_2$ [-]")
+    ax.legend(loc="upper right", fontsize=7, framealpha=0.8)
+    fig.tight_layout()
+
+    def draw(k: int) -> None:
+        line.set_data(x[: k + 1, 0], x[: k + 1, 1])
+        now.set_data([x[k, 0]], [x[k, 1]])
+        goal.set_data([traj.attractor[k, 0]], [traj.attractor[k, 1]])
+        ax.set_title(f"{title}  t = {traj.t[k]:.2f} s, s = {traj.s[k, 0]:.2f}, "
+                     f"h = {traj.h[k]:.2f}", fontsize=9)
+
+    return write_gif(fig, draw, frame_steps(len(traj.t)), path)
+
+
+def animate_run(run_log: Any, path: str | Path, cfg: Any) -> Path:
+    """The GIF of a logged run: its task's ``animate`` on the logged trajectory.
+
+    Parameters
+    ----------
+    run_log : RunLog
+    path : path
+        Checked by :func:`gif_path` before anything is drawn.
+    cfg : DictConfig
+        The log's checked config (``emds_lab.tasks.replay.replay_config``).
+
+    Raises
+    ------
+    ValueError
+        A bad path, a log without loop state, or a task without an animation.
+    """
+    from hydra.utils import instantiate
+
+    from .replay import trajectory_from_log
+
+    path = gif_path(path)
+    task = instantiate(cfg.task, _convert_="all")
+    return task.animate(trajectory_from_log(run_log), path, cfg)
