@@ -53,8 +53,9 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--check", action="store_true",
                    help="re-run the logged loop and compare it with the log")
     p.add_argument("--allow-any-target", action="store_true",
-                   help="with --check / --plot / --animate: instantiate any _target_ in the logged config, "
-                        "not only emds_lab's own components (prints what it will run)")
+                   help="with --check / --plot / --animate: instantiate any _target_ in the "
+                        "logged config, not only emds_lab's own components (prints what it "
+                        "will run)")
     p.add_argument("--tolerance", type=float, default=None, metavar="TOL",
                    help="with --check: a logged number matches the rerun when "
                         "|logged - rerun| <= TOL * max(1, |rerun|) (default 1e-9)")

@@ -40,6 +40,7 @@ def animate_search(traj: Trajectory, path: str | Path, footprint: list[np.ndarra
     extent = search_extent(traj)
     fig = new_frame_figure()
     ax = fig.add_axes((0.09, 0.1, 0.68, 0.8))
+    ax.set_anchor("E")  # next to the colorbar whatever the equal aspect leaves
     cax = fig.add_axes((0.8, 0.1, 0.025, 0.8))
     fig.colorbar(ScalarMappable(Normalize(0.0, 1.0), weight_colormap()), cax=cax,
                  label="particle weight / largest weight [-]")
