@@ -83,3 +83,52 @@ def test_trial_bar_follows_plant_time_of_a_real_loop(monkeypatch):
     run_loop(parts, task.duration, task.initial_state(), hook=task, observers=[bar])
     assert not bar.active  # closed itself at the end
     assert "100%" in stream.getvalue() and "0.50/0.50 s plant time" in stream.getvalue()
+
+
+def _single_run(tmp_path, stderr_tty: bool, ci: bool = False) -> str:
+    """stderr of ``emds-lab task=fig1a`` (a single run), on a pseudo-terminal or a pipe."""
+    import os
+    import pty
+    import subprocess
+    import sys
+
+    from tests.conftest import REPO
+
+    env = {k: v for k, v in os.environ.items() if k != "CI"}
+    env.update({"MPLBACKEND": "Agg", "COLUMNS": "100", "LINES": "20"})
+    if ci:
+        env["CI"] = "true"
+    args = [sys.executable, "-m", "emds_lab.cli.main", "task=fig1a",
+            f"hydra.run.dir={tmp_path / ('tty' if stderr_tty else 'pipe')}"]
+    if not stderr_tty:
+        proc = subprocess.run(args, capture_output=True, text=True, env=env, cwd=REPO,
+                              timeout=300)
+        assert proc.returncode == 0, proc.stderr
+        return proc.stderr
+    leader, follower = pty.openpty()
+    try:
+        proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=follower, env=env,
+                                cwd=REPO)
+        os.close(follower)
+        chunks = []
+        while True:
+            try:
+                data = os.read(leader, 4096)
+            except OSError:  # the terminal closed: the run ended
+                break
+            if not data:
+                break
+            chunks.append(data)
+        assert proc.wait(timeout=300) == 0
+    finally:
+        os.close(leader)
+    return b"".join(chunks).decode(errors="replace")
+
+
+def test_a_single_run_draws_its_bar_in_a_terminal_only(tmp_path):
+    drawn = _single_run(tmp_path, stderr_tty=True)
+    assert "4.00/4.00 s plant time" in drawn and "100%" in drawn, drawn[-500:]
+    piped = _single_run(tmp_path, stderr_tty=False)
+    assert "plant time" not in piped and "%|" not in piped, piped[-500:]
+    in_ci = _single_run(tmp_path / "ci", stderr_tty=True, ci=True)
+    assert "plant time" not in in_ci and "%|" not in in_ci, in_ci[-500:]
