@@ -519,7 +519,7 @@ def section_eq6(docs: Path, command: str, commit: str, seeds: Seeds) -> Path:
     """Eq. 6 on kinesthetic-style demonstrations (Exp. 2b field), one per seed."""
     from hydra import compose, initialize_config_dir
 
-    from emds_lab.experiments.exp2.kinesthetic import eq6_on_demonstration
+    from emds_lab.experiments.exp2.kinesthetic import detour_heading, eq6_on_demonstration
     from emds_lab.paths import CONF_DIR
     from emds_lab.tasks.base import build_component, build_ds
 
@@ -532,7 +532,7 @@ def section_eq6(docs: Path, command: str, commit: str, seeds: Seeds) -> Path:
     try:
         for seed in range(seeds.start, seeds.stop):
             rng = np.random.default_rng(seed)
-            heading = float(rng.uniform(0.15, 0.45) * rng.choice([-1.0, 1.0]))
+            heading = detour_heading(rng)
             r = eq6_on_demonstration(plant, ds, np.array(cfg.task.x0), np.array(cfg.task.target),
                                      np.array(cfg.od.region.center),
                                      float(cfg.od.region.inner_radius),

@@ -162,6 +162,12 @@ def demonstrate(plant, demonstrator: WaypointDemonstrator, settle: float = 0.5):
     return np.array(t), np.array(X), np.array(Xdot), np.array(V)
 
 
+def detour_heading(rng: np.random.Generator) -> float:
+    """A detour heading (rad) as the results page draws one per seed: 0.15 to 0.45 rad
+    from the straight line, to either side."""
+    return float(rng.uniform(0.15, 0.45) * rng.choice([-1.0, 1.0]))
+
+
 def eq6_on_demonstration(plant, ds, x0: np.ndarray, goal: np.ndarray, center: np.ndarray,
                          inner_radius: float, alpha: float, heading: float,
                          rng: np.random.Generator, config: DemonstratorConfig | None = None,
@@ -172,9 +178,12 @@ def eq6_on_demonstration(plant, ds, x0: np.ndarray, goal: np.ndarray, center: np
     The points judged are those inside the region where the lateral fields are fully
     active (within ``inner_radius`` of ``center``, horizontally) while the hand moves
     (planned speed > 1 cm/s), every ``every``-th step. Returns ``n_points``,
-    ``usable_fraction`` (eq. 6 gave an h), the recovered h's ``median_error``,
-    ``mean_error`` and ``p90_error`` against :func:`intended_h`, and the skip counts
-    (``skipped_<reason>``).
+    ``n_usable`` and ``usable_fraction`` (eq. 6 gave an h), the recovered h's
+    ``median_error``, ``mean_error`` and ``p90_error`` against :func:`intended_h`,
+    ``baseline_median_error`` (that of the best constant guess, the median intended h, on
+    the same points), ``side_agreement`` (of the usable points whose intended h is more
+    than 0.1 from the straight line's 0.5, the fraction whose recovered h lies on the same
+    side: the detour's direction) and the skip counts (``skipped_<reason>``).
     """
     from emds_lab.learning import estimate_activation
 
@@ -186,11 +195,18 @@ def eq6_on_demonstration(plant, ds, x0: np.ndarray, goal: np.ndarray, center: np
     idx = np.flatnonzero(inside & moving)[:: max(1, int(every))]
     est = estimate_activation(ds, X[idx], Xdot[idx])
     truth = intended_h(V[idx], np.asarray(goal) - np.asarray(x0), alpha)
-    err = np.abs(est.h[est.valid] - truth[est.valid])
+    h, truth = est.h[est.valid], truth[est.valid]
+    err = np.abs(h - truth)
+    off = np.abs(truth - 0.5) > 0.1
     out = {"heading": float(heading), "n_points": int(idx.size),
+           "n_usable": int(err.size),
            "usable_fraction": float(est.valid.mean()) if idx.size else 0.0,
            "median_error": float(np.median(err)) if err.size else float("nan"),
            "mean_error": float(err.mean()) if err.size else float("nan"),
-           "p90_error": float(np.percentile(err, 90)) if err.size else float("nan")}
+           "p90_error": float(np.percentile(err, 90)) if err.size else float("nan"),
+           "baseline_median_error": float(np.median(np.abs(truth - np.median(truth))))
+           if err.size else float("nan"),
+           "side_agreement": float(np.mean(np.sign(h[off] - 0.5) == np.sign(truth[off] - 0.5)))
+           if off.any() else float("nan")}
     out.update({f"skipped_{k}": int(v) for k, v in est.counts().items() if k != "ok"})
     return out
