@@ -77,8 +77,16 @@ def test_gpmds_auto_is_never_worse_than_its_od_and_records_choices(s_curve):
 
 
 def test_local_stability_by_default_on_many_random_data_sets():
-    """Jacobian eigenvalues at the attractor (finite differences) have negative real parts
-    for h in {0, 0.5, 1}, for GP-MDS fitted on random rotated/scaled demonstrations."""
+    """GP-MDS fitted on random rotated/scaled demonstrations, for h in {0, 0.5, 1}:
+
+    - at the attractor (inside the identity ball) the Jacobian's eigenvalues (finite
+      differences) have negative real parts;
+    - along the demonstrations outside the ball, twice its radius away and more, where the
+      learned map acts at full strength: M(x, h) is full rank with det M > 0 (the
+      modulation never reverses or stops the flow), the Jacobian of M f is finite, h = 0
+      gives the OD's velocity, and h = 1 reproduces the demonstrated velocity (within 5 %)
+      where the OD alone is far off (the map is not the identity there).
+    """
     worst = -np.inf
     for seed in range(12):
         rng = np.random.default_rng(seed)
@@ -88,7 +96,8 @@ def test_local_stability_by_default_on_many_random_data_sets():
         R = (1 + kappa) * np.array([[c, -s], [s, c]])
         X = np.concatenate([np.outer(np.linspace(1, 0.0, 40), rng.normal(size=2))
                             for _ in range(3)])
-        gp = GPMDS(od, validate=False).fit(X, od(X) @ R.T, np.repeat([0, 1, 2], 40))
+        V = od(X) @ R.T
+        gp = GPMDS(od, validate=False).fit(X, V, np.repeat([0, 1, 2], 40))
         assert gp.n_support_ > 0 and gp.identity_radius_ > 0
         emds = gp.as_emds()
         eps = 1e-4 * gp.identity_radius_
@@ -96,6 +105,22 @@ def test_local_stability_by_default_on_many_random_data_sets():
             J = np.column_stack([(emds.velocity_at_h(eps * e, h) - emds.velocity_at_h(-eps * e, h))
                                  / (2 * eps) for e in np.eye(2)])
             worst = max(worst, np.linalg.eigvals(J).real.max())
+        outside = np.linalg.norm(X - od.attractor, axis=1) > 2 * gp.identity_radius_
+        P, Vd = X[outside], V[outside]
+        assert P.shape[0] > 90, (seed, P.shape)  # most of the demonstrations
+        for h in (0.5, 1.0):
+            M = emds.modulation.matrix(P, h, od.attractor)
+            assert np.all(np.linalg.det(M) > 0), (seed, h)
+            step = 1e-6
+            JM = np.stack([(emds.velocity_at_h(P + step * e, h)
+                            - emds.velocity_at_h(P - step * e, h)) / (2 * step)
+                           for e in np.eye(2)], axis=-1)
+            assert np.all(np.isfinite(JM)), (seed, h)
+        assert np.array_equal(emds.velocity_at_h(P, 0.0), od(P))
+        rel = np.linalg.norm(emds.velocity_at_h(P, 1.0) - Vd, axis=1) / np.linalg.norm(Vd, axis=1)
+        rel_od = np.linalg.norm(od(P) - Vd, axis=1) / np.linalg.norm(Vd, axis=1)
+        assert rel.max() < 0.05 and np.median(rel_od) > 0.3, (seed, rel.max(),
+                                                              np.median(rel_od))
     assert worst < 0
 
 
