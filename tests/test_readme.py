@@ -155,6 +155,8 @@ SPECIAL: dict[str, object] = {
         {"runs/<date>/<time>_fig1a": "run:fig1a"}),
     "emds-lab-replay runs/<date>/<time>_fig1a --plot out/": Substitute(
         {"runs/<date>/<time>_fig1a": "run:fig1a"}),
+    "emds-lab-replay runs/<date>/<time>_fig1a --animate fig1a.gif": Substitute(
+        {"runs/<date>/<time>_fig1a": "run:fig1a"}),
     "emds-lab-replay runs/<date>/<time>_fig1a/run.mcap --check": Substitute(
         {"runs/<date>/<time>_fig1a": "run:fig1a"}),
     "emds-lab log.live=true log.live_port=0 log.live_wait_s=30": Watched(),
