@@ -82,6 +82,34 @@ def write_gif(fig: Figure, draw: Callable[[int], None], steps: np.ndarray,
     return path
 
 
+def freeze(fig: Figure, ax: Any) -> None:
+    """Replace what ``ax`` shows now by its picture (one image), so that each frame
+    redraws one image instead of every streamline and arrow. Call it once the axes are
+    laid out and the legend is made (the legend keeps its own handles)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    canvas = fig.canvas if isinstance(fig.canvas, FigureCanvasAgg) else FigureCanvasAgg(fig)
+    legend = ax.get_legend()
+    if legend is not None:
+        legend.set_visible(False)
+    canvas.draw()
+    box = ax.bbox
+    height = int(canvas.get_width_height()[1])
+    rows = slice(height - int(round(box.y1)), height - int(round(box.y0)))
+    cols = slice(int(round(box.x0)), int(round(box.x1)))
+    picture = np.asarray(canvas.buffer_rgba())[rows, cols].copy()
+    for artist in [*ax.images, *ax.collections, *ax.patches]:
+        artist.remove()
+    xlim, ylim, aspect = ax.get_xlim(), ax.get_ylim(), ax.get_aspect()
+    ax.imshow(picture, extent=(*xlim, *ylim), origin="upper", aspect="auto",
+              interpolation="nearest", zorder=0)
+    ax.set_aspect(aspect)
+    ax.set_xlim(xlim)
+    ax.set_ylim(ylim)
+    if legend is not None:
+        legend.set_visible(True)
+
+
 def animate_rollout(traj: Trajectory, path: str | Path, ds: EMDS | None = None,
                     title: str = "", extent: list[float] | None = None) -> Path:
     """The state's path over the field, growing step by step, with s and h in the title.
@@ -99,30 +127,17 @@ def animate_rollout(traj: Trajectory, path: str | Path, ds: EMDS | None = None,
     extent : [x0, x1, y0, y1], optional
         Axis limits; default the path and the attractor with a margin.
     """
-    from .plotting import locality_image
+    from .plotting import draw_field, rollout_extent
 
     x = traj.x
     if x.ndim != 2 or x.shape[1] < 2:
         raise ValueError(f"a rollout of dimension {x.shape[1] if x.ndim == 2 else 0} has no "
                          "2-D view to animate")
-    if extent is None:
-        lo = np.minimum(x[:, :2].min(axis=0), traj.attractor[:, :2].min(axis=0))
-        hi = np.maximum(x[:, :2].max(axis=0), traj.attractor[:, :2].max(axis=0))
-        pad = 0.15 * np.max(hi - lo) + 1e-9
-        extent = [lo[0] - pad, hi[0] + pad, lo[1] - pad, hi[1] + pad]
+    extent = rollout_extent(traj) if extent is None else extent
     fig = new_frame_figure()
     ax = fig.add_subplot(1, 1, 1)
     if ds is not None and x.shape[1] == 2:
-        xs, ys = np.linspace(*extent[:2], 100), np.linspace(*extent[2:], 100)
-        ax.imshow(locality_image(ds, xs, ys), extent=extent, origin="lower", cmap="Greys",
-                  alpha=0.5, vmin=0, vmax=1.5, aspect="auto")
-        ax.fill_between([], [], color="0.55", alpha=0.5,
-                        label="modulation strength $|M(x, 1) - I|$ (locality)")
-        X, Y = np.meshgrid(xs[::5], ys[::5])
-        V = ds.velocity_at_h(np.c_[X.ravel(), Y.ravel()], 1.0)
-        ax.streamplot(X, Y, V[:, 0].reshape(X.shape), V[:, 1].reshape(X.shape), color="0.6",
-                      density=0.8, linewidth=0.6, arrowsize=0.6)
-        ax.plot([], [], color="0.6", linewidth=0.6, label="field at h = 1")
+        draw_field(ax, ds, extent)
     (line,) = ax.plot([], [], color="k", lw=1.2, label="trajectory")
     (now,) = ax.plot([], [], marker="o", color="tab:red", linestyle="none", label="state now")
     (goal,) = ax.plot([], [], marker="*", color="gold", markersize=14, markeredgecolor="k",
@@ -134,6 +149,8 @@ def animate_rollout(traj: Trajectory, path: str | Path, ds: EMDS | None = None,
     ax.set_ylabel("$x_2$ [-]")
     ax.legend(loc="upper right", fontsize=7, framealpha=0.8)
     fig.tight_layout()
+    if ds is not None and x.shape[1] == 2:
+        freeze(fig, ax)
 
     def draw(k: int) -> None:
         line.set_data(x[: k + 1, 0], x[: k + 1, 1])

@@ -27,23 +27,19 @@ def locality_image(ds: EMDS, xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
     return dev / dev.max() if dev.max() > 0 else dev
 
 
-def plot_rollout_2d(traj: Trajectory, ds: EMDS, path: Path, title: str = "",
-                    extent: list[float] | None = None) -> Path:
-    """The paper's Fig. 1 layout: field and trajectory coloured by s, s(t) and h_s(s(t)) below.
+def rollout_extent(traj: Trajectory) -> list[float]:
+    """Axis limits [x0, x1, y0, y1] holding the path and the attractor, with a 15 % margin."""
+    lo = np.minimum(traj.x[:, :2].min(axis=0), traj.attractor[:, :2].min(axis=0))
+    hi = np.maximum(traj.x[:, :2].max(axis=0), traj.attractor[:, :2].max(axis=0))
+    pad = 0.15 * np.max(hi - lo) + 1e-9
+    return [lo[0] - pad, hi[0] + pad, lo[1] - pad, hi[1] + pad]
 
-    The grey background is the modulation strength |M(x, 1) - I| (the locality l(x));
-    streamlines show the modulated field at h = 1 (faint) and the arrows along the
-    trajectory the actual velocity, coloured by s.
-    """
-    if extent is None:
-        lo = np.minimum(traj.x.min(axis=0), traj.attractor.min(axis=0))
-        hi = np.maximum(traj.x.max(axis=0), traj.attractor.max(axis=0))
-        pad = 0.15 * np.max(hi - lo) + 1e-9
-        extent = [lo[0] - pad, hi[0] + pad, lo[1] - pad, hi[1] + pad]
+
+def draw_field(ax, ds: EMDS, extent: list[float]) -> None:
+    """The background of Fig. 1: the modulation strength |M(x, 1) - I| as grey shading and
+    streamlines of the field at h = 1, both named in the legend."""
     xs = np.linspace(extent[0], extent[1], 120)
     ys = np.linspace(extent[2], extent[3], 120)
-    fig = Figure(figsize=(5.8, 7.8))
-    ax, ax2 = fig.subplots(2, 1, gridspec_kw={"height_ratios": [3, 1]})
     ax.imshow(locality_image(ds, xs, ys), extent=extent, origin="lower", cmap="Greys",
               alpha=0.5, vmin=0, vmax=1.5, aspect="auto")
     ax.fill_between([], [], color="0.55", alpha=0.5,
@@ -53,6 +49,21 @@ def plot_rollout_2d(traj: Trajectory, ds: EMDS, path: Path, title: str = "",
     ax.streamplot(X, Y, V[:, 0].reshape(X.shape), V[:, 1].reshape(X.shape), color="0.6",
                   density=0.8, linewidth=0.6, arrowsize=0.6)
     ax.plot([], [], color="0.6", linewidth=0.6, label="field at h = 1")
+
+
+def plot_rollout_2d(traj: Trajectory, ds: EMDS, path: Path, title: str = "",
+                    extent: list[float] | None = None) -> Path:
+    """The paper's Fig. 1 layout: field and trajectory coloured by s, s(t) and h_s(s(t)) below.
+
+    The grey background is the modulation strength |M(x, 1) - I| (the locality l(x));
+    streamlines show the modulated field at h = 1 (faint) and the arrows along the
+    trajectory the actual velocity, coloured by s.
+    """
+    if extent is None:
+        extent = rollout_extent(traj)
+    fig = Figure(figsize=(5.8, 7.8))
+    ax, ax2 = fig.subplots(2, 1, gridspec_kw={"height_ratios": [3, 1]})
+    draw_field(ax, ds, extent)
     s = traj.s[:, 0]
     ax.plot(traj.x[:, 0], traj.x[:, 1], color="k", linewidth=1.0, label="trajectory")
     # arrows at equal arc-length spacing; length proportional to speed (longest = 8 % of
