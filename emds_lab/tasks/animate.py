@@ -1,7 +1,8 @@
 """Animated GIFs of a run from its trajectory (``emds-lab-replay RUN --animate FILE.gif``).
 
 A GIF holds between :data:`MIN_FRAMES` and :data:`MAX_FRAMES` frames of
-:data:`FRAME_SIZE` pixels, at steps spread evenly over the run; frames are encoded by
+:data:`FRAME_SIZE` pixels, at steps spread evenly over the run (a rollout:
+:data:`ROLLOUT_FRAMES`, or one per step of a shorter run); frames are encoded by
 pillow through matplotlib's ``PillowWriter`` (no ffmpeg) and kept in memory until the
 one file is written. :func:`animate_rollout` is the 2-D view of a kinematic rollout (the
 state's path over the modulated field, as in Fig. 1); the tasks' ``animate`` methods pick
@@ -26,6 +27,8 @@ MIN_FRAMES, MAX_FRAMES = 20, 200
 FRAME_SIZE = (640, 480)
 #: Frames per second of the GIF.
 FPS = 10
+#: Frames of a rollout's animation (10 s), fewer for a run of fewer steps.
+ROLLOUT_FRAMES = 100
 _DPI = 100
 
 
@@ -159,7 +162,7 @@ def animate_rollout(traj: Trajectory, path: str | Path, ds: EMDS | None = None,
         ax.set_title(f"{title}  t = {traj.t[k]:.2f} s, s = {traj.s[k, 0]:.2f}, "
                      f"h = {traj.h[k]:.2f}", fontsize=9)
 
-    return write_gif(fig, draw, frame_steps(len(traj.t)), path)
+    return write_gif(fig, draw, frame_steps(len(traj.t), min(len(traj.t), ROLLOUT_FRAMES)), path)
 
 
 def animate_run(run_log: Any, path: str | Path, cfg: Any) -> Path:

@@ -179,13 +179,14 @@ def test_animate_refuses_a_bad_target_in_one_line(exp1_run, tmp_path, target, me
 
 def test_rollouts_animate_and_other_logs_give_one_line(tmp_path):
     rollout = tmp_path / "fig1a"
-    proc = run("emds_lab.cli.main", "task=fig1a", f"hydra.run.dir={rollout}", cwd=REPO)
+    proc = run("emds_lab.cli.main", "task=fig1a", "task.duration=0.2", f"hydra.run.dir={rollout}",
+               cwd=REPO)
     assert proc.returncode == 0, proc.stderr[-2000:]
     proc = run("emds_lab.cli.replay", str(rollout), "--animate", str(tmp_path / "fig1a.gif"),
                cwd=REPO)
     assert proc.returncode == 0, proc.stderr
     with Image.open(tmp_path / "fig1a.gif") as gif:
-        assert MIN_FRAMES <= gif.n_frames <= MAX_FRAMES and gif.size == (640, 480)
+        assert gif.n_frames == 41 and gif.size == (640, 480)  # one per step of 5 ms
     other = tmp_path / "avoid_over"
     proc = run("emds_lab.cli.main", "task=avoid_over", "task.duration=0.3", "task.plot=false",
                "log.scene_every=1000", f"hydra.run.dir={other}", cwd=REPO)
