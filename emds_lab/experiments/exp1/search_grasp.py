@@ -176,7 +176,7 @@ class SearchGraspTask(RobotTask):
     particles_every : int
         Log the particle cloud every this many scene logs.
     plot : bool
-        Draw Fig. 7 into the run directory (``emds-lab-replay --plot`` can redraw it).
+        Draw Figs. 6 and 7 into the run directory (``emds-lab-replay --plot`` can redraw them).
     estimate : {"mode", "mean"}
         Where the attractor goes: the particles' weighted ``mean``, or the local ``mode``
         found by mean shift from the previous attractor (:func:`seek_mode`). The mean of
