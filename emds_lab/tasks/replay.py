@@ -90,12 +90,26 @@ def trajectory_from_log(run_log: RunLog) -> Trajectory:
         except (TypeError, ValueError):
             raise ValueError(f"{run_log.path}: {STATE_TOPIC} extra.{k} is not numbers") from None
 
-    clouds = {topic: [(t, unpack_point_cloud(m)) for t, m in run_log.messages(topic)]
-              for topic, info in run_log.topics().items()
-              if info["schema"] == "foxglove.PointCloud"}
     return Trajectory(t=arr("t"), x=arr("x"), xdot=arr("xdot"), xdot_des=arr("xdot_des"),
                       s=np.atleast_2d(arr("s").T).T, h=arr("h"), attractor=arr("attractor"),
-                      extra={k: extra(k) for k in keys}, clouds=clouds)
+                      extra={k: extra(k) for k in keys}, clouds=point_clouds(run_log))
+
+
+def point_clouds(run_log: RunLog) -> dict[str, list[tuple[float, np.ndarray]]]:
+    """Every ``foxglove.PointCloud`` of the log by topic, as ``Trajectory.clouds`` holds
+    them; a cloud that does not unpack (not packed float32 fields) is left out."""
+    clouds: dict[str, list[tuple[float, np.ndarray]]] = {}
+    for topic, info in run_log.topics().items():
+        if info["schema"] != "foxglove.PointCloud":
+            continue
+        for t, message in run_log.messages(topic):
+            try:
+                data = unpack_point_cloud(message)
+            except (KeyError, TypeError, ValueError):
+                continue
+            if data.ndim == 2 and data.shape[1] == 4:
+                clouds.setdefault(topic, []).append((t, data))
+    return clouds
 
 
 def _sanitise_task_names(cfg: DictConfig) -> None:
