@@ -37,7 +37,7 @@ def animate_search(traj: Trajectory, path: str | Path, footprint: list[np.ndarra
     if "object_x" not in traj.extra and "estimate_x" not in traj.extra:
         raise ValueError("the log's loop state has neither the object's nor the estimated "
                          "pose (object_x, estimate_x): not an Experiment 1 trial to animate")
-    extent = search_extent(traj)
+    extent = search_extent(traj, footprint)
     fig = new_frame_figure()
     ax = fig.add_axes((0.09, 0.1, 0.68, 0.8))
     ax.set_anchor("E")  # next to the colorbar whatever the equal aspect leaves

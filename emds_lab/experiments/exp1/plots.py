@@ -159,19 +159,23 @@ def cloud_at(traj: Trajectory, t: float) -> np.ndarray | None:
     return clouds[i][1]
 
 
-def search_extent(traj: Trajectory, margin: float = 0.03) -> list[float]:
-    """Axis limits [x0, x1, y0, y1] (m) holding the path, the poses and the first cloud."""
+def search_extent(traj: Trajectory, footprint: list[np.ndarray] | None = None,
+                  margin: float = 0.03) -> list[float]:
+    """Axis limits [x0, x1, y0, y1] (m) holding the path, the first cloud and the object
+    at its true and estimated poses (its outline's reach from its origin, if given)."""
     ex = traj.extra
     pts = [traj.x[:, :2]]
+    reach = max((float(np.linalg.norm(p, axis=1).max()) for p in footprint or []), default=0.0)
     for kx, ky in (("object_x", "object_y"), ("estimate_x", "estimate_y")):
         if kx in ex and ky in ex:
-            pts.append(np.column_stack([ex[kx], ex[ky]]))
+            centres = np.column_stack([ex[kx], ex[ky]])
+            pts += [centres - reach, centres + reach]
     first = cloud_at(traj, float(traj.t[0]))
     if first is not None:
         pts.append(first[:, :2])
     p = np.vstack(pts)
     p = p[np.isfinite(p).all(axis=1)]
-    lo, hi = p.min(axis=0) - margin - 0.05, p.max(axis=0) + margin + 0.05
+    lo, hi = p.min(axis=0) - margin, p.max(axis=0) + margin
     return [float(lo[0]), float(hi[0]), float(lo[1]), float(hi[1])]
 
 
@@ -284,7 +288,7 @@ def plot_fig6(traj: Trajectory, path: str | Path, footprint: list[np.ndarray],
     from matplotlib.figure import Figure
 
     path = Path(path)
-    extent = search_extent(traj)
+    extent = search_extent(traj, footprint)
     fig = Figure(figsize=(9.0, 8.8), layout="constrained")
     axes = fig.subplots(2, 2).ravel()
     mappable = None
