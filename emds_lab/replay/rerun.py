@@ -28,6 +28,7 @@ from hydra.utils import instantiate
 from omegaconf import DictConfig, open_dict
 
 from emds_lab.log import FORMAT_VERSION
+from emds_lab.log.foxglove import unpack_point_cloud
 from emds_lab.log.reader import RunLog, read_run
 from emds_lab.tasks.errors import ConfigError
 from emds_lab.tasks.loop import Trajectory
@@ -110,7 +111,7 @@ def safe_name(name: object, default: str = "run") -> str:
 
 
 def trajectory_from_log(run_log: RunLog) -> Trajectory:
-    """The loop state rows logged on ``/loop/state``."""
+    """The loop state rows logged on ``/loop/state``, and the logged point clouds."""
     rows = [m for _, m in run_log.messages(STATE_TOPIC)]
     if not rows:
         raise ValueError(f"{run_log.path}: no messages on {STATE_TOPIC}")
@@ -132,7 +133,24 @@ def trajectory_from_log(run_log: RunLog) -> Trajectory:
 
     return Trajectory(t=arr("t"), x=arr("x"), xdot=arr("xdot"), xdot_des=arr("xdot_des"),
                       s=np.atleast_2d(arr("s").T).T, h=arr("h"), attractor=arr("attractor"),
-                      extra={k: extra(k) for k in keys})
+                      extra={k: extra(k) for k in keys}, clouds=point_clouds(run_log))
+
+
+def point_clouds(run_log: RunLog) -> dict[str, list[tuple[float, np.ndarray]]]:
+    """Every ``foxglove.PointCloud`` of the log by topic, as ``Trajectory.clouds`` holds
+    them; a cloud that does not unpack (not packed float32 fields) is left out."""
+    clouds: dict[str, list[tuple[float, np.ndarray]]] = {}
+    for topic, info in run_log.topics().items():
+        if info["schema"] != "foxglove.PointCloud":
+            continue
+        for t, message in run_log.messages(topic):
+            try:
+                data = unpack_point_cloud(message)
+            except (KeyError, TypeError, ValueError):
+                continue
+            if data.ndim == 2 and data.shape[1] == 4:
+                clouds.setdefault(topic, []).append((t, data))
+    return clouds
 
 
 def _sanitise_task_names(cfg: DictConfig) -> None:
