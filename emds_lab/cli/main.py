@@ -136,6 +136,13 @@ def run_app() -> None:
             raise
         print(f"emds-lab: config error: {compose_error(err)}", file=sys.stderr)
         raise SystemExit(2) from None
+    except OSError as err:  # Hydra could not create or write the run (or sweep) directory
+        if user_wants_traces:
+            raise
+        key = "hydra.sweep.dir" if {"-m", "--multirun"} & set(sys.argv[1:]) else "hydra.run.dir"
+        print(f"emds-lab: config error: {key}: expected a directory this user can create and "
+              f"write, got {str(err.filename or '')!r} ({err.strerror or err})", file=sys.stderr)
+        raise SystemExit(2) from None
     except Exception as err:  # e.g. a sweep whose trials failed (each has its error.txt)
         if user_wants_traces:
             raise

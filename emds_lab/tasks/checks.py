@@ -1,12 +1,16 @@
 """Value checks of a composed config, run before anything is built.
 
-Three kinds, all raising :class:`~emds_lab.tasks.errors.ConfigError` with the full key:
+Four kinds, all raising :class:`~emds_lab.tasks.errors.ConfigError` with the full key:
 
 * every number anywhere in the config is finite (:func:`check_finite`);
 * the ranges a schema declares next to its fields (``_checks_ = {"duration": POSITIVE}``,
-  see :class:`Check`);
+  see :class:`Check`; a dotted key checks a value of a mapping field: ``"world.objects"``);
 * the values that must agree with each other (:func:`check_consistency`): ``x0`` and the
-  attractor against the original dynamics' dimension, ``dt`` against the duration, ...
+  attractor against the original dynamics' dimension, ...;
+* what a component reads of the plant against what the plant reports
+  (:func:`check_pairings`: a contact signal needs the wrist wrench).
+
+The limits of time, steps, memory and magnitude are in :mod:`emds_lab.tasks.limits`.
 """
 
 from __future__ import annotations
@@ -98,12 +102,17 @@ COUNT = int_ge(1)
 UNIT = within(0.0, 1.0)
 
 
+def declared(schema: type, name: str) -> dict[str, Any]:
+    """A mapping a schema class and its bases declare as ``name`` (the subclass wins)."""
+    merged: dict[str, Any] = {}
+    for cls in reversed(schema.__mro__):
+        merged.update(cls.__dict__.get(name, {}))
+    return merged
+
+
 def schema_checks(schema: type) -> dict[str, Check]:
     """The ``_checks_`` of a schema class and of its bases (the subclass wins)."""
-    merged: dict[str, Check] = {}
-    for cls in reversed(schema.__mro__):
-        merged.update(cls.__dict__.get("_checks_", {}))
-    return merged
+    return declared(schema, "_checks_")
 
 
 # --- every number finite -------------------------------------------------------------------
@@ -143,18 +152,6 @@ def od_dimension(cfg: Mapping) -> int | None:
 
 def check_consistency(cfg: Mapping) -> None:
     """Cross-key checks of a resolved, plain config (see the module docstring)."""
-    duration = _get(cfg, "task.duration")
-    if "duration" in (cfg.get("task") or {}):
-        Check(lambda v: _is_number(v) and v > 0, "a finite number of seconds > 0")(
-            "task.duration", duration)
-    for dt_key in ("plant.dt", "plant.world.dt"):
-        dt = _get(cfg, dt_key)
-        if dt is None:
-            continue
-        POSITIVE(dt_key, dt)
-        if _is_number(duration) and dt > duration:
-            raise ConfigError(dt_key, f"a time step <= task.duration ({duration} s)", dt)
-
     d = od_dimension(cfg)
     A = _get(cfg, "od.A")
     if d is not None and isinstance(A, (list, tuple)):
@@ -206,3 +203,33 @@ def _table(cfg: Mapping, group: str, x: str, y: str) -> None:
         raise ConfigError(f"{group}.{x}", "at least 2 strictly increasing numbers", xs)
     if len(ys) != len(xs):
         raise ConfigError(f"{group}.{y}", f"{len(xs)} values (as many as {group}.{x})", ys)
+
+
+# --- what a component needs of the plant -------------------------------------------------
+def check_pairings(cfg: Mapping, schemas: Mapping[str, type]) -> None:
+    """Refuse a component that reads what the plant does not report.
+
+    A component's schema lists what it reads from the plant's observations in ``_needs_``
+    (``{"wrench": "wrist force-torque reading"}``); a plant's schema lists what it
+    reports in ``_reports_``, each with the key of the plant's config that turns it off
+    (None: always reported). A plant without a registered schema is not judged.
+    """
+    plant = cfg.get("plant")
+    plant_schema = schemas.get(plant.get("_target_")) if isinstance(plant, Mapping) else None
+    if plant_schema is None:
+        return
+    reports = declared(plant_schema, "_reports_")
+    for key, node in cfg.items():
+        schema = schemas.get(node.get("_target_")) if isinstance(node, Mapping) else None
+        if key == "plant" or schema is None:
+            continue
+        for need, what in declared(schema, "_needs_").items():
+            if need not in reports:
+                providers = [t for t, s in schemas.items() if need in declared(s, "_reports_")]
+                raise ConfigError(key, f"a {key} that plant {plant['_target_']} can serve: "
+                                  f"it reports no {what} (plants that do: "
+                                  f"{', '.join(providers)})", node["_target_"])
+            switch = reports[need]
+            if switch is not None and _get(plant, switch) is False:
+                raise ConfigError(f"plant.{switch}", f"true: {key} ({node['_target_']}) reads "
+                                  f"the {what}", False)

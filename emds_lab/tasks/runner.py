@@ -23,7 +23,7 @@ from emds_lab.threads import single_thread_env
 from .base import Task, build_component, resolved_yaml
 from .errors import ConfigError, strict_json
 from .loop import LoopParts, Step, Trajectory, jsonable
-from .validation import validate
+from .validation import check_host, validate
 
 log = logging.getLogger(__name__)
 
@@ -137,7 +137,8 @@ def run_task(
 ) -> RunResult:
     """Run the task a config describes.
 
-    The config is checked (:func:`~emds_lab.tasks.validation.validate`) before anything is
+    The config is checked (:func:`~emds_lab.tasks.validation.validate`, and what it needs
+    of this machine, :func:`~emds_lab.tasks.validation.check_host`) before anything is
     built. ``run.mcap`` is opened first, so a run that fails early still has its error in
     the log and in ``error.txt`` (with the traceback, which the console never shows for a
     config error).
@@ -163,7 +164,11 @@ def run_task(
     """
     run_dir = Path(run_dir) if run_dir is not None else None
     if run_dir is not None:
-        run_dir.mkdir(parents=True, exist_ok=True)
+        try:
+            run_dir.mkdir(parents=True, exist_ok=True)
+        except OSError as err:
+            raise ConfigError(f"run directory {str(run_dir)!r}: expected a directory this "
+                              f"user can create and write ({err.strerror or err})") from None
     log_cfg = cfg.get("log") or {}
     if write_log is None:
         write_log = log_cfg.get("enabled", True) is not False
@@ -189,6 +194,7 @@ def run_task(
         if live_error is not None:
             raise live_error
         validate(cfg)
+        check_host(cfg)
         if logger is not None:
             logger.add_metadata("config", {"yaml": resolved_yaml(cfg)})
         rng = np.random.default_rng(int(cfg.seed))

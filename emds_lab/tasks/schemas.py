@@ -31,6 +31,7 @@ from .checks import (
     within,
 )
 from .errors import ConfigError
+from .limits import MAX_DURATION_S
 
 #: Small data files shipped with the package (demonstrations, teacher samples).
 DATA_DIR = Path(__file__).resolve().parents[1] / "data"
@@ -196,6 +197,11 @@ class KinematicPlantConf:
     x0: Optional[list[float]] = None
     method: str = "rk4"
     _checks_: ClassVar[dict[str, Check]] = {"dt": POSITIVE, "method": one_of("rk4", "euler")}
+    # what its observations hold besides the state (emds_lab.tasks.checks.check_pairings)
+    _reports_: ClassVar[dict[str, Optional[str]]] = {}
+    # memory of a recorded step (emds_lab.tasks.limits; tests/tasks/test_config_values.py
+    # checks it against a run)
+    _step_bytes_: ClassVar[int] = 1536
 
 
 @dataclass
@@ -208,6 +214,14 @@ class PyBulletPlantConf:
         "world": "emds_lab.sim.world.WorldConfig.from_dict",
         "plant": "emds_lab.sim.plant.PlantConfig.from_dict",
     }
+    _checks_: ClassVar[dict[str, Check]] = {
+        "world.objects": Check(lambda v: isinstance(v, list) and len(v) > 0,
+                               "a list of at least one object (emds_lab.sim.world.ObjectConfig "
+                               "keys)")}
+    # what it reports, each with the key that turns it off (check_pairings)
+    _reports_: ClassVar[dict[str, Optional[str]]] = {"wrench": "plant.read_wrench",
+                                                     "contacts": None}
+    _step_bytes_: ClassVar[int] = 4096  # a step's tactile contacts and extras too
 
 
 @dataclass
@@ -281,10 +295,12 @@ class LogConf:
     live_port: int = 8765  # 0: any free port (the run logs which)
     live_wait_s: float = 0.0  # after the first step, wait up to this long for Foxglove
     _checks_: ClassVar[dict[str, Check]] = {
-        "flush_interval_s": Check(lambda v: v > 0, "a number of seconds > 0"),
+        "flush_interval_s": Check(lambda v: 0 < v <= MAX_DURATION_S,
+                                  f"a number of seconds > 0 and <= {MAX_DURATION_S:g}"),
         "state_every": COUNT, "scene_every": COUNT,
         "live_port": Check(lambda v: 0 <= v <= 65535, "a TCP port in 0..65535 (0: any free)"),
-        "live_wait_s": Check(lambda v: v >= 0, "a number of seconds >= 0")}
+        "live_wait_s": Check(lambda v: 0 <= v <= MAX_DURATION_S,
+                             f"a number of seconds >= 0 and <= {MAX_DURATION_S:g}")}
 
 
 @dataclass
@@ -306,6 +322,12 @@ class Config:
     log: LogConf = field(default_factory=LogConf)
     sweep: SweepConf = field(default_factory=SweepConf)
     _checks_: ClassVar[dict[str, Check]] = {"seed": int_ge(0)}
+    # the keys that name a component (a mapping with _target_), and whether it may be null
+    _components_: ClassVar[dict[str, bool]] = {
+        "task": False, "od": False, "modulation": False, "signal": False, "hs_model": False,
+        "plant": False, "estimator": True}
+    # keys that logs of earlier emds_lab versions hold, null: accepted so that they replay
+    _retired_: ClassVar[tuple[str, ...]] = ("teacher",)
 
 
 # (group, option name, schema): the shipped YAML ``conf/<group>/<option>.yaml`` extends

@@ -1,7 +1,9 @@
 """The validation of a composed config against the schemas, before anything is built.
 
 :func:`validate` checks the composed config by ``_target_`` (which also covers user YAML
-files that do not name a schema and configs read back from a log).
+files that do not name a schema and configs read back from a log): keys, types, ranges,
+the limits of :mod:`emds_lab.tasks.limits` and the pairings of components.
+:func:`check_host` checks what a config needs of the machine that runs it.
 """
 
 from __future__ import annotations
@@ -10,24 +12,32 @@ import dataclasses
 import functools
 import importlib
 import inspect
+import os
 import typing
 from typing import Any
 
 from omegaconf import DictConfig, ListConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
-from .checks import check_consistency, check_finite, schema_checks
+from .checks import check_consistency, check_finite, check_pairings, schema_checks
 from .errors import ConfigError
+from .limits import check_limits
 from .schemas import SCHEMAS, Config
 
+_ABSENT = object()
 
 def validate(cfg: DictConfig) -> None:
     """Check a composed config before anything is built.
 
-    Every component node (found by ``_target_``) against its schema: no unknown key (also
-    none added with ``+``), the declared types and ranges (``_checks_``); no mandatory
-    value left ``???``; every interpolation resolves; every number finite; and the values
-    that must agree with each other (:func:`emds_lab.tasks.checks.check_consistency`).
+    The top level against :class:`~emds_lab.tasks.schemas.Config`: no unknown key (also
+    none added with ``+``), none deleted (``~log``), every component a ``_target_``. Every
+    component node (found by ``_target_``) against its schema: no unknown key, the
+    declared types and ranges (``_checks_``); no mandatory value left ``???``; every
+    interpolation resolves; every number finite; the values that must agree with each
+    other (:func:`emds_lab.tasks.checks.check_consistency`); what each component needs of
+    the plant (:func:`emds_lab.tasks.checks.check_pairings`); and the limits of time,
+    steps, memory and magnitude (:func:`emds_lab.tasks.limits.check_limits`). The same
+    rules check a config read back from a log.
 
     Raises
     ------
@@ -54,6 +64,7 @@ def validate(cfg: DictConfig) -> None:
             for i, item in enumerate(node._iter_ex(resolve=False)):
                 visit(item, f"{path}[{i}]")
 
+    _check_top_level(cfg)
     visit(cfg, "")
     try:
         plain = OmegaConf.to_container(cfg, resolve=True)
@@ -69,6 +80,46 @@ def validate(cfg: DictConfig) -> None:
     _check_values(plain, "")
     _apply_checks(Config, plain, "")  # seed, log.*
     check_consistency(plain)
+    check_pairings(plain, SCHEMAS)
+    check_limits(plain, SCHEMAS)
+
+
+def check_host(cfg: DictConfig) -> None:
+    """Check what a config needs of this machine: a display for ``plant.world.gui``.
+
+    Raises
+    ------
+    ConfigError
+        ``plant.world.gui`` is true and no display is set (``DISPLAY``).
+    """
+    gui = OmegaConf.select(cfg, "plant.world.gui", default=None)
+    if gui is True and not os.environ.get("DISPLAY"):
+        raise ConfigError("plant.world.gui", "false on a machine without a display (DISPLAY "
+                          "is not set)", gui)
+
+
+def _check_top_level(cfg: DictConfig) -> None:
+    """The top level against :class:`~emds_lab.tasks.schemas.Config` (see :func:`validate`)."""
+    fields = _schema_fields(Config)
+    for key in cfg.keys():
+        if key not in fields and not (key in Config._retired_ and cfg._get_node(key)._is_none()):
+            raise ConfigError(f"{key}: expected one of the top-level keys: "
+                              f"{', '.join(fields)}; got an unknown key {key!r}")
+    for key, kind in fields.items():
+        if key not in cfg.keys():  # (``in cfg`` is False for a value left ???)
+            raise ConfigError(key, f"a value (the config needs {key}; it was deleted, e.g. "
+                              f"with ~{key})")
+        node = cfg._get_node(key)
+        if node._is_missing() or node._is_interpolation():
+            continue  # reported with its key below (mandatory value, interpolation)
+        mapping = isinstance(node, DictConfig) and not node._is_none()
+        if dataclasses.is_dataclass(kind) and mapping:
+            _check_keys(kind, node, key, f"the config ({key})")
+        elif key in Config._components_ and not (mapping and "_target_" in node) \
+                and not (node._is_none() and Config._components_[key]):
+            optional = " or null" if Config._components_[key] else ""
+            raise ConfigError(key, f"a component: a mapping with _target_ (an option of "
+                              f"conf/{key}/ such as {key}=...){optional}", node)
 
 
 @functools.lru_cache(maxsize=None)
@@ -181,9 +232,12 @@ def _check_values(node: Any, path: str) -> None:
 
 
 def _apply_checks(schema: type, node: dict, path: str) -> None:
-    for key, check in schema_checks(schema).items():
-        if key in node:
-            check(f"{path}.{key}" if path else key, node[key])
+    for key, check in schema_checks(schema).items():  # a dotted key: a value of a sub-mapping
+        value: Any = node
+        for part in key.split("."):
+            value = value[part] if isinstance(value, dict) and part in value else _ABSENT
+        if value is not _ABSENT:
+            check(f"{path}.{key}" if path else key, value)
     for key, dotted in schema.__dict__.get("_parsed_as_", {}).items():
         if isinstance(node.get(key), dict):
             try:

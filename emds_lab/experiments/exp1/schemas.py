@@ -12,7 +12,8 @@ from typing import Any, ClassVar, Optional
 from hydra_zen import builds
 
 from emds_lab.estimation.config import ParticleFilterConfig
-from emds_lab.tasks.checks import COUNT, NONNEG, NUMBER, POSITIVE, Check, each, one_of
+from emds_lab.tasks.checks import COUNT, NONNEG, NUMBER, POSITIVE, Check, each, ge, one_of
+from emds_lab.tasks.limits import BYTES_PER_POSE
 from emds_lab.tasks.schemas import register
 
 
@@ -63,6 +64,15 @@ class ParticleFilterConf(builds(ParticleFilterConfig, populate_full_signature=Tr
         "likelihood": "emds_lab.estimation.likelihood.LikelihoodParams",
         "clone": "emds_lab.sim.clone.CloneConfig",
     }
+    # memory per particle and per recovery candidate (emds_lab.tasks.limits.check_memory)
+    _memory_: ClassVar[dict[str, int]] = {"n_particles": BYTES_PER_POSE,
+                                          "recovery_candidates": BYTES_PER_POSE}
+    # finer grids outgrow the memory limit: the distance field has (size / spacing)^3
+    # nodes, a link's ray grid (size / spacing)^2 rays
+    _checks_: ClassVar[dict[str, Check]] = {"n_particles": COUNT,
+                                            "clone.field_spacing": ge(0.002),
+                                            "clone.sample_spacing": ge(0.001)}
+    _needs_: ClassVar[dict[str, str]] = {"contacts": "tactile contacts"}
 
 
 @dataclass

@@ -28,6 +28,8 @@ class ContactTimerSignalConf:
     _checks_: ClassVar[dict[str, Check]] = {
         "before_first": NONNEG, "on_threshold": POSITIVE, "off_threshold": NONNEG,
         "debounce": COUNT, "smoothing": within(0.0, 1.0, hi_open=True)}
+    # what it reads of the plant (emds_lab.tasks.checks.check_pairings)
+    _needs_: ClassVar[dict[str, str]] = {"wrench": "wrist force-torque reading"}
 
 
 @dataclass
