@@ -157,6 +157,9 @@ def _as_float(a: np.ndarray, name: str, source: str) -> np.ndarray:
     except (TypeError, ValueError) as exc:
         raise DemonstrationError(f"{source}: {name!r} is not numeric ({exc})", source,
                                  name) from exc
+    if arr.dtype.kind == "b" and name != "s":  # a signal may be on/off; times, positions not
+        raise DemonstrationError(f"{source}: {name!r} holds booleans, expected real numbers",
+                                 source, name)
     return check_finite_array(arr, source, name, DemonstrationError)
 
 

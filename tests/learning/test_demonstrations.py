@@ -79,6 +79,8 @@ def test_velocity_estimates_are_accurate_and_smoothed():
          r"'pos' has a non-finite value .* index \(11, 0\)"),
         (dict(t=np.arange(12.0), pos=np.zeros((12, 2)), vel=np.zeros((12, 3))),
          r"'vel' has shape \(12, 3\), expected \(12, 2\)"),
+        (dict(t=np.arange(12.0), pos=np.arange(24).reshape(12, 2) % 3 == 0),
+         "'pos' holds booleans, expected real numbers"),
         (dict(t=np.arange(12.0), pos=np.zeros((12, 2)), vel=np.full((12, 2), np.inf)),
          "'vel' has a non-finite"),
     ],

@@ -147,13 +147,14 @@ def test_plot_writes_only_inside_the_named_folder(name, fig1a_run, base_yaml, tm
 
 
 def test_allow_any_target_says_what_it_will_run(fig1a_run, base_yaml, tmp_path, capsys):
-    crafted = base_yaml + "unused_part:\n  _target_: builtins.dict\n"
+    assert "object: null\n" in base_yaml
+    crafted = base_yaml.replace("object: null\n", "object:\n  _target_: builtins.dict\n")
     log = rewrite(fig1a_run / "run.mcap", tmp_path / "foreign.mcap", crafted)
     assert main([str(log), "--check"]) == 2
     assert "builtins.dict" in capsys.readouterr().err
     assert main([str(log), "--check", "--allow-any-target"]) == 0
     err = capsys.readouterr().err
-    assert "--allow-any-target" in err and "unused_part: builtins.dict" in err
+    assert "--allow-any-target" in err and "object: builtins.dict" in err
 
 
 def test_text_from_the_log_is_printed_escaped(tmp_path, capsys):

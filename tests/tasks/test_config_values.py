@@ -1,13 +1,20 @@
-"""Issue 11: every config value is checked before the run, with one clear error (exit 2).
+"""Every config value is checked before the run, with one clear error (exit 2).
 
-The table has one row per config or run-time case of the issue; most rows compose and
-validate in-process (no physics), a few run the command line end to end.
+The table has one row per config or run-time case; most rows compose and validate
+in-process (no physics), a few run the command line end to end. The bounds of
+:mod:`emds_lab.tasks.limits` and the pairings of components have a row each in both.
 """
 
 from __future__ import annotations
 
+import gc
 import json
 import math
+import os
+import subprocess
+import sys
+import time
+import tracemalloc
 
 import numpy as np
 import pytest
@@ -16,9 +23,11 @@ from hydra import compose, initialize_config_dir
 from emds_lab.log.reader import read_run
 from emds_lab.paths import CONF_DIR
 from emds_lab.tasks.errors import ConfigError
+from emds_lab.tasks.limits import MAX_MAGNITUDE, memory_estimate
 from emds_lab.tasks.rollout import time_to_converge
 from emds_lab.tasks.runner import run_task
-from emds_lab.tasks.validation import validate
+from emds_lab.tasks.schemas import SCHEMAS, KinematicPlantConf
+from emds_lab.tasks.validation import check_host, validate
 
 
 def composed(*overrides: str):
@@ -26,8 +35,40 @@ def composed(*overrides: str):
         return compose("config", overrides=list(overrides))
 
 
+# The limits (emds_lab.tasks.limits) and the pairings; each also run end to end below.
+LIMIT_ROWS = [
+    (["task=fig1a", "task.duration=3601"], "task.duration", "<= 3600"),
+    (["task=fig1a", "plant.dt=1e-6"], "plant.dt", ">= 1e-05 s"),
+    (["task=fig1a", "task.duration=3600", "plant.dt=1e-4"], "plant.dt", "at most 10000000 steps"),
+    (["task=fig1a", "task.duration=3600", "plant.dt=0.002"], "plant.dt", "fits in 2 GiB"),
+    (["task=search_grasp", "plant.world.dt=1e-6"], "plant.world.dt", ">= 1e-05 s"),
+    (["task=search_grasp", "plant.plant.control_period=1e-6"], "plant.plant.control_period",
+     ">= 1e-05 s"),
+    (["task=search_grasp", "estimator.n_particles=1000000"], "estimator.n_particles",
+     "fits in 2 GiB"),
+    (["task=search_grasp", "estimator.recovery_candidates=100000000"],
+     "estimator.recovery_candidates", "fits in 2 GiB"),
+    (["task=search_grasp", "+estimator.clone.field_spacing=0.0001"],
+     "estimator.clone.field_spacing", ">= 0.002"),
+    (["task=fig1a", "od.A=1e308"], "od.A", "magnitude <= 1e+06"),
+    (["task=fig1a", "task.x0=[1e308,1e308]"], "task.x0[0]", "magnitude <= 1e+06"),
+    (["task=fig1a", "log.live_wait_s=1e5"], "log.live_wait_s", "<= 3600"),
+    (["task=fig1a", "+sed=1"], "sed", "one of the top-level keys"),
+    (["task=fig1a", "+evil={_target_: os.getcwd}"], "evil", "one of the top-level keys"),
+    (["task=fig1a", "~od"], "od", "a component"),
+    (["task=fig1a", "~plant"], "plant", "a component"),
+    (["task=fig1a", "~log"], "log", "deleted"),
+    (["task=fig1a", "~seed"], "seed", "deleted"),
+    (["task=rollout", "signal=contact_timer"], "signal", "reports no wrist force-torque"),
+    (["task=rollout", "signal=contact_angle"], "signal", "reports no wrist force-torque"),
+    (["task=avoid_over", "plant.plant.read_wrench=false"], "plant.plant.read_wrench",
+     "true: signal"),
+    (["task=search_grasp", "plant.world.objects=[]"], "plant.world.objects",
+     "at least one object"),
+]
+
 # (overrides, the key the error names, words of what it expected)
-ROWS = [
+ROWS = LIMIT_ROWS + [
     (["task=fig1a", "od.A=nan"], "od.A", "finite"),
     (["task=fig1a", "task.x0=[nan,0.2]"], "task.x0[0]", "finite"),
     (["task=fig1a", "seed=-1"], "seed", "integer >= 0"),
@@ -174,3 +215,110 @@ def test_missing_artifact_is_a_config_error(tmp_path):
     cfg = composed("task=rollout", "od=learned", f"od.path={tmp_path / 'no_such_od.json'}")
     with pytest.raises(ConfigError, match="^od: .*no_such_od.json"):
         run_task(cfg, run_dir=None)
+
+
+# --- the limits and pairings end to end -----------------------------------------------------
+def _config_error_line(*args: str) -> tuple[str, float]:
+    """Run ``emds-lab ARGS`` without a display; assert exit 2 and one line; that line and the
+    seconds it took."""
+    env = {k: v for k, v in os.environ.items() if k != "DISPLAY"}
+    env.update(MPLBACKEND="Agg", HYDRA_FULL_ERROR="0")
+    start = time.monotonic()
+    proc = subprocess.run([sys.executable, "-m", "emds_lab.cli.main", *args], capture_output=True,
+                          text=True, timeout=120, env=env)
+    seconds = time.monotonic() - start
+    assert proc.returncode == 2, (proc.returncode, proc.stdout[-2000:], proc.stderr[-2000:])
+    assert "Traceback" not in proc.stdout + proc.stderr
+    lines = [line for line in proc.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1 and lines[0].startswith("emds-lab: config error: "), proc.stderr
+    return lines[0], seconds
+
+
+@pytest.mark.parametrize("overrides,key,expected", LIMIT_ROWS + [
+    (["task=search_grasp", "plant.world.gui=true"], "plant.world.gui", "without a display"),
+], ids=[" ".join(r[0]) for r in LIMIT_ROWS] + ["gui without a display"])
+def test_cli_refuses_a_value_over_its_bound_in_one_line(overrides, key, expected, tmp_path):
+    line, _ = _config_error_line(*overrides, f"hydra.run.dir={tmp_path}")
+    assert line.startswith(f"emds-lab: config error: {key}: expected ") and expected in line
+    assert not (tmp_path / "metrics.json").exists()
+
+
+@pytest.mark.parametrize("mode,key", [([], "hydra.run.dir"), (["-m"], "hydra.sweep.dir")])
+def test_cli_unwritable_run_dir_is_a_config_error(mode, key):
+    line, _ = _config_error_line(*mode, "task=fig1a", f"{key}=/proc/self/x")
+    assert f"{key}: expected a directory this user can create and write" in line
+    assert "/proc/self/x" in line
+
+
+def test_a_bound_is_refused_before_anything_is_built(tmp_path):
+    """The config error of a run that would not fit comes in the time of a start-up."""
+    _, small = _config_error_line("task=fig1a", "seed=-1", f"hydra.run.dir={tmp_path}")
+    _, huge = _config_error_line("task=search_grasp", "estimator.n_particles=100000000",
+                                 "task.duration=3600", f"hydra.run.dir={tmp_path}")
+    assert huge < small + 2.0
+
+
+def test_run_task_refuses_an_unwritable_run_dir():
+    cfg = composed("task=fig1a")
+    with pytest.raises(ConfigError, match="run directory '/proc/self/x/run': expected a "
+                                          "directory this user can create and write"):
+        run_task(cfg, "/proc/self/x/run")
+
+
+def test_gui_needs_a_display(monkeypatch):
+    cfg = composed("task=search_grasp", "plant.world.gui=true")
+    validate(cfg)  # a config rule would refuse it on every machine; this is the host's
+    monkeypatch.delenv("DISPLAY", raising=False)
+    with pytest.raises(ConfigError, match="^plant.world.gui: expected false on a machine "
+                                          "without a display"):
+        check_host(cfg)
+    monkeypatch.setenv("DISPLAY", ":0")
+    check_host(cfg)
+
+
+def test_shipped_configs_fit_the_memory_limit_with_an_hour_simulated():
+    for task in ("fig1a", "search_grasp", "avoid_over"):
+        validate(composed(f"task={task}", "task.duration=3600"))
+
+
+def test_values_at_the_magnitude_bound_give_finite_velocities():
+    cfg = composed("task=fig1a", f"od.A={MAX_MAGNITUDE}", f"task.x0=[{MAX_MAGNITUDE},"
+                   f"{-MAX_MAGNITUDE}]", f"od.attractor=[{-MAX_MAGNITUDE},{MAX_MAGNITUDE}]")
+    validate(cfg)
+    from emds_lab.tasks.base import build_ds
+
+    ds = build_ds(cfg)
+    v = ds.velocity(np.array(cfg.task.x0, dtype=float), np.zeros(1))
+    assert np.all(np.isfinite(v)) and np.all(np.isfinite(ds.matrix(np.array(cfg.task.x0), 0.0)))
+
+
+def test_memory_per_kinematic_step_is_within_the_declared_estimate(monkeypatch):
+    """The memory the loop holds per step, measured on a run, against ``_step_bytes_``."""
+    from emds_lab.tasks.loop import Trajectory
+
+    held: dict[int, int] = {}  # steps -> bytes traced when the loop hands them over
+    start = [0]  # bytes traced when the run starts
+    from_steps = Trajectory.from_steps.__func__
+
+    def recording(cls, steps):
+        held[len(steps)] = tracemalloc.get_traced_memory()[0] - start[0]
+        return from_steps(cls, steps)
+
+    monkeypatch.setattr(Trajectory, "from_steps", classmethod(recording))
+    tracemalloc.start()
+    try:
+        for duration in (0.5, 0.5, 2.5):  # the first run fills the caches
+            cfg = composed("task=fig1a", f"task.duration={duration}", "task.plot=false",
+                           "log.enabled=false")
+            gc.collect()
+            start[0] = tracemalloc.get_traced_memory()[0]
+            run_task(cfg, run_dir=None)
+    finally:
+        tracemalloc.stop()
+    (steps_a, bytes_a), (steps_b, bytes_b) = sorted(held.items())
+    measured = (bytes_b - bytes_a) / (steps_b - steps_a)
+    assert 0 < measured <= KinematicPlantConf._step_bytes_, measured
+    plain = {"task": {"duration": 2.5}, "plant": {"_target_": KinematicPlantConf._target_,
+                                                   "dt": 0.005}}
+    estimate = memory_estimate(plain, SCHEMAS, 2.5)["plant.dt"][1]
+    assert estimate == pytest.approx(500 * KinematicPlantConf._step_bytes_)
