@@ -1,4 +1,4 @@
-"""emds-lab-replay on logs whose config was crafted by someone else (issue 10).
+"""emds-lab-replay on logs whose config was crafted by someone else.
 
 Each crafted log is a real fig1a log with its config record replaced. Whatever the
 config holds, replay must: exit 2 with one clear line (no traceback), run nothing the
@@ -70,6 +70,48 @@ def test_crafted_config_runs_nothing(case, mode, fig1a_run, base_yaml, tmp_path,
     assert not sentinel.exists(), f"{case}: the log's code ran"
     assert code == 2, f"{case}: exit {code}, stderr {err[-500:]}"
     assert err.startswith("emds-lab-replay: error:") and err.count("\n") == 1, err
+    assert not out.exists() or not any(out.iterdir())
+
+
+def _over_the_limits(base: str) -> dict[str, tuple[str, str]]:
+    """Crafted configs over a bound or with a bad pairing; and the key the error names."""
+    log_block = base[base.index("log:\n"):base.index("sweep:\n")]
+    signal_block = base[base.index("signal:\n"):base.index("hs_model:\n")]
+    return {
+        "duration": (base.replace("  duration: 4.0", "  duration: 1000000000.0"),
+                     "task.duration"),
+        "time_step": (base.replace("  dt: 0.005", "  dt: 1.0e-09"), "plant.dt"),
+        "memory": (base.replace("  duration: 4.0", "  duration: 3600.0")
+                   .replace("  dt: 0.005", "  dt: 0.001"), "plant.dt"),
+        "magnitude": (base.replace("  A: 10.0", "  A: 1.0e+308"), "od.A"),
+        "position": (base.replace("  - 1.2\n  - 0.4", "  - 1.0e+308\n  - 1.0e+308"),
+                     "task.x0[0]"),
+        "unknown_top_level_key": (base + "sed: 1\n", "sed"),
+        "deleted_log": (base.replace(log_block, ""), "log"),
+        "component_without_target": (base.replace(
+            "  _target_: emds_lab.tasks.components.linear_od\n", ""), "od"),
+        "contact_signal_without_a_wrench": (base.replace(
+            signal_block, "signal:\n  _target_: emds_lab.signals.contact.ContactTimerSignal\n"),
+            "signal"),
+    }
+
+
+@pytest.mark.parametrize("case", list(_over_the_limits(
+    "task:\n  duration: 4.0\nlog:\nsignal:\nhs_model:\nsweep:\n")))
+@pytest.mark.parametrize("mode", ["--check", "--plot"])
+def test_config_over_a_bound_is_refused_in_one_line(case, mode, fig1a_run, base_yaml, tmp_path,
+                                                    capsys):
+    text, key = _over_the_limits(base_yaml)[case]
+    assert text != base_yaml
+    log = rewrite(fig1a_run / "run.mcap", tmp_path / f"{case}.mcap", text)
+    out = tmp_path / "out"
+    start = time.monotonic()
+    code = main([str(log), mode] + ([str(out)] if mode == "--plot" else []))
+    err = capsys.readouterr().err
+    assert time.monotonic() - start < SECONDS
+    assert code == 2, f"{case}: exit {code}, stderr {err[-500:]}"
+    assert err.startswith(f"emds-lab-replay: error: {key}: expected ") and err.count("\n") == 1, err
+    assert "Traceback" not in err
     assert not out.exists() or not any(out.iterdir())
 
 

@@ -1,4 +1,4 @@
-"""Issue 11: random values in every typed config group either run or give a config error.
+"""Random values in every typed config group either run or give a config error.
 
 Never a traceback (any exception but a config error), never NaN in the output. Each
 context is composed once; the random values are then set the way a command-line override
@@ -14,16 +14,25 @@ import json
 import typing
 from functools import lru_cache
 
+import numpy as np
 import pytest
 from hydra import compose, initialize_config_dir
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 from omegaconf import OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
 from emds_lab.paths import CONF_DIR
-from emds_lab.tasks.base import build_component
+from emds_lab.tasks.base import build_component, build_ds
 from emds_lab.tasks.errors import ConfigError
+from emds_lab.tasks.limits import (
+    MAX_DURATION_S,
+    MAX_MAGNITUDE,
+    MAX_STEPS,
+    MEMORY_LIMIT_BYTES,
+    MIN_DT_S,
+    memory_estimate,
+)
 from emds_lab.tasks.runner import run_task
 from emds_lab.tasks.schemas import SCHEMAS
 from emds_lab.tasks.validation import validate
@@ -95,8 +104,8 @@ def schema_of(cfg, group: str) -> type:
     return SCHEMAS[cfg[group]["_target_"]]
 
 
-#: A drawn config that is valid but long (task.duration=1e9, plant.dt=1e-9) is validated, not
-#: run: the property is about the checks, and a valid long run is just a long run.
+#: A drawn config that is valid but long (an hour at plant.dt=1e-3) is validated, not run:
+#: the property is about the checks, and a valid long run is just a long run.
 MAX_RUN_STEPS = 20_000
 
 
@@ -137,3 +146,45 @@ def test_random_values_run_or_give_a_config_error(context, group, data):
             build_component(cfg, group)
     except ConfigError as err:
         assert "\n" not in str(err)
+
+
+wide = st.one_of(st.floats(-2e6, 2e6), st.floats(allow_nan=False, allow_infinity=False),
+                 st.sampled_from([1e308, -1e308, 1e6, -1e6, 1e6 + 1.0, 1e-5, 1e-6, 0.0]),
+                 st.integers(-10**30, 10**30))
+
+
+@settings(max_examples=30, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.too_slow])
+@given(A=wide, x0=st.lists(wide, min_size=2, max_size=2), attractor=st.lists(wide, min_size=2,
+       max_size=2), duration=st.one_of(st.floats(0.0, 5000.0), wide),
+       dt=st.one_of(st.floats(1e-6, 0.1), wide))
+@example(A=1e6, x0=[1e6, -1e6], attractor=[-1e6, 1e6], duration=3600.0, dt=0.005)  # passes
+@example(A=1e-6, x0=[0.5, 1e-6], attractor=[0.0, 0.0], duration=10.0, dt=1e-5)  # passes
+def test_what_passes_the_limits_stays_finite_and_small(A, x0, attractor, duration, dt):
+    """Whatever passes validation keeps the limits, and the dynamics built from it give
+    finite velocities (the products the builder forms do not overflow)."""
+    cfg = copy.deepcopy(base_config(("task=fig1a",)))
+    try:
+        for key, value in (("od.A", A), ("task.x0", x0), ("od.attractor", attractor),
+                           ("task.duration", duration), ("plant.dt", dt)):
+            OmegaConf.update(cfg, key, value, merge=False)
+    except OmegaConfBaseException:
+        return  # refused like a command-line override of the wrong type (exit 2)
+    try:
+        validate(cfg)
+    except ConfigError as err:
+        assert "\n" not in str(err)
+        return
+    assert 0 < cfg.task.duration <= MAX_DURATION_S and cfg.plant.dt >= MIN_DT_S
+    assert cfg.task.duration / cfg.plant.dt <= MAX_STEPS
+    assert all(abs(v) <= MAX_MAGNITUDE for v in (cfg.od.A, *cfg.task.x0, *cfg.od.attractor))
+    plain = OmegaConf.to_container(cfg, resolve=True)
+    estimate = memory_estimate(plain, SCHEMAS, float(cfg.task.duration))
+    assert sum(n_bytes for _, n_bytes, _ in estimate.values()) <= MEMORY_LIMIT_BYTES
+    try:
+        ds = build_ds(cfg)
+    except ConfigError as err:  # a builder's own rule (e.g. a stable A)
+        assert "\n" not in str(err)
+        return
+    x = np.array(cfg.task.x0, dtype=float)
+    assert np.all(np.isfinite(ds.velocity(x, np.zeros(1))))
