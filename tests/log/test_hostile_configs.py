@@ -73,6 +73,48 @@ def test_crafted_config_runs_nothing(case, mode, fig1a_run, base_yaml, tmp_path,
     assert not out.exists() or not any(out.iterdir())
 
 
+def _over_the_limits(base: str) -> dict[str, tuple[str, str]]:
+    """Crafted configs over a bound or with a bad pairing; and the key the error names."""
+    log_block = base[base.index("log:\n"):base.index("sweep:\n")]
+    signal_block = base[base.index("signal:\n"):base.index("hs_model:\n")]
+    return {
+        "duration": (base.replace("  duration: 4.0", "  duration: 1000000000.0"),
+                     "task.duration"),
+        "time_step": (base.replace("  dt: 0.005", "  dt: 1.0e-09"), "plant.dt"),
+        "memory": (base.replace("  duration: 4.0", "  duration: 3600.0")
+                   .replace("  dt: 0.005", "  dt: 0.001"), "plant.dt"),
+        "magnitude": (base.replace("  A: 10.0", "  A: 1.0e+308"), "od.A"),
+        "position": (base.replace("  - 1.2\n  - 0.4", "  - 1.0e+308\n  - 1.0e+308"),
+                     "task.x0[0]"),
+        "unknown_top_level_key": (base + "sed: 1\n", "sed"),
+        "deleted_log": (base.replace(log_block, ""), "log"),
+        "component_without_target": (base.replace(
+            "  _target_: emds_lab.tasks.components.linear_od\n", ""), "od"),
+        "contact_signal_without_a_wrench": (base.replace(
+            signal_block, "signal:\n  _target_: emds_lab.signals.contact.ContactTimerSignal\n"),
+            "signal"),
+    }
+
+
+@pytest.mark.parametrize("case", list(_over_the_limits(
+    "task:\n  duration: 4.0\nlog:\nsignal:\nhs_model:\nsweep:\n")))
+@pytest.mark.parametrize("mode", ["--check", "--plot"])
+def test_config_over_a_bound_is_refused_in_one_line(case, mode, fig1a_run, base_yaml, tmp_path,
+                                                    capsys):
+    text, key = _over_the_limits(base_yaml)[case]
+    assert text != base_yaml
+    log = rewrite(fig1a_run / "run.mcap", tmp_path / f"{case}.mcap", text)
+    out = tmp_path / "out"
+    start = time.monotonic()
+    code = main([str(log), mode] + ([str(out)] if mode == "--plot" else []))
+    err = capsys.readouterr().err
+    assert time.monotonic() - start < SECONDS
+    assert code == 2, f"{case}: exit {code}, stderr {err[-500:]}"
+    assert err.startswith(f"emds-lab-replay: error: {key}: expected ") and err.count("\n") == 1, err
+    assert "Traceback" not in err
+    assert not out.exists() or not any(out.iterdir())
+
+
 @pytest.mark.parametrize("yaml_text, expected", [
     ("seed: !!python/object/apply:os.makedirs ['{sentinel}']\n", "tag"),
     ("seed: !!python/name:os.system\n", "tag"),
@@ -147,13 +189,14 @@ def test_plot_writes_only_inside_the_named_folder(name, fig1a_run, base_yaml, tm
 
 
 def test_allow_any_target_says_what_it_will_run(fig1a_run, base_yaml, tmp_path, capsys):
-    crafted = base_yaml + "unused_part:\n  _target_: builtins.dict\n"
+    assert "object: null\n" in base_yaml
+    crafted = base_yaml.replace("object: null\n", "object:\n  _target_: builtins.dict\n")
     log = rewrite(fig1a_run / "run.mcap", tmp_path / "foreign.mcap", crafted)
     assert main([str(log), "--check"]) == 2
     assert "builtins.dict" in capsys.readouterr().err
     assert main([str(log), "--check", "--allow-any-target"]) == 0
     err = capsys.readouterr().err
-    assert "--allow-any-target" in err and "unused_part: builtins.dict" in err
+    assert "--allow-any-target" in err and "object: builtins.dict" in err
 
 
 def test_text_from_the_log_is_printed_escaped(tmp_path, capsys):
