@@ -9,7 +9,9 @@ Examples
     emds-lab-replay runs/.../run.mcap --plot out/ --check
 
 Exit codes: 0 success, 1 ``--check`` reported a mismatch (``"ok": false``),
-2 the log could not be read, its config was refused, or a requested action failed.
+2 the log could not be read, its config was refused, a requested action failed, or the
+file is over a reading budget (:mod:`emds_lab.budgets`; what was read before is still
+summarised).
 
 A log may come from anyone: see :mod:`emds_lab.tasks.log_config` for what is refused in
 its config and :mod:`emds_lab.log.scan` for how damage is read past and reported. Text
@@ -63,13 +65,17 @@ def _clean(text: object) -> str:
     return "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
 
 
-def _metrics(run_log: RunLog) -> dict | None:
-    """The last message on /metrics, if it has the Metrics schema."""
+def _metrics(run_log: RunLog) -> tuple[dict | None, str | None]:
+    """The last message on /metrics, if it has the Metrics schema, and why it cannot be
+    decoded (None if it can)."""
     topics = run_log.topics()
     if METRICS_TOPIC not in topics or topics[METRICS_TOPIC]["schema"] != METRICS_SCHEMA:
-        return None
-    last = run_log.last_message(METRICS_TOPIC)
-    return None if last is None else last[1]
+        return None, None
+    try:
+        last = run_log.last_message(METRICS_TOPIC)
+    except LogReadError as exc:
+        return None, exc.reason
+    return (None if last is None else last[1]), None
 
 
 def summarize(run_log: RunLog) -> dict:
@@ -82,8 +88,10 @@ def summarize(run_log: RunLog) -> dict:
         salvaged), ``lost_messages`` (None without the file's summary), ``problems``
         (lost byte ranges, CRC mismatches), ``salvage_note``, ``n_messages``,
         ``start_t``, ``end_t``, ``duration``, ``topics``, ``metadata_names``,
-        ``metrics`` (None without /metrics).
+        ``metrics`` (None without /metrics or when it cannot be decoded), ``metrics_error``
+        (why it cannot be decoded, else None).
     """
+    metrics, metrics_error = _metrics(run_log)
     return {
         "path": str(run_log.path),
         "salvaged": run_log.salvaged,
@@ -98,7 +106,8 @@ def summarize(run_log: RunLog) -> dict:
         "duration": run_log.duration,
         "topics": run_log.topics(),
         "metadata_names": sorted(run_log.metadata),
-        "metrics": _metrics(run_log),
+        "metrics": metrics,
+        "metrics_error": metrics_error,
     }
 
 
@@ -138,7 +147,10 @@ def _print_summary(summary: dict) -> None:
             print(f"  {_clean(topic):<{width}}  {_clean(info['schema']):<{swidth}}  "
                   f"{info['count']:>8d}")
     metrics = summary["metrics"]
-    if metrics is None:
+    if summary.get("metrics_error"):
+        print(f"metrics   (none: the /metrics message cannot be decoded: "
+              f"{_clean(summary['metrics_error'])})")
+    elif metrics is None:
         print("metrics   (none: no /metrics message)")
     else:
         print("metrics")
@@ -226,8 +238,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     out: dict = {}
     status = 0
     try:
-        run_log = read_run(args.path)
-        if run_log.salvaged:
+        run_log = read_run(args.path, warn=False)
+        if run_log.salvaged and not run_log.over_budget:
             print(f"emds-lab-replay: {_clean(run_log.path)} was incomplete or damaged: "
                   f"salvaged {run_log.n_messages} messages; {_clean(run_log.salvage_note)}",
                   file=sys.stderr)
@@ -242,6 +254,12 @@ def main(argv: Sequence[str] | None = None) -> int:
                         "damaged": run_log.damaged,
                         "recovered_messages": run_log.n_messages if run_log.salvaged else None,
                         "lost_messages": run_log.lost_messages, "problems": run_log.problems})
+        if run_log.over_budget:
+            if args.json:
+                print(json.dumps(_jsonable(out), indent=None, allow_nan=False))
+            print(f"emds-lab-replay: {_clean(run_log.path.name)}: {_clean(run_log.over_budget)}",
+                  file=sys.stderr)
+            return 2
         if args.plot is not None or args.check:
             status = _run_actions(args, run_log, out)
     except (LogReadError, ValueError, KeyError, OSError, ImportError) as exc:

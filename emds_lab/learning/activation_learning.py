@@ -236,7 +236,7 @@ def load_activation_samples(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
     if not path.is_file():
         raise DataError(f"activation samples file {path} not found", path)
     if path.suffix.lower() == ".npz":
-        data = read_npz(path)
+        data = read_npz(path, members=("s", "h"))
         missing = [k for k in ("s", "h") if k not in data]
         if missing:
             raise DataError(f"{path}: arrays {missing} missing (expected 's' and 'h'; found "

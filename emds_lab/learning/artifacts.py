@@ -9,7 +9,8 @@ An artifact named ``<prefix>`` is the pair
     (numbers, strings, booleans, null, lists, nested objects).
 ``<prefix>.npz``
     The arrays named in ``"arrays"``, written with :func:`numpy.savez` and read
-    with ``allow_pickle=False``.
+    without pickle; only those arrays are read, within the budgets of
+    :mod:`emds_lab.budgets` (as is the JSON file).
 
 Arrays are stored bit-exactly, so a model rebuilt from its arrays (rather
 than refitted) predicts bit-identically. Models nest other models (GP-MDS
@@ -27,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from .errors import DataError, read_npz
+from .errors import DataError, read_json, read_npz
 
 FORMAT = "emds_lab.artifact"
 VERSION = 1
@@ -82,8 +83,8 @@ def artifact_paths(path: str | Path, kind: str | None = None) -> tuple[Path, Pat
 
 def _is_artifact_json(p: Path) -> bool:
     try:
-        return json.loads(p.read_text()).get("format") == FORMAT
-    except (OSError, ValueError, AttributeError):
+        return read_json(p).get("format") == FORMAT
+    except (DataError, AttributeError):
         return False
 
 
@@ -152,11 +153,7 @@ def load_artifact(
     if not json_path.is_file():
         raise ArtifactError(f"artifact file {json_path} not found (expected <prefix>.json)",
                             json_path)
-    try:
-        doc = json.loads(json_path.read_text(encoding="utf-8"))
-    except (ValueError, OSError) as exc:  # UnicodeDecodeError is a ValueError
-        raise ArtifactError(f"artifact file {json_path} is not valid JSON: {exc}",
-                            json_path) from exc
+    doc = read_json(json_path, ArtifactError)
     if not isinstance(doc, dict) or doc.get("format") != FORMAT:
         raise ArtifactError(f"{json_path} is not an emds_lab artifact (no format={FORMAT!r})",
                             json_path, "format")
@@ -184,7 +181,7 @@ def load_artifact(
     npz_path = json_path.with_name(npz_name)
     if not npz_path.is_file():
         raise ArtifactError(f"array file {npz_path} of artifact {json_path} not found", npz_path)
-    data = read_npz(npz_path, ArtifactError)
+    data = read_npz(npz_path, ArtifactError, members=specs)
     arrays = {}
     for name, spec in specs.items():
         field = f"arrays.{name}"

@@ -276,8 +276,11 @@ def load_demonstrations(
     return validate_demonstrations(demos)
 
 
+_ARRAY_NAME = re.compile(r"(t|pos|vel|s)(_\d+)?")  # the arrays a demonstration file holds
+
+
 def _load_npz(path: Path, min_points: int) -> list[Demonstration]:
-    data = read_npz(path, DemonstrationError)
+    data = read_npz(path, DemonstrationError, members=_ARRAY_NAME.fullmatch)
     names = set(data)
     indexed = {}
     for n in names:

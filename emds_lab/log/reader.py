@@ -13,6 +13,10 @@ topics, and every topic of logs written before the Foxglove SDK) with a JSON
 parser, ``protobuf`` (the SDK's ``foxglove.*`` types) with message classes
 built from the schema record's descriptor set (:mod:`emds_lab.log.protobuf`).
 Both give the same plain dicts; nothing in a log executes code.
+
+Every read keeps within the budgets of :mod:`emds_lab.budgets` (file size, decompressed
+bytes, records, messages, schemas, JSON depth), enforced while reading: what exceeds one is
+a ``budget`` problem (:attr:`RunLog.over_budget`) and what was read before it is kept.
 """
 
 from __future__ import annotations
@@ -35,6 +39,8 @@ from mcap.records import (
     Statistics,
 )
 
+from emds_lab import budgets
+from emds_lab.budgets import check_json_bytes, mib
 from emds_lab.log.encoding import decode_message
 from emds_lab.log.protobuf import ProtobufDecoder
 from emds_lab.log.scan import MCAP_MAGIC, Problem, Scan, scan, summary_records
@@ -79,8 +85,9 @@ class RunLog:
         ``{"kind", "start", "end", "what"}``: ``kind`` is ``lost`` (bytes that were not
         read, e.g. a cut or a record that does not parse), ``crc`` (a CRC mismatch; the
         bytes it covers), ``inconsistent`` (an index that disagrees with the data) or
-        ``unverified`` (a CRC the writer did not record); ``start`` / ``end`` are byte
-        offsets or None.
+        ``unverified`` (a CRC the writer did not record) or ``budget`` (a record over a
+        budget of :mod:`emds_lab.budgets`, or where reading stopped because a total was
+        spent); ``start`` / ``end`` are byte offsets or None.
     expected_messages : int or None
         The message count of the file's summary, when the summary checks.
     """
@@ -105,6 +112,11 @@ class RunLog:
     def damaged(self) -> bool:
         """True if bytes were lost, a CRC did not match or an index disagrees with the data."""
         return any(p["kind"] != "unverified" for p in self.problems)
+
+    @property
+    def over_budget(self) -> str | None:
+        """The first budget exceeded while reading (one line), or None."""
+        return next((p["what"] for p in self.problems if p["kind"] == "budget"), None)
 
     @property
     def lost_messages(self) -> int | None:
@@ -176,20 +188,27 @@ class RunLog:
         self._check_topic(topic)
         if topic not in self._decoded:
             decode = self._decoder(topic)
-            decoded = []
-            for i, (ns, data) in enumerate(self._raw.get(topic, [])):
-                try:
-                    decoded.append((ns / 1e9, decode(data)))
-                except ValueError as exc:
-                    raise LogReadError(self.path, f"message {i} on topic {topic!r} cannot be "
-                                                  f"decoded ({exc})") from None
-            self._decoded[topic] = decoded
+            raw = self._raw.get(topic, [])
+            self._decoded[topic] = [self._decode(decode, topic, i, ns, data)
+                                    for i, (ns, data) in enumerate(raw)]
         return self._decoded[topic]
+
+    def _decode(self, decode: Callable[[bytes], dict], topic: str, i: int, ns: int,
+                data: bytes) -> tuple[float, dict]:
+        try:
+            return ns / 1e9, decode(data)
+        except (ValueError, RecursionError) as exc:
+            raise LogReadError(self.path, f"message {i} on topic {topic!r} cannot be "
+                                          f"decoded ({exc})") from None
 
     def _decoder(self, topic: str) -> Callable[[bytes], dict]:
         encoding, schema_data = self._codecs.get(topic, ("json", b""))
         if encoding == "json":
-            return decode_message
+            def decode_json(data: bytes) -> dict:
+                check_json_bytes(data, "the message")
+                return decode_message(data)
+
+            return decode_json
         if encoding == "protobuf":
             name, protobuf = self._schemas[topic], ProtobufDecoder()
             return lambda data: protobuf.decode(name, schema_data, data)
@@ -197,10 +216,20 @@ class RunLog:
                                       "expected 'json' or 'protobuf'")
 
     def last_message(self, topic: str) -> tuple[float, dict] | None:
-        """The latest message of a topic, or None if the topic is absent or empty."""
-        if topic not in self._schemas or not self._raw.get(topic):
+        """The latest message of a topic, or None if the topic is absent or empty (only that
+        message is decoded).
+
+        Raises
+        ------
+        LogReadError
+            If the message cannot be decoded.
+        """
+        raw = self._raw.get(topic) if topic in self._schemas else None
+        if not raw:
             return None
-        return self.messages(topic)[-1]
+        if topic in self._decoded:
+            return self._decoded[topic][-1]
+        return self._decode(self._decoder(topic), topic, len(raw) - 1, *raw[-1])
 
     def _check_topic(self, topic: str) -> None:
         if topic not in self._schemas:
@@ -365,22 +394,22 @@ def _check_magic(path: Path, size: int) -> None:
                              "bytes \\x89MCAP0\\r\\n)")
 
 
-#: Largest file read (a 30-s robot run logs a few MB).
-MAX_FILE_BYTES = 8 * 2**30
-
-
 def _read_bytes(path: Path, size: int) -> bytes:
-    if size > MAX_FILE_BYTES:
-        raise LogReadError(path, f"file is {size} bytes, more than the {MAX_FILE_BYTES} read")
+    if size > budgets.LOG_FILE_BYTES:
+        raise LogReadError(path, f"file is {size} bytes, over the "
+                                 f"{mib(budgets.LOG_FILE_BYTES)} log file budget")
     return path.read_bytes()
 
-def read_run(path: str | Path) -> RunLog:
+def read_run(path: str | Path, warn: bool = True) -> RunLog:
     """Read a run log.
 
     Parameters
     ----------
     path : str or Path
         A run directory holding ``run.mcap``, or an ``.mcap`` file.
+    warn : bool
+        Log a warning when the file was incomplete, damaged or over a budget (callers
+        that report it themselves pass False).
 
     Returns
     -------
@@ -392,8 +421,8 @@ def read_run(path: str | Path) -> RunLog:
     Raises
     ------
     LogReadError
-        If the path is missing, empty, or not MCAP (the message names the
-        path and what was expected).
+        If the path is missing, empty, not MCAP, or larger than the log file budget (the
+        message names the path and what was expected).
     """
     file = _resolve(path)
     try:
@@ -405,6 +434,6 @@ def read_run(path: str | Path) -> RunLog:
     collector = _Collector(scan(data))
     collector.collect()
     run_log = collector.to_run_log(file)
-    if run_log.salvaged:
+    if run_log.salvaged and warn:
         _log.warning("%s was incomplete or damaged: %s", file, run_log.salvage_note)
     return run_log

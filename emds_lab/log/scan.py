@@ -13,8 +13,14 @@ CRCs checked: each chunk's uncompressed CRC, each attachment's CRC, the data sec
 (in ``DataEnd``; emds_lab's writer fills it in) and the summary CRC (in the footer). A
 mismatch is reported with the bytes it covers.
 
-Bounded work: a chunk is decompressed to at most its declared size and at most
-:data:`MAX_CHUNK_BYTES`; every read is checked against the bytes that are there.
+Bounded work (:mod:`emds_lab.budgets`): a chunk that declares more uncompressed bytes than
+the chunk budget is lost without being decompressed; the others are decompressed through a
+stream reader in pieces of at most 1 MiB, to at most their declared size, and every piece
+counts against the file's total (chunks that fail their CRC and the chunks tried while
+resyncing included), as do the bytes of the candidate records resyncing parses. Records,
+messages and resync attempts are counted too. A chunk or a message over its own budget is
+reported as a ``budget`` problem and reading goes on; once a total is spent, reading stops
+there with a ``budget`` problem covering the rest of the file (what was read before is kept).
 """
 
 from __future__ import annotations
@@ -46,11 +52,11 @@ from mcap.records import (
     SummaryOffset,
 )
 
+from emds_lab import budgets
+from emds_lab.budgets import mib
+
 MCAP_MAGIC = b"\x89MCAP0\r\n"
-#: Largest decompressed chunk read (emds_lab writes 256 KiB chunks).
-MAX_CHUNK_BYTES = 256 * 2**20
-#: Largest total of decompressed chunk data read from one file.
-MAX_TOTAL_BYTES = 4 * 2**30
+_PIECE = 2**20  # bytes decompressed at a time
 
 _RECORD_TYPES: dict[int, type] = {
     Opcode.HEADER: Header, Opcode.FOOTER: Footer, Opcode.SCHEMA: Schema,
@@ -71,6 +77,46 @@ class BadRecord(Exception):
     """A record that does not parse, or a chunk whose data does not check."""
 
 
+class OverBudget(BadRecord):
+    """A chunk or a message larger than its budget (the record is lost, reading goes on)."""
+
+
+class Spent(Exception):
+    """A total budget of the file is spent: reading stops here."""
+
+
+@dataclass
+class _Work:
+    """What reading one file has used so far of its total budgets."""
+
+    decompressed: int = 0
+    records: int = 0
+    messages: int = 0
+    resyncs: int = 0
+
+    def spend(self, n: int) -> None:
+        self.decompressed += n
+        if self.decompressed > budgets.LOG_TOTAL_BYTES:
+            raise Spent(f"more than {mib(budgets.LOG_TOTAL_BYTES)} decompressed or parsed "
+                        f"({self.decompressed} bytes), over the total decompressed-bytes budget")
+
+    def record(self) -> None:
+        self.records += 1
+        if self.records > budgets.LOG_RECORDS:
+            raise Spent(f"more than {budgets.LOG_RECORDS} records, over the record budget")
+
+    def add_messages(self, n: int) -> None:
+        self.messages += n
+        if self.messages > budgets.LOG_MESSAGES:
+            raise Spent(f"more than {budgets.LOG_MESSAGES} messages, over the message budget")
+
+    def resync(self) -> None:
+        self.resyncs += 1
+        if self.resyncs > budgets.LOG_RESYNC_TRIES:
+            raise Spent(f"more than {budgets.LOG_RESYNC_TRIES} places tried while resyncing "
+                        "after damage, over the resync budget")
+
+
 class _StrictStream(ReadDataStream):
     """mcap's ReadDataStream, but a short read is an error (not silently fewer bytes)."""
 
@@ -85,7 +131,7 @@ class _StrictStream(ReadDataStream):
 class Problem:
     """One thing wrong with the file: lost bytes, a CRC mismatch or an inconsistency."""
 
-    kind: str  # "lost" | "crc" | "inconsistent" | "unverified"
+    kind: str  # "lost" | "crc" | "inconsistent" | "unverified" | "budget"
     start: int | None
     end: int | None
     what: str
@@ -108,13 +154,16 @@ class Scan:
     closed: bool = False  # footer and closing magic present
     summary_verified: bool = False
     data_verified: bool = False  # the data section CRC was recorded and matches
+    data_end: tuple[int, DataEnd] | None = None  # the DataEnd record and its offset
+    reached: int = 0  # offset of the record being read (where reading stopped, if it did)
 
     def lose(self, start: int, end: int, what: str, kind: str = "lost") -> None:
         self.problems.append(Problem(kind, start, end, what))
 
 
-def _parse_at(buf: bytes, pos: int) -> tuple[McapRecord, int]:
-    """The record starting at ``pos`` and the offset after it (BadRecord if none)."""
+def _parse_at(buf: bytes, pos: int, work: _Work | None = None) -> tuple[McapRecord, int]:
+    """The record starting at ``pos`` and the offset after it (BadRecord if none); with
+    ``work``, its bytes count against the file's total."""
     if pos + 9 > len(buf):
         raise BadRecord(f"cut: {len(buf) - pos} bytes left, a record header needs 9")
     opcode = buf[pos]
@@ -126,6 +175,8 @@ def _parse_at(buf: bytes, pos: int) -> tuple[McapRecord, int]:
     if end > len(buf):
         raise BadRecord(f"{kind.__name__} record of {length} bytes runs past the end "
                         f"of the file ({len(buf) - pos - 9} bytes left)")
+    if work is not None:
+        work.spend(length)
     return _parse_body(kind, buf[pos + 9:end], length), end
 
 
@@ -155,44 +206,74 @@ def _parse_body(kind: type, body: bytes, length: int) -> McapRecord:
     if stream.count != length:
         raise BadRecord(f"{kind.__name__} record: its fields fill {stream.count} of "
                         f"its {length} bytes")
+    if kind is Schema and len(record.data) > budgets.SCHEMA_BYTES:
+        raise OverBudget(f"schema {record.name!r} of {len(record.data)} bytes is over the "
+                         f"{mib(budgets.SCHEMA_BYTES)} schema budget")
+    if kind is Message:
+        _check_message_size(len(record.data))
     return record
 
 
-def _decompress(chunk: Chunk) -> bytes:
+def _check_message_size(n: int) -> None:
+    if n > budgets.LOG_MESSAGE_BYTES:
+        raise OverBudget(f"holds a message of {n} bytes, over the "
+                         f"{mib(budgets.LOG_MESSAGE_BYTES)} message budget")
+
+
+def _stream(chunk: Chunk):
+    """A reader of the chunk's uncompressed bytes: ``read(n)`` gives at most n bytes."""
+    if chunk.compression == "zstd":
+        import zstandard
+
+        decompressor = zstandard.ZstdDecompressor(max_window_size=budgets.LOG_CHUNK_BYTES)
+        return decompressor.stream_reader(io.BytesIO(chunk.data))
+    if chunk.compression == "lz4":
+        import lz4.frame
+
+        return lz4.frame.LZ4FrameFile(io.BytesIO(chunk.data), mode="rb")
+    if chunk.compression == "":
+        return io.BytesIO(chunk.data)
+    raise BadRecord(f"unknown chunk compression {chunk.compression!r}")
+
+
+def _decompress(chunk: Chunk, work: _Work) -> bytes:
+    """The chunk's uncompressed data, read in pieces of at most :data:`_PIECE` bytes, each
+    counted against the file's total before it is produced."""
     size = chunk.uncompressed_size
-    if size > MAX_CHUNK_BYTES:
-        raise BadRecord(f"chunk claims {size} uncompressed bytes (limit {MAX_CHUNK_BYTES})")
+    if size > budgets.LOG_CHUNK_BYTES:
+        raise OverBudget(f"declares {size} uncompressed bytes, over the "
+                         f"{mib(budgets.LOG_CHUNK_BYTES)} chunk budget")
+    data = bytearray()
     try:
-        if chunk.compression == "zstd":
-            import zstandard
-
-            with zstandard.ZstdDecompressor().stream_reader(io.BytesIO(chunk.data)) as reader:
-                data = reader.read(size + 1)
-        elif chunk.compression == "lz4":
-            import lz4.frame
-
-            data = lz4.frame.LZ4FrameDecompressor().decompress(chunk.data, max_length=size + 1)
-        elif chunk.compression == "":
-            data = chunk.data
-        else:
-            raise BadRecord(f"unknown chunk compression {chunk.compression!r}")
-    except BadRecord:
+        with _stream(chunk) as reader:
+            while len(data) <= size:  # one byte more than declared shows a lie
+                want = min(_PIECE, size + 1 - len(data))
+                work.spend(want)
+                piece = reader.read(want)
+                if not piece:
+                    break
+                data += piece
+    except (BadRecord, Spent):
         raise
     except Exception as exc:  # noqa: BLE001 - corrupt compressed data
         raise BadRecord(f"chunk data does not decompress ({type(exc).__name__}: {exc})") from None
     if len(data) != size:
-        raise BadRecord(f"chunk decompresses to {len(data)} bytes, its header says {size}")
-    return data
+        raise BadRecord(f"chunk decompresses to {len(data)}{'+' if len(data) > size else ''} "
+                        f"bytes, its header says {size}")
+    return bytes(data)
 
 
 def chunk_contents(chunk: Chunk) -> list[McapRecord]:
-    """The schema, channel and message records of a chunk whose CRC checks (else BadRecord)."""
-    return _chunk_contents(chunk)[0]
+    """The schema, channel and message records of a chunk whose CRC checks (else BadRecord).
+
+    Raises :class:`Spent` if the chunk alone is over the total decompressed-bytes budget.
+    """
+    return _chunk_contents(chunk, _Work())[0]
 
 
-def _chunk_contents(chunk: Chunk) -> tuple[list[McapRecord], list[int]]:
+def _chunk_contents(chunk: Chunk, work: _Work) -> tuple[list[McapRecord], list[int]]:
     """:func:`chunk_contents` and the offset of each message in the uncompressed data."""
-    data = _decompress(chunk)
+    data = _decompress(chunk, work)
     if chunk.uncompressed_crc != 0:
         crc = zlib.crc32(data)
         if crc != chunk.uncompressed_crc:
@@ -202,6 +283,7 @@ def _chunk_contents(chunk: Chunk) -> tuple[list[McapRecord], list[int]]:
     offsets: list[int] = []
     pos, size = 0, len(data)
     unpack = struct.unpack_from
+    room = budgets.LOG_MESSAGES - work.messages
     while pos < size:  # the data passed its CRC: messages take a fast path
         if pos + 9 > size:
             raise BadRecord("chunk data ends inside a record header")
@@ -213,6 +295,10 @@ def _chunk_contents(chunk: Chunk) -> tuple[list[McapRecord], list[int]]:
         if opcode == Opcode.MESSAGE:
             if length < 22:
                 raise BadRecord("a message record is shorter than its fixed fields")
+            _check_message_size(length - 22)
+            if len(offsets) >= room:
+                raise Spent(f"more than {budgets.LOG_MESSAGES} messages, over the message "
+                            "budget")
             channel_id, sequence, log_time, publish_time = unpack("<HIQQ", data, pos + 9)
             out.append(Message(channel_id=channel_id, sequence=sequence, log_time=log_time,
                                publish_time=publish_time, data=data[pos + 31:end]))
@@ -225,42 +311,68 @@ def _chunk_contents(chunk: Chunk) -> tuple[list[McapRecord], list[int]]:
     return out, offsets
 
 
-def _valid_at(buf: bytes, pos: int) -> bool:
-    """Whether a trustworthy record starts at ``pos``: a chunk that checks, a footer
-    followed by the magic, or a record followed by another record (or the end)."""
+_Contents = tuple[list[McapRecord], list[int]]
+
+
+def _valid_at(buf: bytes, pos: int, work: _Work) -> _Contents | bool:
+    """Whether a trustworthy record starts at ``pos``: a chunk that checks (its contents are
+    returned), a footer followed by the magic, or a record followed by another record (or
+    the end)."""
+    work.resync()
     try:
-        record, end = _parse_at(buf, pos)
+        record, end = _parse_at(buf, pos, work)
         if isinstance(record, Chunk):
-            chunk_contents(record)
-            return True
+            return _chunk_contents(record, work)
         if isinstance(record, Footer):
             return buf[end:end + len(MCAP_MAGIC)] == MCAP_MAGIC
         if end == len(buf):
             return True
-        _parse_at(buf, end)
+        _parse_at(buf, end, work)
         return True
     except BadRecord:
         return False
 
 
-def _resync(buf: bytes, start: int) -> int | None:
+def _resync(buf: bytes, start: int, work: _Work) -> tuple[int | None, _Contents | None]:
+    """The next offset where a valid record starts (None if none), and the contents of the
+    chunk there (None if not a chunk)."""
     for match in _CANDIDATE.finditer(buf, start):
-        if _valid_at(buf, match.start()):
-            return match.start()
-    return None
+        found = _valid_at(buf, match.start(), work)
+        if found is not False:
+            return match.start(), (found if isinstance(found, tuple) else None)
+    return None, None
 
 
 def scan(buf: bytes) -> Scan:
     """Read every record of an MCAP file held in ``buf`` (which starts with the magic)."""
     out = Scan(size=len(buf))
-    pos, total = len(MCAP_MAGIC), 0
+    work = _Work()
+    pos = len(MCAP_MAGIC)
+    try:
+        _scan_records(buf, out, work)
+    except Spent as exc:
+        pos = out.reached
+        out.lose(pos, len(buf), f"reading stopped at byte {pos}: {exc}", "budget")
+    _check_data_section(buf, out, out.data_end)
+    return out
+
+
+def _scan_records(buf: bytes, out: Scan, work: _Work) -> None:
+    pos = len(MCAP_MAGIC)
     summary_start = None  # offset of the first record after DataEnd
-    data_end: tuple[int, DataEnd] | None = None
+    known: _Contents | None = None  # the contents of the chunk resyncing found at pos
     while pos < len(buf):
+        out.reached = pos
+        work.record()
         try:
             record, end = _parse_at(buf, pos)
+        except OverBudget as exc:
+            end = pos + 9 + struct.unpack_from("<Q", buf, pos + 1)[0]
+            out.lose(pos, end, f"record at byte {pos}: {exc}", "budget")
+            pos = end
+            continue
         except BadRecord as exc:
-            nxt = _resync(buf, pos + 1)
+            nxt, known = _resync(buf, pos + 1, work)
             out.lose(pos, nxt if nxt is not None else len(buf), str(exc))
             if nxt is None:
                 break
@@ -268,15 +380,19 @@ def scan(buf: bytes) -> Scan:
             continue
         if isinstance(record, Chunk):
             try:
-                if total + record.uncompressed_size > MAX_TOTAL_BYTES:
-                    raise BadRecord(f"more than {MAX_TOTAL_BYTES} bytes of chunk data")
-                inner, offsets = _chunk_contents(record)
-                total += record.uncompressed_size  # checked: it decompressed to that
+                inner, offsets = known if known is not None else _chunk_contents(record, work)
+            except OverBudget as exc:
+                out.lose(pos, end, f"chunk at byte {pos} {exc}", "budget")
+                pos = end
+                continue
             except BadRecord as exc:
                 kind = "crc" if "CRC" in str(exc) else "lost"
                 out.lose(pos, end, f"chunk: {exc}", kind)
                 pos = end
                 continue
+            finally:
+                known = None
+            work.add_messages(len(offsets))
             out.chunk_records.extend((pos, r) for r in inner)
             out.message_offsets[pos] = offsets
             times = [r.log_time for r in inner if isinstance(r, Message)]
@@ -286,6 +402,9 @@ def scan(buf: bytes) -> Scan:
                     "inconsistent", pos, end, f"chunk header says its messages span "
                     f"{record.message_start_time}..{record.message_end_time} ns, they span "
                     f"{span[0]}..{span[1]} ns (the messages are used)"))
+        elif isinstance(record, Message):
+            work.add_messages(1)
+        known = None
         recorded = struct.unpack_from("<I", buf, end - 4)[0] \
             if isinstance(record, Attachment) else 0  # mcap's Attachment drops its CRC
         if recorded:
@@ -296,7 +415,7 @@ def scan(buf: bytes) -> Scan:
                 pos = end
                 continue
         if isinstance(record, DataEnd):
-            data_end = (pos, record)
+            out.data_end = (pos, record)
             summary_start = end
         out.records.append((pos, record))
         pos = end
@@ -311,8 +430,6 @@ def scan(buf: bytes) -> Scan:
                 out.lose(pos, len(buf), "the closing magic is cut or damaged")
             _check_summary(buf, out, pos - 29, summary_start)
             break
-    _check_data_section(buf, out, data_end)
-    return out
 
 
 def _check_data_section(buf: bytes, out: Scan, data_end: tuple[int, DataEnd] | None) -> None:

@@ -45,6 +45,7 @@ import pybullet as p
 from scipy.ndimage import map_coordinates
 
 from emds_lab.estimation.measurement import VirtualMeasurement, link_reach
+from emds_lab.learning.errors import read_npz
 from emds_lab.sim.clone import particle_heights
 from emds_lab.sim.objects import ObjectSpec
 
@@ -52,6 +53,7 @@ logger = logging.getLogger(__name__)
 
 _MAX_RAYS = 16000  # below pybullet's MAX_RAY_INTERSECTION_BATCH_SIZE (16384)
 _FIELD_VERSION = 2
+_FIELD_ARRAYS = ("origin", "spacing", "distance", "normal", "pad")  # a cache file's arrays
 
 
 @dataclass(frozen=True)
@@ -140,9 +142,9 @@ def object_field(client_id: int, shape: int, spec: ObjectSpec, spacing: float,
     field = None
     if path.exists():
         try:
-            with np.load(path, allow_pickle=False) as data:
-                field = ObjectField(data["origin"], float(data["spacing"]), data["distance"],
-                                    data["normal"], float(data["pad"]))
+            data = read_npz(path, members=_FIELD_ARRAYS)
+            field = ObjectField(data["origin"], float(data["spacing"]), data["distance"],
+                                data["normal"], float(data["pad"]))
         except (OSError, KeyError, ValueError) as err:
             logger.warning("ignoring unreadable distance-field cache %s: %s", path, err)
     if field is None:

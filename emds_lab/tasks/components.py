@@ -22,6 +22,7 @@ from emds_lab.ds import (
     Modulation,
     ProgrammedMap,
 )
+from emds_lab.learning.errors import read_npz
 
 
 def linear_od(A, attractor, max_speed=None) -> LinearDS:
@@ -80,11 +81,11 @@ def load_samples(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
     if not path.is_file():
         raise FileNotFoundError(f"hs_model.samples: no file {path}")
     try:
-        with np.load(path, allow_pickle=False) as data:
-            missing = {"s", "h"} - set(data.files)
-            if missing:
-                raise ValueError(f"{path}: missing arrays {sorted(missing)}; expected 's' and 'h'")
-            s, h = np.asarray(data["s"], dtype=float), np.asarray(data["h"], dtype=float)
+        data = read_npz(path, members=("s", "h"))
+        missing = {"s", "h"} - set(data)
+        if missing:
+            raise ValueError(f"{path}: missing arrays {sorted(missing)}; expected 's' and 'h'")
+        s, h = np.asarray(data["s"], dtype=float), np.asarray(data["h"], dtype=float)
     except (OSError, ValueError) as err:
         raise ValueError(f"{path}: not a readable samples file ({err})") from err
     s = s[:, None] if s.ndim == 1 else s

@@ -1,0 +1,146 @@
+"""Fixed budgets of time and memory for every file emds_lab reads, and the checks that apply them.
+
+A run log, an artifact or a sample file may come from anyone, so every reader bounds its work
+*while* reading: a count or a size is compared with its budget before the bytes or objects it
+declares are produced. Exceeding a budget raises :class:`BudgetError`, a ``ValueError`` whose
+message is one line naming the file, the budget and the value (the command-line tools print
+it and exit 2).
+
+The defaults hold the project's own files with at least ten times headroom. Measured on the
+logs of a 30-s ``search_grasp`` trial (the default task) and of ``task=fig1a``, and on the
+arrays shipped in ``emds_lab/data``:
+
+=========================  =============  ==================================================
+budget                     default        the project's own files use
+=========================  =============  ==================================================
+``LOG_FILE_BYTES``         1 GiB          869 KiB (a 30-s trial's ``run.mcap``)
+``LOG_CHUNK_BYTES``        64 MiB         68 KiB (one chunk, uncompressed)
+``LOG_TOTAL_BYTES``        512 MiB        3.0 MiB (a 30-s trial, all chunks)
+``LOG_RECORDS``            100,000        391 top-level records
+``LOG_RESYNC_TRIES``       200,000        none (only damage is resynced past)
+``LOG_MESSAGES``           1,000,000      3,643 messages
+``LOG_MESSAGE_BYTES``      16 MiB         4.8 KiB (one ``/scene`` update)
+``SCHEMA_BYTES``           1 MiB          5.4 KiB (``foxglove.SceneUpdate``)
+``SCHEMA_DEPTH``           50             5 nested message types
+``SCHEMA_FIELDS``          500            14 fields in one message type
+``SCHEMA_TYPES``           500            19 message types in one schema
+``JSON_DEPTH``             64             ?
+``JSON_BYTES``             64 MiB         ?
+``NPZ_MEMBERS``            256            ?
+``NPZ_ARRAY_BYTES``        256 MiB        ?
+``NPZ_TOTAL_BYTES``        512 MiB        ?
+=========================  =============  ==================================================
+"""
+
+from __future__ import annotations
+
+import re
+
+__all__ = [
+    "BudgetError", "mib", "nests_deeper", "check_json_bytes",
+    "LOG_FILE_BYTES", "LOG_CHUNK_BYTES", "LOG_TOTAL_BYTES", "LOG_RECORDS", "LOG_RESYNC_TRIES",
+    "LOG_MESSAGES", "LOG_MESSAGE_BYTES",
+    "SCHEMA_BYTES", "SCHEMA_DEPTH", "SCHEMA_FIELDS", "SCHEMA_TYPES",
+    "JSON_DEPTH", "JSON_BYTES", "NPZ_MEMBERS", "NPZ_ARRAY_BYTES", "NPZ_TOTAL_BYTES",
+]
+
+#: Bytes of one MCAP file (it is read into memory whole).
+LOG_FILE_BYTES = 2**30
+#: Uncompressed bytes one MCAP chunk may declare (and be decompressed to).
+LOG_CHUNK_BYTES = 64 * 2**20
+#: Bytes decompressed from one log in all, counting chunks that fail their CRC and the
+#: chunks tried while resyncing after damage.
+LOG_TOTAL_BYTES = 512 * 2**20
+#: Top-level records read from one log.
+LOG_RECORDS = 100_000
+#: Places tried while resyncing on the next valid record after damage, in one log.
+LOG_RESYNC_TRIES = 200_000
+#: Messages read from one log.
+LOG_MESSAGES = 1_000_000
+#: Bytes of one message.
+LOG_MESSAGE_BYTES = 16 * 2**20
+#: Bytes of one schema record.
+SCHEMA_BYTES = 2**20
+#: Nesting of message types in one protobuf schema (a type that contains itself is refused).
+SCHEMA_DEPTH = 50
+#: Fields of one protobuf message type.
+SCHEMA_FIELDS = 500
+#: Message types in one protobuf schema.
+SCHEMA_TYPES = 500
+#: Nesting of arrays and objects in one JSON document or message.
+JSON_DEPTH = 64
+#: Bytes of one JSON file.
+JSON_BYTES = 64 * 2**20
+#: Arrays in one ``.npz`` archive.
+NPZ_MEMBERS = 256
+#: Bytes one array of an ``.npz`` archive may declare.
+NPZ_ARRAY_BYTES = 256 * 2**20
+#: Bytes of all the arrays read from one ``.npz`` archive.
+NPZ_TOTAL_BYTES = 512 * 2**20
+
+
+class BudgetError(ValueError):
+    """A file declares or holds more than a reading budget allows.
+
+    Parameters
+    ----------
+    message : str
+        One line: the file, what exceeded which budget, and by how much.
+    """
+
+
+def mib(n: int) -> str:
+    """A byte budget for a message: ``64 MiB``, ``1 GiB`` or ``512 bytes``."""
+    if n >= 2**30 and n % 2**30 == 0:
+        return f"{n // 2**30} GiB"
+    if n >= 2**20 and n % 2**20 == 0:
+        return f"{n // 2**20} MiB"
+    return f"{n} bytes"
+
+
+_STRING = re.compile(rb'"(?:[^"\\]|\\.)*"', re.DOTALL)
+_BRACKETS = re.compile(rb"[\[\]{}]")
+
+
+def nests_deeper(data: bytes, limit: int = JSON_DEPTH) -> bool:
+    """Whether JSON text nests arrays and objects more than ``limit`` levels deep.
+
+    A scan of the brackets outside strings, without parsing and without recursion, so that a
+    document nested deeper than a parser's recursion is refused before it is parsed. Text
+    with at most ``limit`` opening brackets is not scanned.
+
+    Parameters
+    ----------
+    data : bytes
+        JSON text (UTF-8).
+    limit : int
+        The depth allowed.
+    """
+    if data.count(b"[") + data.count(b"{") <= limit:
+        return False
+    depth = 0
+    for match in _BRACKETS.finditer(_STRING.sub(b'""', data)):
+        if match.group() in b"[{":
+            depth += 1
+            if depth > limit:
+                return True
+        else:
+            depth -= 1
+    return False
+
+
+def check_json_bytes(data: bytes, what: str, depth: int = JSON_DEPTH) -> None:
+    """Raise :class:`BudgetError` if JSON text nests deeper than ``depth``.
+
+    Parameters
+    ----------
+    data : bytes
+        The JSON text.
+    what : str
+        The file (and place in it) the text comes from, for the message.
+    depth : int
+        The depth budget.
+    """
+    if nests_deeper(data, depth):
+        raise BudgetError(f"{what}: JSON nests more than {depth} levels deep, over the "
+                          f"{depth}-level JSON depth budget")
