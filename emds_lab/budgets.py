@@ -7,8 +7,9 @@ message is one line naming the file, the budget and the value (the command-line 
 it and exit 2).
 
 The defaults hold the project's own files with at least ten times headroom. Measured on the
-logs of a 30-s ``search_grasp`` trial (the default task) and of ``task=fig1a``, and on the
-arrays shipped in ``emds_lab/data``:
+log of a 30-s ``search_grasp`` trial (the default task; ``task=fig1a`` logs less), on the
+artifacts of ``learn_od``, ``learn_gpmds`` and ``learn_hs``, on the arrays shipped in
+``emds_lab/data`` and on the distance-field caches of the Exp. 1 objects:
 
 =========================  =============  ==================================================
 budget                     default        the project's own files use
@@ -17,18 +18,18 @@ budget                     default        the project's own files use
 ``LOG_CHUNK_BYTES``        64 MiB         68 KiB (one chunk, uncompressed)
 ``LOG_TOTAL_BYTES``        512 MiB        3.0 MiB (a 30-s trial, all chunks)
 ``LOG_RECORDS``            100,000        391 top-level records
-``LOG_RESYNC_TRIES``       200,000        none (only damage is resynced past)
-``LOG_MESSAGES``           1,000,000      3,643 messages
+``LOG_RESYNC_TRIES``       100,000        none (only damage is resynced past)
+``LOG_MESSAGES``           250,000        3,643 messages
 ``LOG_MESSAGE_BYTES``      16 MiB         4.8 KiB (one ``/scene`` update)
 ``SCHEMA_BYTES``           1 MiB          5.4 KiB (``foxglove.SceneUpdate``)
 ``SCHEMA_DEPTH``           50             5 nested message types
 ``SCHEMA_FIELDS``          500            14 fields in one message type
 ``SCHEMA_TYPES``           500            19 message types in one schema
-``JSON_DEPTH``             64             ?
-``JSON_BYTES``             64 MiB         ?
-``NPZ_MEMBERS``            256            ?
-``NPZ_ARRAY_BYTES``        256 MiB        ?
-``NPZ_TOTAL_BYTES``        512 MiB        ?
+``JSON_DEPTH``             64             5 levels (a GP-MDS artifact's JSON)
+``JSON_BYTES``             64 MiB         6.1 KiB (a GP-MDS artifact's JSON)
+``NPZ_MEMBERS``            256            20 arrays (``demos_curved_2d.npz``)
+``NPZ_ARRAY_BYTES``        256 MiB        11.7 MiB (an array of a distance-field cache)
+``NPZ_TOTAL_BYTES``        512 MiB        15.6 MiB (a distance-field cache)
 =========================  =============  ==================================================
 """
 
@@ -54,9 +55,9 @@ LOG_TOTAL_BYTES = 512 * 2**20
 #: Top-level records read from one log.
 LOG_RECORDS = 100_000
 #: Places tried while resyncing on the next valid record after damage, in one log.
-LOG_RESYNC_TRIES = 200_000
+LOG_RESYNC_TRIES = 100_000
 #: Messages read from one log.
-LOG_MESSAGES = 1_000_000
+LOG_MESSAGES = 250_000
 #: Bytes of one message.
 LOG_MESSAGE_BYTES = 16 * 2**20
 #: Bytes of one schema record.

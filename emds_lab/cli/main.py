@@ -129,7 +129,9 @@ def run_app() -> None:
     try:
         with _mode_from_flags(sys.argv[1:]):
             _app()
+        _ignore_interrupts()  # the run is complete: its exit code stands
     except KeyboardInterrupt:  # Ctrl-C or SIGTERM: the trials are closed and marked
+        _ignore_interrupts()
         _report_interrupt()
         raise SystemExit(130) from None
     except (HydraException, OmegaConfBaseException, ConfigError) as err:
@@ -186,6 +188,15 @@ def _sigterm_as_interrupt() -> None:
 
     if signal.getsignal(signal.SIGTERM) is signal.SIG_DFL:
         signal.signal(signal.SIGTERM, interrupt)
+
+
+def _ignore_interrupts() -> None:
+    """Ignore SIGINT and SIGTERM from here on: the run is stopping, and a second Ctrl-C
+    during the shutdown must not end the process by signal instead of with exit 130."""
+    import signal
+
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, signal.SIG_IGN)
 
 
 def _report_interrupt() -> None:

@@ -94,11 +94,12 @@ def _check_schema(schema_name: str, schema_data: bytes,
                 depth[name] = 1 + max((depth.get(k, 0) for k in children[name]), default=0)
                 if depth[name] > budgets.SCHEMA_DEPTH:
                     raise BudgetError(f"{where}: message types nest more than "
-                                      f"{budgets.SCHEMA_DEPTH} deep, over the schema-depth "
-                                      "budget")
+                                      f"{budgets.SCHEMA_DEPTH} deep, over the "
+                                      f"{budgets.SCHEMA_DEPTH}-level schema-depth budget")
             elif kid in on_stack:
-                raise BudgetError(f"{where}: message {kid[1:]!r} contains itself; a log's "
-                                  "schema must nest a bounded depth")
+                raise BudgetError(f"{where}: message {kid[1:]!r} contains itself, so its "
+                                  f"nesting is over the {budgets.SCHEMA_DEPTH}-level "
+                                  "schema-depth budget")
             elif kid in children and kid not in depth:
                 stack.append((kid, iter(children[kid])))
                 on_stack.add(kid)

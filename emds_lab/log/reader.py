@@ -40,7 +40,7 @@ from mcap.records import (
 )
 
 from emds_lab import budgets
-from emds_lab.budgets import check_json_bytes, mib
+from emds_lab.budgets import BudgetError, check_json_bytes, mib
 from emds_lab.log.encoding import decode_message
 from emds_lab.log.protobuf import ProtobufDecoder
 from emds_lab.log.scan import MCAP_MAGIC, Problem, Scan, scan, summary_records
@@ -115,7 +115,7 @@ class RunLog:
 
     @property
     def over_budget(self) -> str | None:
-        """The first budget exceeded while reading (one line), or None."""
+        """The first budget exceeded while reading or decoding (one line), or None."""
         return next((p["what"] for p in self.problems if p["kind"] == "budget"), None)
 
     @property
@@ -197,6 +197,11 @@ class RunLog:
                 data: bytes) -> tuple[float, dict]:
         try:
             return ns / 1e9, decode(data)
+        except BudgetError as exc:  # noted, so that the file is known to be over a budget
+            what = f"message {i} on topic {topic!r}: {exc}"
+            if all(p["what"] != what for p in self.problems):
+                self.problems.append(Problem("budget", None, None, what).as_dict())
+            raise LogReadError(self.path, what) from None
         except (ValueError, RecursionError) as exc:
             raise LogReadError(self.path, f"message {i} on topic {topic!r} cannot be "
                                           f"decoded ({exc})") from None

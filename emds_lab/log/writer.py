@@ -92,6 +92,9 @@ class _Subscriptions:
     def on_subscribe(self, client: Any, channel: Any) -> None:
         self.subscribed.set()
 
+    def on_unsubscribe(self, client: Any, channel: Any) -> None:
+        """A client left a channel (or the server is closing): nothing to note."""
+
 
 class RunLogger:
     """Context manager that writes one run's ``run.mcap`` (and serves it live if asked).

@@ -105,6 +105,7 @@ def test_live_run_serves_channels_and_messages_then_ends_cleanly(tmp_path: Path)
             proc.kill()
             proc.communicate()
     assert proc.returncode == 0, err[-3000:]
+    assert "Callback failed" not in err, err[-3000:]  # the client was subscribed at shutdown
     assert seen["subprotocol"] == SUBPROTOCOL
     assert seen["ops"][0] == "serverInfo" and "advertise" in seen["ops"]
     for topic, schema in EXPECTED.items():
