@@ -35,10 +35,18 @@ budget                     default        the project's own files use
 
 from __future__ import annotations
 
+import math
 import re
+import zipfile
+import zlib
+from collections.abc import Callable, Collection
+from pathlib import Path
+from typing import Any
+
+import numpy as np
 
 __all__ = [
-    "BudgetError", "mib", "nests_deeper", "check_json_bytes",
+    "BudgetError", "mib", "nests_deeper", "check_json_bytes", "read_npz",
     "LOG_FILE_BYTES", "LOG_CHUNK_BYTES", "LOG_TOTAL_BYTES", "LOG_RECORDS", "LOG_RESYNC_TRIES",
     "LOG_MESSAGES", "LOG_MESSAGE_BYTES",
     "SCHEMA_BYTES", "SCHEMA_DEPTH", "SCHEMA_FIELDS", "SCHEMA_TYPES",
@@ -145,3 +153,111 @@ def check_json_bytes(data: bytes, what: str, depth: int = JSON_DEPTH) -> None:
     if nests_deeper(data, depth):
         raise BudgetError(f"{what}: JSON nests more than {depth} levels deep, over the "
                           f"{depth}-level JSON depth budget")
+
+
+def _file_error(message: str, file: Any = None, field: Any = None) -> Exception:
+    return ValueError(message)
+
+
+_PIECE = 2**20  # bytes of an array read at a time
+
+
+def read_npz(path: str | Path,
+             members: Collection[str] | Callable[[str], bool] | None = None,
+             error: Callable[..., Exception] = _file_error) -> dict[str, np.ndarray]:
+    """The arrays of an ``.npz`` archive, read without pickle and within budgets.
+
+    Only the arrays named in ``members`` (or those it accepts, when it is a function; every
+    array when None) are read, at most :data:`NPZ_MEMBERS` of them. Before anything is
+    allocated, each array's ``.npy`` header (shape, dtype) is parsed and the bytes it
+    declares are checked against what the member holds in the archive and against
+    :data:`NPZ_ARRAY_BYTES`, and their sum against :data:`NPZ_TOTAL_BYTES`; the data is
+    then read in pieces of at most 1 MiB.
+
+    Zero-byte, truncated or corrupt archives, a plain ``.npy`` file renamed ``.npz``, object
+    arrays (which need pickle) and arrays over a budget all raise ``error(message, path[,
+    array name])`` (a ``ValueError`` by default), the message naming the file and the array.
+
+    Returns
+    -------
+    arrays : dict of str to ndarray
+        By name (the member name without ``.npy``).
+    """
+    path = Path(path)
+    try:
+        size = path.stat().st_size
+    except OSError as exc:
+        raise error(f"{path}: cannot be read ({exc.strerror or exc})", path) from exc
+    if size == 0:
+        raise error(f"{path}: empty file (0 bytes), expected an .npz archive", path)
+    wanted = members if callable(members) or members is None else set(members).__contains__
+    try:
+        with zipfile.ZipFile(path) as archive:
+            infos = [i for i in archive.infolist() if i.filename.endswith(".npy")
+                     and (wanted is None or wanted(i.filename[:-4]))]
+            if len(infos) > NPZ_MEMBERS:
+                raise error(f"{path}: {len(infos)} arrays, over the {NPZ_MEMBERS}-array "
+                            ".npz budget", path)
+            out, total = {}, 0
+            for info in infos:
+                name = info.filename[:-4]
+                with archive.open(info) as fh:
+                    out[name] = _read_member(path, name, info, fh, total, error)
+                total += out[name].nbytes
+    except zipfile.BadZipFile as exc:
+        if _is_npy(path):
+            raise error(f"{path}: holds a single .npy array, expected an .npz archive of "
+                        "named arrays (np.savez)", path) from None
+        raise error(f"{path}: not a readable .npz archive ({exc})", path) from exc
+    except (OSError, EOFError, zlib.error, NotImplementedError, RuntimeError) as exc:
+        raise error(f"{path}: not a readable .npz archive ({exc})", path) from exc
+    return out
+
+
+def _is_npy(path: Path) -> bool:
+    with path.open("rb") as fh:
+        return fh.read(6) == b"\x93NUMPY"
+
+
+def _read_member(path: Path, name: str, info: zipfile.ZipInfo, fh: Any, total: int,
+                 error: Callable[..., Exception]) -> np.ndarray:
+    """One array of an archive: header parsed and checked, then the data in pieces."""
+    fmt = np.lib.format
+    try:
+        version = fmt.read_magic(fh)
+        header = fmt.read_array_header_1_0 if version == (1, 0) else fmt.read_array_header_2_0
+        shape, fortran, dtype = header(fh)
+    except (ValueError, EOFError, OSError, zlib.error, zipfile.BadZipFile) as exc:
+        raise error(f"{path}: array {name!r} has no readable .npy header ({exc})",
+                    path, name) from None
+    if dtype.hasobject:
+        raise error(f"{path}: array {name!r} has dtype {dtype}, which needs pickle to read; "
+                    "expected a numeric array", path, name)
+    count = math.prod(shape)
+    nbytes = count * dtype.itemsize
+    held = info.file_size - fh.tell()
+    if max(nbytes, count) > NPZ_ARRAY_BYTES:
+        raise error(f"{path}: array {name!r} declares shape {shape} of {dtype} ({nbytes} "
+                    f"bytes), over the {mib(NPZ_ARRAY_BYTES)} array budget", path, name)
+    if nbytes != held:
+        raise error(f"{path}: array {name!r} declares shape {shape} of {dtype} ({nbytes} "
+                    f"bytes), its member holds {held} bytes of data", path, name)
+    if total + nbytes > NPZ_TOTAL_BYTES:
+        raise error(f"{path}: arrays of more than {total + nbytes} bytes, over the "
+                    f"{mib(NPZ_TOTAL_BYTES)} .npz budget", path, name)
+    data = bytearray(nbytes)
+    view, pos = memoryview(data), 0
+    try:
+        while pos < nbytes:
+            n = fh.readinto(view[pos:pos + _PIECE])
+            if not n:
+                break
+            pos += n
+        fh.read(1)  # at the member's end: the zip checks its CRC
+    except (OSError, EOFError, zlib.error, zipfile.BadZipFile) as exc:
+        raise error(f"{path}: array {name!r} is truncated or corrupt ({exc})",
+                    path, name) from None
+    if pos != nbytes:
+        raise error(f"{path}: array {name!r} is truncated ({pos} of {nbytes} bytes)",
+                    path, name)
+    return np.frombuffer(data, dtype=dtype).reshape(shape, order="F" if fortran else "C")

@@ -44,8 +44,8 @@ import numpy as np
 import pybullet as p
 from scipy.ndimage import map_coordinates
 
+from emds_lab.budgets import read_npz
 from emds_lab.estimation.measurement import VirtualMeasurement, link_reach
-from emds_lab.learning.errors import read_npz
 from emds_lab.sim.clone import particle_heights
 from emds_lab.sim.objects import ObjectSpec
 

@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from emds_lab.budgets import read_npz
 from emds_lab.ds import (
     BumpLocality,
     GaussianLocality,
@@ -22,7 +23,6 @@ from emds_lab.ds import (
     Modulation,
     ProgrammedMap,
 )
-from emds_lab.learning.errors import read_npz
 
 
 def linear_od(A, attractor, max_speed=None) -> LinearDS:

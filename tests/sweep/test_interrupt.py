@@ -93,10 +93,13 @@ def test_interrupted_sweep_leaves_no_orphans_and_marks_its_trials(how, tmp_path)
             assert run_log.n_messages > 0
 
 
-@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
-def test_interrupted_single_run_closes_its_log(signum, tmp_path):
+@pytest.mark.parametrize("signums, gap", [((signal.SIGINT,), 0), ((signal.SIGTERM,), 0),
+                                          ((signal.SIGINT, signal.SIGINT), 0.05),
+                                          ((signal.SIGINT, signal.SIGINT), 0.5)])
+def test_interrupted_single_run_closes_its_log(signums, gap, tmp_path):
     """A single (non-sweep) run stopped by Ctrl-C or SIGTERM exits 130 with no traceback
-    and leaves a closed, readable run.mcap (SIGTERM used to kill it the default way)."""
+    and leaves a closed, readable run.mcap (SIGTERM used to kill it the default way); so
+    does a second Ctrl-C while it stops."""
     run_dir = tmp_path / "run"
     env = {**os.environ, "MPLBACKEND": "Agg", "HYDRA_FULL_ERROR": "0"}
     proc = subprocess.Popen(
@@ -113,7 +116,9 @@ def test_interrupted_single_run_closes_its_log(signum, tmp_path):
             assert proc.poll() is None, proc.stderr.read()[-2000:]
             time.sleep(0.2)
         time.sleep(1.0)
-        proc.send_signal(signum)
+        for signum in signums:
+            proc.send_signal(signum)
+            time.sleep(gap)
         _, stderr = proc.communicate(timeout=60)
     finally:
         if proc.poll() is None:
