@@ -16,7 +16,7 @@ budget                     default        the project's own files use
 =========================  =============  ==================================================
 ``LOG_FILE_BYTES``         1 GiB          869 KiB (a 30-s trial's ``run.mcap``)
 ``LOG_CHUNK_BYTES``        64 MiB         68 KiB (one chunk, uncompressed)
-``LOG_TOTAL_BYTES``        512 MiB        3.0 MiB (a 30-s trial, all chunks)
+``LOG_TOTAL_BYTES``        256 MiB        3.0 MiB (a 30-s trial, all chunks)
 ``LOG_RECORDS``            100,000        391 top-level records
 ``LOG_RESYNC_TRIES``       100,000        none (only damage is resynced past)
 ``LOG_MESSAGES``           250,000        3,643 messages
@@ -59,7 +59,7 @@ LOG_FILE_BYTES = 2**30
 LOG_CHUNK_BYTES = 64 * 2**20
 #: Bytes decompressed from one log in all, counting chunks that fail their CRC and the
 #: chunks tried while resyncing after damage.
-LOG_TOTAL_BYTES = 512 * 2**20
+LOG_TOTAL_BYTES = 256 * 2**20
 #: Top-level records read from one log.
 LOG_RECORDS = 100_000
 #: Places tried while resyncing on the next valid record after damage, in one log.

@@ -39,7 +39,7 @@ REPO = Path(__file__).resolve().parents[2]
 MIB = 2**20
 
 
-def _run(args: list[str], limit: float) -> tuple[int, str, str, float, int]:
+def _run(args: list[str], limit: float, label: str) -> tuple[int, str, str, float, int]:
     """Run a command line, polling its memory; (exit code, stdout, stderr, seconds, peak)."""
     env = {**os.environ, "MPLBACKEND": "Agg", "HYDRA_FULL_ERROR": "0",
            "OPENBLAS_NUM_THREADS": "1"}
@@ -67,13 +67,13 @@ def _run(args: list[str], limit: float) -> tuple[int, str, str, float, int]:
         time.sleep(0.02)
     reader.join()
     seconds = time.monotonic() - start
-    print(f"{Path(args[-1]).name if len(args) < 5 else args[4]}: {seconds:.1f} s, "
-          f"peak {peak / 1e6:.0f} MB, exit {proc.returncode}")
+    print(f"{label}: {seconds:.1f} s, peak {peak / 1e6:.0f} MB, exit {proc.returncode}")
     return proc.returncode, out[0], out[1], seconds, peak
 
 
 def replay(path: Path, *flags: str) -> tuple[int, str, str]:
-    code, out, err, _, _ = _run(["-m", "emds_lab.cli.replay", str(path), *flags], SECONDS)
+    code, out, err, _, _ = _run(["-m", "emds_lab.cli.replay", str(path), *flags], SECONDS,
+                                f"replay {path.parent.name}/{path.name} {flags[0]}")
     assert "Traceback" not in err, err[-2000:]
     return code, out, err
 
@@ -192,11 +192,11 @@ def _big_message_chunk(n: int, compression: str = "zstd") -> bytes:
 
 @pytest.mark.parametrize("compression", ["zstd", "lz4"])
 def test_chunks_with_valid_crcs_stop_at_the_total_budget(tmp_path, compression):
-    """Chunks of 60 MiB (under the chunk budget) whose CRCs check: the 512 MiB total stops
-    the read after eight; the messages they hold are over the message budget. (lz4 packs
-    zeros 255 to 1 at best: that file is 2 MB.)"""
+    """Chunks of 60 MiB (under the chunk budget) whose CRCs check: the 256 MiB total stops
+    the read after four; the messages they hold are over the message budget. (lz4 packs
+    zeros 255 to 1 at best: that file is 1.4 MB.)"""
     one = _big_message_chunk(60 * MIB, compression)
-    n = 16 if compression == "zstd" else 9
+    n = 16 if compression == "zstd" else 6
     path = write(tmp_path, "chunks.mcap", METRICS_CHUNK() + one * n,
                  limit=1_000_000 if compression == "zstd" else 2_500_000)
     code, out, err = replay(path, "--summary", "--json")
@@ -204,7 +204,7 @@ def test_chunks_with_valid_crcs_stop_at_the_total_budget(tmp_path, compression):
     problems = json.loads(out)["problems"]
     spent = [p for p in problems if "total decompressed-bytes budget" in p["what"]]
     assert spent and spent[0]["end"] == path.stat().st_size
-    assert len([p for p in problems if "message budget" in p["what"]]) == 8
+    assert len([p for p in problems if "message budget" in p["what"]]) == 4
 
 
 def METRICS_CHUNK() -> bytes:  # noqa: N802 - reads as the constant it stands for
@@ -214,11 +214,11 @@ def METRICS_CHUNK() -> bytes:  # noqa: N802 - reads as the constant it stands fo
 def test_chunks_of_messages_under_the_budgets_stop_at_the_total(tmp_path):
     """15-MiB messages are within every per-record budget: the total bounds what is kept."""
     one = _big_message_chunk(15 * MIB)
-    path = write(tmp_path, "kept.mcap", METRICS_CHUNK() + one * 40)
+    path = write(tmp_path, "kept.mcap", METRICS_CHUNK() + one * 20)
     code, out, err = replay(path, "--summary")
     assert_over_budget(path, code, err, "reading stopped at byte",
-                       "512 MiB decompressed or parsed")
-    assert "messages  34" in out  # 34 chunks of 15 MiB fit in 512 MiB
+                       "256 MiB decompressed or parsed")
+    assert "messages  17" in out  # 17 chunks of 15 MiB fit in 256 MiB
 
 
 def test_a_chunk_that_decompresses_to_more_than_it_declares_is_read_no_further(tmp_path):
@@ -361,7 +361,8 @@ def _artifact(tmp: Path, npz: Path, arrays: dict) -> Path:
 def rollout(artifact: Path, tmp: Path) -> tuple[int, str]:
     code, _, err, seconds, peak = _run(
         ["-m", "emds_lab.cli.main", "task=rollout", "od=learned", f"od.path={artifact}",
-         "task.plot=false", f"hydra.run.dir={tmp / 'run'}"], LOADER_SECONDS)
+         "task.plot=false", f"hydra.run.dir={tmp / 'run'}"], LOADER_SECONDS,
+        f"rollout {artifact.parent.name}/{artifact.name}")
     assert "Traceback" not in err, err[-2000:]
     lines = [line for line in err.splitlines() if line.strip()]
     assert code == 2 and len(lines) == 1, err[-2000:]
