@@ -10,7 +10,9 @@ Examples
     emds-lab-replay runs/.../run.mcap --animate search.gif
 
 Exit codes: 0 success, 1 ``--check`` reported a mismatch (``"ok": false``),
-2 the log could not be read, its config was refused, or a requested action failed.
+2 the log could not be read, its config was refused, a requested action failed, or the
+file is over a reading budget (:mod:`emds_lab.budgets`; what was read before is still
+summarised).
 
 A log may come from anyone: see :mod:`emds_lab.replay.logged_config` for what is refused in
 its config and :mod:`emds_lab.log.scan` for how damage is read past and reported. Text
@@ -77,13 +79,17 @@ def _short(value: object, limit: int = 200) -> str:
     return text if len(text) <= limit else f"{text[:limit]}... ({len(text)} characters)"
 
 
-def _metrics(run_log: RunLog) -> dict | None:
-    """The last message on /metrics, if it has the Metrics schema."""
+def _metrics(run_log: RunLog) -> tuple[dict | None, str | None]:
+    """The last message on /metrics, if it has the Metrics schema, and why it cannot be
+    decoded (None if it can)."""
     topics = run_log.topics()
     if METRICS_TOPIC not in topics or topics[METRICS_TOPIC]["schema"] != METRICS_SCHEMA:
-        return None
-    last = run_log.last_message(METRICS_TOPIC)
-    return None if last is None else last[1]
+        return None, None
+    try:
+        last = run_log.last_message(METRICS_TOPIC)
+    except LogReadError as exc:
+        return None, exc.reason
+    return (None if last is None else last[1]), None
 
 
 def summarize(run_log: RunLog) -> dict:
@@ -96,8 +102,10 @@ def summarize(run_log: RunLog) -> dict:
         salvaged), ``lost_messages`` (None without the file's summary), ``problems``
         (lost byte ranges, CRC mismatches), ``salvage_note``, ``n_messages``,
         ``start_t``, ``end_t``, ``duration``, ``topics``, ``metadata_names``,
-        ``metrics`` (None without /metrics).
+        ``metrics`` (None without /metrics or when it cannot be decoded), ``metrics_error``
+        (why it cannot be decoded, else None).
     """
+    metrics, metrics_error = _metrics(run_log)
     return {
         "path": str(run_log.path),
         "salvaged": run_log.salvaged,
@@ -112,7 +120,8 @@ def summarize(run_log: RunLog) -> dict:
         "duration": run_log.duration,
         "topics": run_log.topics(),
         "metadata_names": sorted(run_log.metadata),
-        "metrics": _metrics(run_log),
+        "metrics": metrics,
+        "metrics_error": metrics_error,
     }
 
 
@@ -152,7 +161,10 @@ def _print_summary(summary: dict) -> None:
             print(f"  {_clean(topic):<{width}}  {_clean(info['schema']):<{swidth}}  "
                   f"{info['count']:>8d}")
     metrics = summary["metrics"]
-    if metrics is None:
+    if summary.get("metrics_error"):
+        print(f"metrics   (none: the /metrics message cannot be decoded: "
+              f"{_clean(summary['metrics_error'])})")
+    elif metrics is None:
         print("metrics   (none: no /metrics message)")
     else:
         print("metrics")
@@ -255,7 +267,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     status = 0
     try:
         run_log = read_run(args.path, warn=False)  # the note is printed here, once
-        if run_log.salvaged:
+        if run_log.salvaged and not run_log.over_budget:
             print(f"emds-lab-replay: {_clean(run_log.path)} was incomplete or damaged: "
                   f"{_clean(run_log.salvage_note)}", file=sys.stderr)
         if want_summary:
@@ -269,6 +281,12 @@ def main(argv: Sequence[str] | None = None) -> int:
                         "damaged": run_log.damaged,
                         "recovered_messages": run_log.n_messages if run_log.salvaged else None,
                         "lost_messages": run_log.lost_messages, "problems": run_log.problems})
+        if run_log.over_budget:
+            if args.json:
+                print(json.dumps(_jsonable(out), indent=None, allow_nan=False))
+            print(f"emds-lab-replay: {_clean(run_log.path.name)}: {_clean(run_log.over_budget)}",
+                  file=sys.stderr)
+            return 2
         if acting:
             status = _run_actions(args, run_log, out)
     except (LogReadError, ValueError, KeyError, OSError, ImportError, RerunError) as exc:

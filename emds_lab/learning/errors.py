@@ -1,4 +1,5 @@
-"""The learning layer's bad-input error and the pickle-free ``.npz`` reader every loader uses.
+"""The learning layer's bad-input error, and the ``.npz`` and JSON readers every loader uses
+(pickle-free, within the budgets of :mod:`emds_lab.budgets`).
 
 :class:`DataError` is raised for any damaged or malformed file the learning layer reads
 (demonstrations, teacher samples, artifacts). It is a ``ValueError``; its message is one line
@@ -8,13 +9,17 @@ carry the same for callers (the CLI maps it to exit 2).
 
 from __future__ import annotations
 
-import zipfile
-import zlib
+import json
+from collections.abc import Callable, Collection
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
-__all__ = ["DataError", "read_npz", "check_finite_array"]
+from emds_lab import budgets
+from emds_lab.budgets import mib, nests_deeper
+
+__all__ = ["DataError", "read_npz", "read_json", "check_finite_array"]
 
 
 class DataError(ValueError):
@@ -35,34 +40,39 @@ class DataError(ValueError):
         self.field = field
 
 
-def read_npz(path: str | Path, error: type[DataError] = DataError) -> dict[str, np.ndarray]:
-    """Every array of an ``.npz`` archive, read without pickle.
+def read_json(path: str | Path, error: type[DataError] = DataError) -> Any:
+    """A JSON file, its size (from ``stat``) and its nesting depth checked against the budgets
+    of :mod:`emds_lab.budgets` before it is parsed.
 
-    Zero-byte, truncated or corrupt archives, a plain ``.npy`` file renamed ``.npz`` and
-    object arrays (which need pickle) all raise ``error`` naming the file (and the array).
+    Raises ``error`` naming the file if it is unreadable, not UTF-8 JSON or over a budget.
     """
     path = Path(path)
-    if path.stat().st_size == 0:
-        raise error(f"{path}: empty file (0 bytes), expected an .npz archive", path)
     try:
-        data = np.load(path, allow_pickle=False)
-    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
-        raise error(f"{path}: not a readable .npz archive ({exc})", path) from exc
-    if not isinstance(data, np.lib.npyio.NpzFile):
-        raise error(f"{path}: holds a single .npy array, expected an .npz archive of named "
-                    "arrays (np.savez)", path)
-    out = {}
-    with data:
-        for name in data.files:
-            try:
-                out[name] = data[name]
-            except ValueError as exc:  # object arrays need pickle: refused
-                raise error(f"{path}: array {name!r} cannot be read without pickle ({exc})",
-                            path, name) from exc
-            except (OSError, EOFError, zipfile.BadZipFile, zlib.error) as exc:
-                raise error(f"{path}: array {name!r} is truncated or corrupt ({exc})",
-                            path, name) from exc
-    return out
+        size = path.stat().st_size
+        if size > budgets.JSON_BYTES:
+            raise error(f"{path}: {size} bytes, over the {mib(budgets.JSON_BYTES)} JSON file "
+                        "budget", path)
+        data = path.read_bytes()
+    except OSError as exc:
+        raise error(f"{path}: cannot be read ({exc.strerror or exc})", path) from exc
+    if nests_deeper(data, budgets.JSON_DEPTH):
+        raise error(f"{path}: JSON nests more than {budgets.JSON_DEPTH} levels deep, over the "
+                    f"{budgets.JSON_DEPTH}-level JSON depth budget", path)
+    try:
+        return json.loads(data.decode("utf-8"))
+    except (ValueError, RecursionError) as exc:  # UnicodeDecodeError is a ValueError
+        raise error(f"{path}: not valid JSON ({exc})", path) from exc
+
+
+def read_npz(path: str | Path, error: type[DataError] = DataError,
+             members: Collection[str] | Callable[[str], bool] | None = None,
+             ) -> dict[str, np.ndarray]:
+    """The arrays of an ``.npz`` archive, read without pickle and within budgets.
+
+    :func:`emds_lab.budgets.read_npz`, raising ``error`` (a :class:`DataError`) naming the
+    file and the array.
+    """
+    return budgets.read_npz(path, members, error)
 
 
 def check_finite_array(arr: np.ndarray, where: str, name: str,

@@ -20,11 +20,13 @@ import numpy as np
 import pybullet as p
 from scipy.ndimage import map_coordinates
 
+from emds_lab.budgets import read_npz
 from emds_lab.sim.objects import ObjectSpec
 
 logger = logging.getLogger(__name__)
 
 _FIELD_VERSION = 2
+_FIELD_ARRAYS = ("origin", "spacing", "distance", "normal", "pad")  # a cache file's arrays
 
 
 @dataclass(frozen=True)
@@ -113,9 +115,9 @@ def object_field(client_id: int, shape: int, spec: ObjectSpec, spacing: float,
     field = None
     if path.exists():
         try:
-            with np.load(path, allow_pickle=False) as data:
-                field = ObjectField(data["origin"], float(data["spacing"]), data["distance"],
-                                    data["normal"], float(data["pad"]))
+            data = read_npz(path, members=_FIELD_ARRAYS)
+            field = ObjectField(data["origin"], float(data["spacing"]), data["distance"],
+                                data["normal"], float(data["pad"]))
         except (OSError, KeyError, ValueError) as err:
             logger.warning("ignoring unreadable distance-field cache %s: %s", path, err)
     if field is None:
