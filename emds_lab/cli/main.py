@@ -146,8 +146,33 @@ def run_app() -> None:
     except Exception as err:  # e.g. a sweep whose trials failed (each has its error.txt)
         if user_wants_traces:
             raise
+        if isinstance(err, ValueError) and _raised_by_hydra(err):  # e.g. estimator=null
+            print(f"emds-lab: config error: {_null_group(sys.argv[1:]) or compose_error(err)}",
+                  file=sys.stderr)
+            raise SystemExit(2) from None
         print(f"emds-lab: run failed: {type(err).__name__}: {err}", file=sys.stderr)
         raise SystemExit(1) from None
+
+
+def _null_group(argv: list[str]) -> str | None:
+    """The message for a config group set to null on the command line (``od=null``)."""
+    for arg in argv:
+        group, _, value = arg.partition("=")
+        options = sorted(p.stem for p in (CONF_DIR / group).glob("*.yaml")) \
+            if group.replace("/", "").replace("_", "").isalnum() and (CONF_DIR / group).is_dir() \
+            else []
+        if value == "null" and options:
+            return f"{group}: expected an option of conf/{group}/ ({', '.join(options)}), got null"
+    return None
+
+
+def _raised_by_hydra(err: BaseException) -> bool:
+    """Whether Hydra's own code raised ``err`` (composing the config or parsing an override:
+    bad input), not a task or a launcher."""
+    tb = err.__traceback__
+    while tb is not None and tb.tb_next is not None:
+        tb = tb.tb_next
+    return tb is not None and str(tb.tb_frame.f_globals.get("__name__", "")).startswith("hydra.")
 
 
 @contextlib.contextmanager

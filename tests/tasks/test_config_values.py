@@ -243,6 +243,13 @@ def test_cli_refuses_a_value_over_its_bound_in_one_line(overrides, key, expected
     assert not (tmp_path / "metrics.json").exists()
 
 
+@pytest.mark.parametrize("group", ["estimator", "od"])
+def test_cli_a_group_set_to_null_is_a_config_error(group, tmp_path):
+    line, _ = _config_error_line("task=search_grasp", f"{group}=null", f"hydra.run.dir={tmp_path}")
+    assert line.startswith(f"emds-lab: config error: {group}: expected an option of "
+                           f"conf/{group}/ (") and line.endswith("got null")
+
+
 @pytest.mark.parametrize("mode,key", [([], "hydra.run.dir"), (["-m"], "hydra.sweep.dir")])
 def test_cli_unwritable_run_dir_is_a_config_error(mode, key):
     line, _ = _config_error_line(*mode, "task=fig1a", f"{key}=/proc/self/x")
