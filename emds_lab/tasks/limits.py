@@ -11,7 +11,7 @@ its key, the bound and the value, not a run that exhausts the memory or never en
   ``_step_bytes_``), and a schema declares the memory its counts size
   (``_memory_ = {"n_particles": BYTES_PER_POSE}``, bytes per unit); their sum must stay
   under :data:`MEMORY_LIMIT_BYTES`;
-* magnitudes: every number but the seed within :data:`MAX_MAGNITUDE` (positions in m,
+* magnitudes: every number but a seed within :data:`MAX_MAGNITUDE` (positions in m,
   gains, times in s), so that the products a builder forms (``A @ x``) stay finite.
 """
 
@@ -44,8 +44,8 @@ MAX_MAGNITUDE = 1e6
 #: The time steps of the plants: of the loop (``plant.dt``, ``plant.plant.control_period``)
 #: and of the physics (``plant.world.dt``).
 DT_KEYS = ("plant.dt", "plant.world.dt", "plant.plant.control_period")
-#: Numbers without a magnitude bound (the seed only names a random stream).
-UNBOUNDED_KEYS = ("seed",)
+#: Names of the numbers without a magnitude bound (a seed only names a random stream).
+UNBOUNDED_NAMES = ("seed",)
 
 
 def _is_number(value: Any) -> bool:
@@ -182,12 +182,11 @@ def check_memory(cfg: Mapping, schemas: Mapping[str, type], duration: float | No
 
 
 def check_magnitudes(node: Any, path: str = "") -> None:
-    """Refuse a number (but the seed) of magnitude above :data:`MAX_MAGNITUDE`."""
+    """Refuse a number (but a seed) of magnitude above :data:`MAX_MAGNITUDE`."""
     if isinstance(node, Mapping):
         for key, value in node.items():
-            where = f"{path}.{key}" if path else str(key)
-            if where not in UNBOUNDED_KEYS:
-                check_magnitudes(value, where)
+            if key not in UNBOUNDED_NAMES:
+                check_magnitudes(value, f"{path}.{key}" if path else str(key))
     elif isinstance(node, (list, tuple)):
         for i, item in enumerate(node):
             check_magnitudes(item, f"{path}[{i}]")

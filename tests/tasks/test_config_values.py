@@ -257,12 +257,16 @@ def test_cli_unwritable_run_dir_is_a_config_error(mode, key):
     assert "/proc/self/x" in line
 
 
-def test_a_bound_is_refused_before_anything_is_built(tmp_path):
-    """The config error of a run that would not fit comes in the time of a start-up."""
-    _, small = _config_error_line("task=fig1a", "seed=-1", f"hydra.run.dir={tmp_path}")
-    _, huge = _config_error_line("task=search_grasp", "estimator.n_particles=100000000",
-                                 "task.duration=3600", f"hydra.run.dir={tmp_path}")
-    assert huge < small + 2.0
+@pytest.mark.parametrize("overrides", [
+    ["task=search_grasp", "estimator.n_particles=100000000", "task.duration=3600"],
+    ["task=fig1a", "task.duration=3600", "plant.dt=1e-5"],
+])
+def test_a_run_too_big_is_refused_in_the_time_of_a_check(overrides):
+    cfg = composed(*overrides)
+    start = time.monotonic()
+    with pytest.raises(ConfigError, match="expected a"):
+        validate(cfg)
+    assert time.monotonic() - start < 2.0
 
 
 def test_run_task_refuses_an_unwritable_run_dir():
@@ -286,6 +290,11 @@ def test_gui_needs_a_display(monkeypatch):
 def test_shipped_configs_fit_the_memory_limit_with_an_hour_simulated():
     for task in ("fig1a", "search_grasp", "avoid_over"):
         validate(composed(f"task={task}", "task.duration=3600"))
+
+
+def test_a_seed_has_no_magnitude_bound():
+    validate(composed("task=fig1a", "seed=123456789012"))
+    validate(composed("task=learn_od", "od=fit", "od.demos=x.npz", "od.seed=123456789012"))
 
 
 def test_values_at_the_magnitude_bound_give_finite_velocities():
