@@ -58,3 +58,13 @@ def run_cli(module: str, *args: str, timeout: float = 300) -> subprocess.Complet
 @pytest.fixture
 def cli():
     return run_cli
+
+
+@pytest.fixture(scope="session")
+def fig1a_run(tmp_path_factory):
+    """A real fig1a run directory without figures (run.mcap made by emds-lab itself); shared,
+    so a test must not change it."""
+    d = tmp_path_factory.mktemp("fig1a") / "run"
+    proc = run_cli("emds_lab.cli.main", "task=fig1a", "task.plot=false", f"hydra.run.dir={d}")
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    return d

@@ -26,12 +26,9 @@ def test_check_reruns_to_zero_difference(cli, run_dir):
     assert out["check"]["rows_compared"] == 1001
 
 
-def test_plot_redraws_even_when_the_run_drew_nothing(cli, tmp_path):
-    run = tmp_path / "noplot"
-    proc = cli("emds_lab.cli.main", "task=fig1a", "task.plot=false", f"hydra.run.dir={run}")
-    assert proc.returncode == 0, proc.stderr[-2000:]
-    assert not list(run.glob("*.png"))
-    proc = cli("emds_lab.cli.replay", str(run), "--plot", str(tmp_path / "out"))
+def test_plot_redraws_even_when_the_run_drew_nothing(cli, fig1a_run, tmp_path):
+    assert not list(fig1a_run.glob("*.png"))
+    proc = cli("emds_lab.cli.replay", str(fig1a_run), "--plot", str(tmp_path / "out"))
     assert proc.returncode == 0, proc.stderr
     assert (tmp_path / "out" / "fig1a.png").stat().st_size > 10_000
 
