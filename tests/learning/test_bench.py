@@ -81,6 +81,7 @@ def test_the_population_bound_weighs_neighbours_as_scikit_learn_does():
     assert np.array_equal(got[:3], V[:3])
 
 
+@pytest.mark.bench
 def test_fit_times_are_the_least_of_repeated_fits():
     """Each model is fitted ``repeats`` times to the same model; ``fit_s`` is the least CPU
     time, and a GP-MDS run includes its own OD's fit, run by run."""
@@ -120,6 +121,7 @@ def test_learning_draws_quick_repeats_the_protocol_on_a_fresh_draw():
     assert summary["velocity_cut_ge_30pct"] == int(cut >= 0.3)
 
 
+@pytest.mark.bench
 def test_knn_floor_chooses_k_on_the_training_demonstrations_only():
     """The local-average reference: k comes from leave-one-demonstration-out on the 4
     training demonstrations (the same k whatever the test set), its error is the plain

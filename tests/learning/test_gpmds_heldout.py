@@ -59,6 +59,7 @@ def test_kept_maps_let_every_random_start_converge(loop):
     assert _converged_fraction(model, demos) == 1.0, model.validation_
 
 
+@pytest.mark.slow
 def test_a_weaker_guard_keeps_a_map_that_traps_starts(loop, monkeypatch):
     """The previous test can fail: with the former guard (16 random starts, every candidate
     tried, the identity ball never grown, no starts round the zeros of 1 + p + i q, no

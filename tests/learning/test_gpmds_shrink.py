@@ -244,6 +244,7 @@ def _bench_converged(gp, demos) -> float:
     return float(np.mean(np.linalg.norm(end - gp.od.attractor, axis=1) < 0.01 * np.max(hi - lo)))
 
 
+@pytest.mark.slow
 def test_a_trap_in_the_identity_blend_is_seen_at_the_demonstrations_step(loop_104, monkeypatch):
     """The guard's coarse steps (4 samples each here) jump over a trap beside a close pair
     of zeros of 1 + p + i q 1.6 identity radii from the attractor; integrated at the
