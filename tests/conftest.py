@@ -69,7 +69,8 @@ def cli():
 
 @pytest.fixture(scope="session")
 def fig1a_run(tmp_path_factory):
-    """A real fig1a run directory (run.mcap made by emds-lab itself)."""
+    """A real fig1a run directory without figures (run.mcap made by emds-lab itself); shared,
+    so a test must not change it."""
     d = tmp_path_factory.mktemp("fig1a") / "run"
     proc = run_cli("emds_lab.cli", "task=fig1a", "task.plot=false", f"hydra.run.dir={d}")
     assert proc.returncode == 0, proc.stderr[-2000:]

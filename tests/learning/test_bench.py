@@ -81,6 +81,7 @@ def test_the_population_bound_weighs_neighbours_as_scikit_learn_does():
     assert np.array_equal(got[:3], V[:3])
 
 
+@pytest.mark.bench
 def test_fit_times_are_the_least_of_repeated_fits():
     """Each model is fitted ``repeats`` times to the same model; ``fit_s`` is the least CPU
     time, and a GP-MDS run includes its own OD's fit, run by run."""
@@ -98,6 +99,7 @@ def test_fit_times_are_the_least_of_repeated_fits():
         assert all(g > o for g, o in zip(models[f"{od}_gpmds"][1][2], models[od][1][2]))
 
 
+@pytest.mark.bench
 def test_knn_floor_chooses_k_on_the_training_demonstrations_only():
     """The local-average reference: k comes from leave-one-demonstration-out on the 4
     training demonstrations (the same k whatever the test set), its error is the plain
