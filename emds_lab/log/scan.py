@@ -263,16 +263,9 @@ def _decompress(chunk: Chunk, work: _Work) -> bytes:
     return bytes(data)
 
 
-def chunk_contents(chunk: Chunk) -> list[McapRecord]:
-    """The schema, channel and message records of a chunk whose CRC checks (else BadRecord).
-
-    Raises :class:`Spent` if the chunk alone is over the total decompressed-bytes budget.
-    """
-    return _chunk_contents(chunk, _Work())[0]
-
-
 def _chunk_contents(chunk: Chunk, work: _Work) -> tuple[list[McapRecord], list[int]]:
-    """:func:`chunk_contents` and the offset of each message in the uncompressed data."""
+    """The schema, channel and message records of a chunk whose CRC checks (else BadRecord),
+    and the offset of each message in the uncompressed data."""
     data = _decompress(chunk, work)
     if chunk.uncompressed_crc != 0:
         crc = zlib.crc32(data)
@@ -346,13 +339,11 @@ def _resync(buf: bytes, start: int, work: _Work) -> tuple[int | None, _Contents 
 def scan(buf: bytes) -> Scan:
     """Read every record of an MCAP file held in ``buf`` (which starts with the magic)."""
     out = Scan(size=len(buf))
-    work = _Work()
-    pos = len(MCAP_MAGIC)
     try:
-        _scan_records(buf, out, work)
+        _scan_records(buf, out, _Work())
     except Spent as exc:
-        pos = out.reached
-        out.lose(pos, len(buf), f"reading stopped at byte {pos}: {exc}", "budget")
+        out.lose(out.reached, len(buf), f"reading stopped at byte {out.reached}: {exc}",
+                 "budget")
     _check_data_section(buf, out, out.data_end)
     return out
 
@@ -404,7 +395,6 @@ def _scan_records(buf: bytes, out: Scan, work: _Work) -> None:
                     f"{span[0]}..{span[1]} ns (the messages are used)"))
         elif isinstance(record, Message):
             work.add_messages(1)
-        known = None
         recorded = struct.unpack_from("<I", buf, end - 4)[0] \
             if isinstance(record, Attachment) else 0  # mcap's Attachment drops its CRC
         if recorded:
