@@ -148,9 +148,13 @@ def summarise(shapes: dict[str, dict]) -> dict[str, Any]:
     }
 
 
-def run(quick: bool = False, jobs: int = 2) -> dict[str, Any]:
+def run(quick: bool = False, jobs: int = 2, protocol: str = "own") -> dict[str, Any]:
     """Figures per shape and the summary; ``quick``: the S shape only, every 20th sample, 20
-    random starts (a smoke test)."""
+    random starts (a smoke test). ``protocol="ds-opt"``: :mod:`.lasa_dsopt` instead."""
+    if protocol == "ds-opt":
+        from . import lasa_dsopt
+
+        return lasa_dsopt.run(quick=quick, jobs=jobs)
     try:
         from emds_lab.learning.lasa import lasa_names
         names = list(_QUICK) if quick else lasa_names()

@@ -31,6 +31,8 @@ BENCHMARKS = ["ds", "log", "sim", "pf", "trial", "learning", "lasa", "sweep", "s
 CHECKOUT = Path(__file__).resolve().parents[2]
 #: Endings of the figure names ``--against`` gives a ratio for (durations and rates).
 TIMING_SUFFIXES = ("_s", "_ms", "_us", "_per_s")
+#: ``--protocol`` of the lasa benchmark (:mod:`emds_lab.bench.lasa`).
+PROTOCOLS = ("own", "ds-opt")
 
 
 def _load() -> list[float]:
@@ -49,6 +51,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--rounds", type=_positive, default=1, metavar="N",
                         help="with --against: alternate here and REV N times; each figure "
                              "is the median of its N runs (default 1)")
+    parser.add_argument("--protocol", choices=PROTOCOLS, default="own",
+                        help="lasa only: the project's protocol (own, default) or ds-opt's, "
+                             "beside the published SEDS figures")
     args = parser.parse_args(argv)
     names = args.names or BENCHMARKS
     unknown = [n for n in names if n not in BENCHMARKS]
@@ -56,10 +61,12 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"unknown benchmark(s) {unknown}; choose from {BENCHMARKS}")
     if args.rounds != 1 and args.against is None:
         parser.error("--rounds needs --against")
+    if args.protocol != "own" and names != ["lasa"]:
+        parser.error(f"--protocol {args.protocol} is for the lasa benchmark alone, got {names}")
     try:
         if args.against is not None:
             return _against(args.against, names, args.quick, args.rounds)
-        return _run(names, args.quick)
+        return _run(names, args.quick, args.protocol)
     except _Refused as err:
         print(f"emds-lab-bench: {err}", file=sys.stderr)
         return 2
@@ -82,8 +89,9 @@ def _positive(text: str) -> int:
     return value
 
 
-def _run(names: list[str], quick: bool) -> int:
-    """Run the benchmarks ``names`` and print their figures as one JSON document."""
+def _run(names: list[str], quick: bool, protocol: str = "own") -> int:
+    """Run the benchmarks ``names`` and print their figures as one JSON document
+    (``protocol``: the lasa benchmark's)."""
     out = {"machine": {"python": platform.python_version(), "cpu": platform.processor() or
                        platform.machine(), "numpy": np.__version__,
                        "cpus": os.cpu_count(), "load_average_start": _load()}}
@@ -93,7 +101,8 @@ def _run(names: list[str], quick: bool) -> int:
         except ModuleNotFoundError as err:
             out[name] = {"error": f"not available: {err}"}
             continue
-        out[name] = module.run(quick=quick)
+        out[name] = (module.run(quick=quick, protocol=protocol) if name == "lasa"
+                     else module.run(quick=quick))
     out["machine"]["load_average_end"] = _load()
     # strict JSON: a figure that is not finite (NaN, inf) is written as null
     plain = json.loads(json.dumps(out, default=float))

@@ -48,10 +48,12 @@ def lasa_names() -> list[str]:
     return sorted(p.stem for p in lasa_dir().glob("*.mat"))
 
 
-def lasa_demonstrations(name: str, every: int = 5, unit: float = 1.0) -> list[Demonstration]:
+def lasa_demonstrations(name: str, every: int = 5, unit: float = 1.0,
+                        file_velocities: bool = False) -> list[Demonstration]:
     """The 7 demonstrations of shape ``name``, every ``every``-th sample (200 of 1,000 by
     default), positions in mm times ``unit`` (``unit=1e-3``: metres). Velocities are left
-    to :func:`~emds_lab.learning.demonstrations.estimate_velocities`, as for a user's data.
+    to :func:`~emds_lab.learning.demonstrations.estimate_velocities`, as for a user's data,
+    unless ``file_velocities``: then the dataset's own ``vel`` (mm/s times ``unit``).
 
     Raises
     ------
@@ -79,13 +81,19 @@ def lasa_demonstrations(name: str, every: int = 5, unit: float = 1.0) -> list[De
         where = f"{path.name}[{i}]"
         try:
             pos, t = np.asarray(demo.pos, dtype=float), np.asarray(demo.t, dtype=float)
+            vel = np.asarray(demo.vel, dtype=float) if file_velocities else None
         except AttributeError:
-            raise DemonstrationError(f"{where}: expected a struct with 'pos' and 't'") from None
+            raise DemonstrationError(f"{where}: expected a struct with 'pos', 't'"
+                                     + (" and 'vel'" if file_velocities else "")) from None
         if pos.ndim != 2 or pos.shape[0] != 2 or t.shape != (pos.shape[1],):
             raise DemonstrationError(f"{where}: expected pos (2, T) and t (T,), got "
                                      f"{pos.shape} and {t.shape}")
-        out.append(Demonstration.from_arrays(t[::every], pos[:, ::every].T * unit,
-                                             source=f"LASA {name}[{i}]"))
+        if vel is not None and vel.shape != pos.shape:
+            raise DemonstrationError(f"{where}: expected vel {pos.shape} like pos, got "
+                                     f"{vel.shape}")
+        out.append(Demonstration.from_arrays(
+            t[::every], pos[:, ::every].T * unit,
+            None if vel is None else vel[:, ::every].T * unit, source=f"LASA {name}[{i}]"))
     if not out:
         raise DemonstrationError(f"{path}: no demonstrations in 'demos'")
     return out
