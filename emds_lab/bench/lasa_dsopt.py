@@ -16,7 +16,10 @@ The protocol of the lab's ds-opt repository, under which its SEDS results
 Each is given on the training (``train``) and the test (``test``) demonstrations, per shape
 and as means over the shapes, fitted in mm and in m, beside the published figures
 (``emds_lab/data/lasa_seds_dsopt_reference.csv``) and as ratios ours / published. ``fit_s``
-is the fit's process CPU time (one BLAS thread); ``n_components`` the K SEDS chose.
+is the fit's process CPU time (one BLAS thread); ``n_components`` the K SEDS chose. SEDS's
+defaults were chosen on the synthetic handwriting shapes and the development shapes
+``DEV`` (a third of the 26); ``summary`` gives the means over all shapes and over the
+held-out ones (``held_out``) apart.
 """
 
 from __future__ import annotations
@@ -31,6 +34,7 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 from emds_lab.learning.demonstrations import stack_demonstrations
+from emds_lab.learning.metrics import dtw_sum
 from emds_lab.learning.seds import SEDS
 
 #: The published figures per shape (the ds-opt repository's SEDS results).
@@ -44,6 +48,10 @@ STOP_SPEED_MM = 0.1  # mm/s: a rollout ends once its speed stays below this ...
 STOP_STEPS = 4  # ... for this many steps
 DTW_FROM = 19  # the demonstration's samples from the 20th on enter the DTW distance
 FIGURES = ("rmse", "edot", "dtwd")
+#: The development shapes (every 3rd of the 26 in alphabetical order) on which, with the
+#: synthetic handwriting shapes, SEDS's defaults were chosen; the others are held out.
+DEV = ("Angle", "DoubleBendedLine", "JShape_2", "Leaf_1", "NShape", "Saeghe", "Snake",
+       "Trapezoid", "Zshape")
 UNITS = {"mm": 1.0, "m": 1e-3}
 _QUICK = ("Sshape",)
 
@@ -82,24 +90,6 @@ def rollout(field, x0: np.ndarray, stop_speed: float) -> np.ndarray:
     return np.array(out)
 
 
-def dtw_sum(a: np.ndarray, b: np.ndarray) -> float:
-    """Unnormalised DTW distance: the least sum of Euclidean point costs along a warping
-    path (steps (1,0), (0,1), (1,1)) between ``a`` (n, d) and ``b`` (m, d).
-
-    Row by row: with ``S`` the running sum of a row's costs, ``D[i, j] - S[j]`` is the
-    running minimum of ``min(D[i-1, j], D[i-1, j-1]) - S[j-1]``, one vectorised pass."""
-    a, b = np.asarray(a, float), np.asarray(b, float)
-    if len(a) > len(b):
-        a, b = b, a
-    cost = np.linalg.norm(b[:, None, :] - a[None, :, :], axis=-1)  # rows: the longer one
-    prev = np.cumsum(cost[0])
-    for c in cost[1:]:
-        m = np.minimum(prev, np.concatenate(([np.inf], prev[:-1])))
-        s = np.cumsum(c)
-        prev = np.minimum.accumulate(m - (s - c)) + s
-    return float(prev[-1])
-
-
 def evaluate(model, demos, unit: float) -> dict[str, float]:
     """``rmse``, ``edot``, ``dtwd`` of ``model`` on ``demos`` (fitted in ``unit`` x mm),
     in mm and mm/s."""
@@ -134,8 +124,10 @@ def _keys() -> list[str]:
     return [f"{k}_{s}" for s in ("train", "test") for k in FIGURES]
 
 
-def summarise(shapes: dict[str, dict], ref: dict[str, dict]) -> dict[str, Any]:
-    """Means over the shapes, ours (per unit) and published, and their ratios."""
+def summarise(shapes: dict[str, dict], ref: dict[str, dict], held_out: bool = True
+              ) -> dict[str, Any]:
+    """Means over the shapes, ours (per unit) and published, and their ratios; with
+    ``held_out``, the same over the shapes not in ``DEV`` under ``held_out``."""
     names = [n for n in shapes if n in ref]
     pub = {k: float(np.mean([ref[n][f"{k}_mean"] for n in names])) for k in _keys()}
     out: dict[str, Any] = {"n_shapes": len(names), "published": pub}
@@ -150,6 +142,9 @@ def summarise(shapes: dict[str, dict], ref: dict[str, dict]) -> dict[str, Any]:
     out["mm_vs_m_max_rel_diff"] = max(
         abs(shapes[n]["mm"][k] - shapes[n]["m"][k]) / max(abs(shapes[n]["mm"][k]), 1e-300)
         for n in names for k in _keys())
+    rest = {n: v for n, v in shapes.items() if n not in DEV}
+    if held_out and rest and len(rest) < len(shapes):
+        out["held_out"] = summarise(rest, ref, held_out=False)
     return out
 
 
@@ -176,5 +171,6 @@ def run(quick: bool = False, jobs: int = 2) -> dict[str, Any]:
                   | {"K_median": ref[n]["K_median"]}}
               for n, r in zip(shape_names, results)}
     return {"protocol": "ds-opt", "quick": quick, "every": EVERY, "train": [1, 2, 3, 4],
-            "test": [5, 6, 7], "machine": platform.machine(), "shapes": shapes,
+            "test": [5, 6, 7], "machine": platform.machine(),
+            "seds_defaults_chosen_on": ["synthetic handwriting shapes", *DEV], "shapes": shapes,
             "summary": summarise(shapes, ref)}

@@ -6,7 +6,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-__all__ = ["dtw_distance", "relative_velocity_error", "reproduce", "speed_dispersion"]
+__all__ = ["dtw_distance", "dtw_sum", "relative_velocity_error", "reproduce", "speed_dispersion"]
 
 
 def dtw_distance(a: np.ndarray, b: np.ndarray) -> float:
@@ -50,6 +50,24 @@ def dtw_distance(a: np.ndarray, b: np.ndarray) -> float:
         acc, steps = new_acc, new_steps
         acc[0] = inf
     return float(acc[m] / steps[m])
+
+
+def dtw_sum(a: np.ndarray, b: np.ndarray) -> float:
+    """Unnormalised DTW distance: the least sum of Euclidean point costs along a warping
+    path (steps (1,0), (0,1), (1,1)) between ``a`` (n, d) and ``b`` (m, d).
+
+    Row by row: with ``S`` the running sum of a row's costs, ``D[i, j] - S[j]`` is the
+    running minimum of ``min(D[i-1, j], D[i-1, j-1]) - S[j-1]``, one vectorised pass."""
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    if len(a) > len(b):
+        a, b = b, a
+    cost = np.linalg.norm(b[:, None, :] - a[None, :, :], axis=-1)  # rows: the longer one
+    prev = np.cumsum(cost[0])
+    for c in cost[1:]:
+        m = np.minimum(prev, np.concatenate(([np.inf], prev[:-1])))
+        s = np.cumsum(c)
+        prev = np.minimum.accumulate(m - (s - c)) + s
+    return float(prev[-1])
 
 
 def relative_velocity_error(

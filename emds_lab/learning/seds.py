@@ -14,7 +14,7 @@ optimiser returns.
 
 Units: the fit runs on standardised data, ``z / L`` and ``xdot T / L`` (L the RMS
 distance to x*, T = L / RMS speed, see :mod:`._od_base`), so the result does not depend
-on the length or time unit of the data; ``margin="auto"`` is ``0.3 / T``.
+on the length or time unit of the data; ``margin="auto"`` is ``AUTO_MARGIN / T``.
 
 Objective: the SEDS *MSE* variant, mean squared velocity error normalised by the
 mean squared demonstrated speed, plus a penalty on ``|A_k|_F`` above a rate cap
@@ -57,24 +57,66 @@ from ._od_base import (
 )
 from ._seds_objective import Layout, box_bounds, initial_theta, log_resp, lse, objective, unpack
 from .artifacts import ArtifactError, check_param, check_shape
+from .metrics import dtw_sum
 from .stable_linear import resolve_margin
 
 log = logging.getLogger(__name__)
 
 __all__ = ["SEDS"]
 
+#: The default contraction margin in units of 1 / T: a smaller one lets the field follow
+#: motions that pass the attractor at a distance more closely, a larger one keeps rollouts
+#: from lingering where the field is slow (chosen on the development data: the synthetic
+#: handwriting shapes and a third of the LASA shapes, ``emds_lab.bench.lasa_dsopt.DEV``).
+AUTO_MARGIN = 0.15
 FTOL = 1e-7  # L-BFGS-B: stop when the loss improves by less than this fraction per step
 _SELECT_ITER = 60  # L-BFGS-B iterations of each fit while choosing K
+_SELECT_POINTS = 150  # training points (at most, evenly spaced) of each fit while choosing K
+_SELECT_TOLERANCE = 0.02  # K: the smallest within this fraction of the least held-out error
+_ROLLOUT_LENGTH = 6  # rollouts scoring the starts: at most this many times a demonstration
+_STOP_SPEED = 1e-3  # ... ending once slower than this (units of the RMS demonstrated speed)
 
 
 def _folds(groups: np.ndarray | None, n: int, rng: np.random.Generator) -> list[np.ndarray]:
-    """Held-out row masks: one per demonstration (at most 5), or 4 random point folds."""
+    """Held-out row masks: the demonstrations in at most 3 folds, or 3 random point folds."""
     if groups is not None and len(set(groups.tolist())) >= 2:
         ids = list(dict.fromkeys(groups.tolist()))
         chunks = np.array_split(np.arange(len(ids)), min(len(ids), 3))
         return [np.isin(groups, [ids[i] for i in c]) for c in chunks]
     perm = rng.permutation(n)
     return [np.isin(np.arange(n), c) for c in np.array_split(perm, 3)]
+
+
+def _field(theta: np.ndarray, lay: Layout, m_std: float):
+    """The velocity field of parameters ``theta`` (standardised units): (n, d) -> (n, d)."""
+    w, mu, C, _, A = unpack(theta, lay, m_std)
+
+    def field(Z: np.ndarray) -> np.ndarray:
+        l, _, _ = log_resp(Z, w, mu, C)
+        g = np.exp(l - lse(l, axis=1, keepdims=True))
+        return np.einsum("nk,kij,nj->ni", g, A, Z)
+    return field
+
+
+def _rollout_score(field, Zs: np.ndarray, groups: np.ndarray, h: float) -> float:
+    """Sum over the demonstrations of the DTW distance (:func:`.metrics.dtw_sum`, every
+    2nd point of both) between each demonstration and the explicit-Euler rollout at step
+    ``h`` from its start, until the speed stays under ``_STOP_SPEED`` for 4 steps or for
+    ``_ROLLOUT_LENGTH`` times the longest demonstration's number of samples."""
+    demos = [Zs[groups == i] for i in dict.fromkeys(groups.tolist())]
+    X = np.array([d[0] for d in demos])
+    traj, slow = [X], np.zeros(len(demos), dtype=int)
+    end = np.full(len(demos), _ROLLOUT_LENGTH * max(len(d) for d in demos) + 1)
+    for k in range(1, int(end.max())):
+        V = field(X)
+        X = X + h * V
+        traj.append(X)
+        slow = np.where(np.linalg.norm(V, axis=1) < _STOP_SPEED, slow + 1, 0)
+        end = np.where((slow >= 4) & (end > k + 1), k + 1, end)
+        if np.all(end <= k + 1):
+            break
+    traj = np.array(traj)
+    return float(sum(dtw_sum(traj[: end[j]:2, j], d[::2]) for j, d in enumerate(demos)))
 
 
 class SEDS(LearnedOD):
@@ -88,7 +130,7 @@ class SEDS(LearnedOD):
     attractor_init : array, shape (d,), optional
         x* used for fitting. None: mean of the demonstrations' last points.
     margin : float or "auto"
-        Smallest eigenvalue of ``-(A_k + A_k^T)/2`` (1/s); "auto": ``0.3 / T``.
+        Smallest eigenvalue of ``-(A_k + A_k^T)/2`` (1/s); "auto": ``AUTO_MARGIN / T``.
     max_iter : int
         L-BFGS-B iterations.
     reg_covar : float
@@ -98,8 +140,8 @@ class SEDS(LearnedOD):
     random_state : int, optional
         Seed for the initialisation (or pass ``rng`` to :meth:`fit`).
     n_init : int
-        Initialisations of the final fit (Gaussian-mixture starts); each runs a short
-        optimisation and the lowest training loss is continued to ``max_iter``.
+        Initialisations of the final fit (Gaussian-mixture starts); each is optimised to
+        ``max_iter`` and the lowest training loss is kept.
 
     Attributes
     ----------
@@ -191,7 +233,7 @@ class SEDS(LearnedOD):
         x_star = attractor_from(self.attractor_init, X, groups)
         Z = X - x_star
         Ls, T = data_scales(Z, Xdot)
-        margin = resolve_margin(self.margin, T)
+        margin = resolve_margin(self.margin, T, AUTO_MARGIN)
         dt = sampling_step(X, Xdot, groups)
         cap_std = unit_free(float(self.max_rate) if not dt else
                             min(float(self.max_rate), 0.5 * T / dt))
@@ -203,7 +245,8 @@ class SEDS(LearnedOD):
         else:
             K = int(self.n_components)
         K = max(1, min(K, n // (2 * d + 1)))
-        res, lay = self._optimise_best_of(Zs, Ys, K, m_std, cap_std, rng)
+        res, lay = self._optimise_best_of(Zs, Ys, K, m_std, cap_std, rng, groups,
+                                          unit_free(dt / T) if dt else None)
         w, mu, C, _, A = unpack(res.x, lay, m_std)
         self.priors_ = np.exp(w - lse(w))
         self.means_ = mu * Ls
@@ -223,17 +266,29 @@ class SEDS(LearnedOD):
                  K, res.fun, res.nit, res.message)
         return self
 
-    def _optimise_best_of(self, Zs, Ys, K, m_std, cap_std, rng):
+    def _optimise_best_of(self, Zs, Ys, K, m_std, cap_std, rng, groups=None, h=None):
         """The final fit: ``n_init`` initialisations run for ``_SELECT_ITER`` iterations
-        each, the one with the lowest training loss continued to ``max_iter`` (on the
-        handwriting shapes a lower training loss went with a lower held-out error)."""
+        each, each continued to ``max_iter``; kept: the one whose rollouts from the
+        training demonstrations' starts follow them most closely (:func:`_rollout_score`,
+        with ``groups`` and the sampling step ``h``; fits of one loss can differ in a slow
+        stretch that rollouts linger in), else the lowest training loss. The first start
+        is the whole fit of ``n_init=1``, so more starts never score worse."""
         starts = [self._optimise(Zs, Ys, K, m_std, cap_std, min(int(self.max_iter),
                                                                  _SELECT_ITER), rng)
                   for _ in range(max(1, int(self.n_init)))]
-        res, lay = min(starts, key=lambda r: r[0].fun)
+        fits = [self._continue(Zs, Ys, m_std, cap_std, rng, *st) for st in starts]
+        if len(fits) == 1:
+            return fits[0]
+        if groups is None or not h:
+            return min(fits, key=lambda r: r[0].fun)
+        scores = [_rollout_score(_field(res.x, lay, m_std), Zs, groups, h) for res, lay in fits]
+        return fits[int(np.argmin(scores))]
+
+    def _continue(self, Zs, Ys, m_std, cap_std, rng, res, lay):
+        """``res`` continued to ``max_iter`` iterations in all, if the cap stopped it."""
         used = int(res.nit)
         if used < int(self.max_iter) and res.status == 1:  # stopped by the iteration cap
-            res, lay = self._optimise(Zs, Ys, K, m_std, cap_std, int(self.max_iter) - used,
+            res, lay = self._optimise(Zs, Ys, lay.K, m_std, cap_std, int(self.max_iter) - used,
                                       rng, theta0=res.x)
             res.nit = int(res.nit) + used
         return res, lay
@@ -258,20 +313,17 @@ class SEDS(LearnedOD):
             fold_err = []
             for test in folds:
                 train = np.flatnonzero(~test)
-                train = train[:: max(1, len(train) // 150)]  # cap the cost of selection
+                train = train[:: max(1, len(train) // _SELECT_POINTS)]  # cap the cost
                 Kf = max(1, min(K, len(train) // (2 * Zs.shape[1] + 1)))
                 res, lay = self._optimise(Zs[train], Ys[train], Kf, m_std, cap_std,
                                           min(int(self.max_iter), _SELECT_ITER), rng)
-                w, mu, C, _, A = unpack(res.x, lay, m_std)
-                l, _, _ = log_resp(Zs[test], w, mu, C)
-                g = np.exp(l - lse(l, axis=1, keepdims=True))
-                F = np.einsum("nk,kij,nj->ni", g, A, Zs[test])
+                F = _field(res.x, lay, m_std)(Zs[test])
                 fold_err.append(float(np.sum((F - Ys[test]) ** 2) / np.sum(Ys[test] ** 2)))
             errors.append(float(np.mean(fold_err)))
-            if len(errors) >= 3 and min(errors[-2:]) > min(errors) * 1.02:
+            if len(errors) >= 3 and min(errors[-2:]) > min(errors) * (1 + _SELECT_TOLERANCE):
                 break  # two more components did not help: stop searching
         best = min(errors)
-        K = next(k for k, e in enumerate(errors, 1) if e <= 1.02 * best + 1e-6)
+        K = next(k for k, e in enumerate(errors, 1) if e <= (1 + _SELECT_TOLERANCE) * best + 1e-6)
         log.info("SEDS: held-out errors per K %s -> K = %d",
                  [round(e, 4) for e in errors], K)
         return K, errors

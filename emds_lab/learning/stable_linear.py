@@ -28,12 +28,12 @@ def _project_stable(W: np.ndarray, margin: float) -> np.ndarray:
 AUTO_MARGIN = 0.3  # default contraction margin, in units of 1 / T (T: the data time scale)
 
 
-def resolve_margin(margin, T: float) -> float:
-    """``margin`` in 1/s: ``"auto"`` gives ``AUTO_MARGIN / T``; a number must be positive."""
+def resolve_margin(margin, T: float, auto: float = AUTO_MARGIN) -> float:
+    """``margin`` in 1/s: ``"auto"`` gives ``auto / T``; a number must be positive."""
     if isinstance(margin, str):
         if margin != "auto":
             raise ValueError(f"margin must be a positive number or 'auto', got {margin!r}")
-        return AUTO_MARGIN / T
+        return auto / T
     if isinstance(margin, bool) or not (np.isfinite(margin) and margin > 0):
         raise ValueError(f"margin must be a positive number or 'auto', got {margin!r}")
     return float(margin)

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from emds_lab.bench import lasa_dsopt as P
+from emds_lab.learning.metrics import dtw_sum
 
 
 def _dtw_by_table(a, b):
@@ -24,13 +25,13 @@ def _dtw_by_table(a, b):
 def test_dtw_sum_is_the_recursion(n, m):
     rng = np.random.default_rng(n * 100 + m)
     a, b = rng.normal(size=(n, 2)), rng.normal(size=(m, 2)) * 3
-    assert P.dtw_sum(a, b) == pytest.approx(_dtw_by_table(a, b), rel=1e-12)
-    assert P.dtw_sum(b, a) == pytest.approx(_dtw_by_table(a, b), rel=1e-12)
+    assert dtw_sum(a, b) == pytest.approx(_dtw_by_table(a, b), rel=1e-12)
+    assert dtw_sum(b, a) == pytest.approx(_dtw_by_table(a, b), rel=1e-12)
 
 
 def test_dtw_sum_is_not_normalised_by_the_path_length():
     a = np.zeros((5, 2))
-    assert P.dtw_sum(a, a + [3.0, 4.0]) == pytest.approx(25.0)  # 5 matched pairs, 5 each
+    assert dtw_sum(a, a + [3.0, 4.0]) == pytest.approx(25.0)  # 5 matched pairs, 5 each
 
 
 def test_point_rmse_and_direction_error():

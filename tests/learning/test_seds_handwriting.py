@@ -4,6 +4,8 @@ import numpy as np
 import pytest
 
 from emds_lab.learning import SEDS, stack_demonstrations
+from emds_lab.learning import seds as seds_module
+from emds_lab.learning._od_base import sampling_step
 from emds_lab.learning.synthetic import handwriting_demonstrations
 
 
@@ -13,19 +15,25 @@ def loop_train():
     return stack_demonstrations(demos[:4])
 
 
-def test_best_of_several_initialisations_escapes_poor_local_minima(loop_train):
-    """K = 4 on the loop, seeds 0-4: a single GaussianMixture start ends in a poor local
-    minimum (normalised MSE about 0.51) for seeds 1-4; the best of 3 short starts, continued,
-    escapes it for some seeds and is never much worse (the best short start need not be the
-    best once continued). Measured on an AVX-512 machine: 0.515 -> 0.348 and 0.513 -> 0.488
-    for seeds 1 and 2, held-out RMSE 96 -> 82 mm/s for the better minimum; with the pinned
-    code paths (emds_lab.numerics): 0.515 -> 0.368 and 0.519 -> 0.370 for seeds 1 and 3,
-    seed 2 0.5139 -> 0.5155."""
+def _rollout_score(model, X, V, g):
+    """SEDS's score of a fit, in its standardised units, from the fitted model's field."""
+    L, T, xs = model.length_scale_, model.time_scale_, model.attractor_
+    h = sampling_step(X, V, g) / T
+    return seds_module._rollout_score(lambda Z: model.predict(Z * L + xs) * T / L,
+                                      (X - xs) / L, g, h)
+
+
+def test_best_of_several_initialisations_follows_the_demonstrations_more_closely(loop_train):
+    """K = 4 on the loop, seeds 0-4: the first of the 3 starts is the whole fit of one
+    start, so the kept fit's rollouts never follow the training demonstrations less closely;
+    measured: seed 2's other start scores 103 against 145 (the others keep the first)."""
     X, V, g = loop_train
-    one = [SEDS(n_components=4, random_state=s, n_init=1).fit(X, V, g).loss_ for s in range(5)]
-    best = [SEDS(n_components=4, random_state=s, n_init=3).fit(X, V, g).loss_ for s in range(5)]
-    assert all(b <= 1.01 * o for b, o in zip(best, one)), (one, best)
-    assert np.mean(one) - np.mean(best) > 0.03, (one, best)
+    one = [SEDS(n_components=4, random_state=s, n_init=1).fit(X, V, g) for s in range(5)]
+    best = [SEDS(n_components=4, random_state=s, n_init=3).fit(X, V, g) for s in range(5)]
+    s1 = [_rollout_score(m, X, V, g) for m in one]
+    s3 = [_rollout_score(m, X, V, g) for m in best]
+    assert all(b <= o * (1 + 1e-9) for b, o in zip(s3, s1)), (s1, s3)
+    assert np.mean(s1) - np.mean(s3) > 0.05 * np.mean(s1), (s1, s3)
 
 
 def test_n_init_is_checked(loop_train):
