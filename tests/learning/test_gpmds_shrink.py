@@ -5,6 +5,8 @@ map is refused too). On the benchmark's loop (development draws) the full-streng
 follows the self-crossing and traps starts beside a zero inside the loop; cut or shrunk it
 is kept."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -25,9 +27,11 @@ def _rmse(P, V):
 
 @pytest.fixture(scope="module")
 def loop_fit():
+    """SEDS from one start (``n_init=1``) on the loop: the fit whose GP-MDS map has zeros
+    (the default's best of 3 starts gives another map, refused cut and kept shrunk)."""
     demos = handwriting_demonstrations("loop", np.random.default_rng(DEV_SEED), unit=1e-3)
     X, V, g = stack_demonstrations(demos[:4])
-    return demos, (X, V, g), SEDS().fit(X, V, g)
+    return demos, (X, V, g), SEDS(n_init=1).fit(X, V, g)
 
 
 @pytest.fixture(scope="module")
@@ -227,10 +231,12 @@ def test_a_map_with_a_zero_is_cut_even_where_the_guard_would_keep_it():
 @pytest.fixture(scope="module")
 def loop_104():
     """Loop draw 104: a reporting seed of ``learning_draws``, where a trap in the identity
-    blend was found (26 of its 100 random starts stopped 4.6 mm from the attractor)."""
+    blend was found (26 of its 100 random starts stopped 4.6 mm from the attractor), with
+    the stored SEDS fit on which it was found (``data/loop104_seds``: SEDS with the
+    contraction margin ``0.3 / T`` on demonstrations 0-3; the default's fit has no trap)."""
     demos = handwriting_demonstrations("loop", np.random.default_rng(104), unit=1e-3)
     X, V, g = stack_demonstrations(demos[:4])
-    return demos, (X, V, g), SEDS().fit(X, V, g)
+    return demos, (X, V, g), load_model(Path(__file__).parent / "data" / "loop104_seds.json")
 
 
 def _bench_converged(gp, demos) -> float:
