@@ -26,6 +26,19 @@ def test_loader_gives_seven_demonstrations_in_mm_or_m():
     assert len(lasa_demonstrations("Sshape", every=1)[0]) == 1000
 
 
+def test_loader_gives_the_files_velocities_on_request():
+    from scipy.io import loadmat
+
+    from emds_lab.learning.lasa import lasa_dir
+
+    raw = loadmat(lasa_dir() / "Angle.mat", squeeze_me=True, struct_as_record=False)["demos"]
+    mm = lasa_demonstrations("Angle", every=2, file_velocities=True)
+    m = lasa_demonstrations("Angle", every=2, unit=1e-3, file_velocities=True)
+    assert mm[5].vel.shape == (500, 2) and np.array_equal(mm[5].vel, raw[5].vel[:, ::2].T)
+    np.testing.assert_allclose(m[5].vel, mm[5].vel * 1e-3, rtol=1e-15)
+    assert lasa_demonstrations("Angle", every=2)[5].vel is None  # estimated when stacked
+
+
 def test_loader_names_the_valid_shapes_for_an_unknown_one():
     with pytest.raises(KeyError, match="no LASA shape 'Sshapes'.*'Sshape'"):
         lasa_demonstrations("Sshapes")
