@@ -109,7 +109,7 @@ def test_seds_any_k_no_exception_and_bounded_rates(K, s_curve):
         m = SEDS(n_components=K, max_iter=100).fit(*args)
         assert np.all(np.isfinite(m.A_))
         assert np.all(np.linalg.norm(m.A_, axis=(1, 2)) <= 1.5 * m.rate_cap_)
-        assert m.margin_ == pytest.approx(0.3 / m.time_scale_)
+        assert m.margin_ == pytest.approx(0.15 / m.time_scale_)
 
 
 def test_angle_targets_share_one_branch_across_demonstrations():
