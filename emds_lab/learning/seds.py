@@ -34,7 +34,10 @@ components comes from ``n_components`` or, when it is None, from held-out
 demonstrations: for K in 1..``max_components``, the mean normalised velocity error
 on each left-out demonstration (leave-demonstrations-out, at most 3 folds; 3 random
 point folds without groups; the search stops once two more components do not help);
-the smallest K within 2 % of the best wins.
+the smallest K within 2 % of the best wins. The final fit optimises ``n_init`` starts
+and keeps the one whose explicit-Euler rollouts from the training demonstrations' starts
+follow them most closely (DTW): fits of nearly one loss can differ in a slow stretch that
+rollouts linger in.
 """
 
 from __future__ import annotations
@@ -141,7 +144,8 @@ class SEDS(LearnedOD):
         Seed for the initialisation (or pass ``rng`` to :meth:`fit`).
     n_init : int
         Initialisations of the final fit (Gaussian-mixture starts); each is optimised to
-        ``max_iter`` and the lowest training loss is kept.
+        ``max_iter``, and the one whose rollouts follow the training demonstrations most
+        closely is kept (without ``groups``: the lowest training loss).
 
     Attributes
     ----------
