@@ -15,6 +15,7 @@ Success is ``grasped`` with Fisher's exact test. Per-trial rows go to
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -33,6 +34,7 @@ from .statistics import (
     metric_values,
     p_text,
 )
+from .registry import DEVELOPMENT, FIRST_HELD_OUT_SEED
 from .study import Seeds, completed_runs, numerics_of
 
 #: The paper's Exp. 1 numbers (section IV-C, pooled over the objects): mean, std (s).
@@ -46,12 +48,31 @@ def _by(runs: list[Run], **match: str) -> list[Run]:
     return [r for r in runs if all(r.overrides.get(k) == v for k, v in match.items())]
 
 
-def _header(title: str, command: str, seeds: Seeds, runs: list[Run], commit: str,
-            role: str) -> list[str]:
-    numerics = numerics_of(runs)
+def section_meta(name: str, title: str, command: str, seeds: Seeds | None, commit: str,
+                 role: str, trials: int, **extra: Any) -> dict[str, Any]:
+    """What a section records about itself in ``docs/results/<name>.json`` beside its
+    Markdown: the page's intro (:func:`intro`) and the notes' templates read it."""
+    return {"section": name, "title": title, "command": command,
+            "seeds": None if seeds is None else str(seeds), "role": role, "commit": commit,
+            "trials": trials, **extra}
+
+
+def header(meta: dict[str, Any]) -> list[str]:
+    """The Markdown lines that open a study's section, from its :func:`section_meta`."""
+    numerics = meta.get("numerics")
     paths = f" Floating-point code paths: {numerics}." if numerics else ""
-    return [f"## {title}", "", f"Command: `{command}`  ", f"Seeds {seeds} ({role}); "
-            f"{len(runs)} completed trials; produced from commit `{commit}`.{paths}", ""]
+    return [f"## {meta['title']}", "", f"Command: `{meta['command']}`  ",
+            f"Seeds {meta['seeds']} ({meta['role']}); {meta['trials']} completed trials; "
+            f"produced from commit `{meta['commit']}`.{paths}", ""]
+
+
+def write_section(docs: Path, meta: dict[str, Any], lines: list[str]) -> Path:
+    """Write ``docs/results/<section>.md`` and its ``.json`` (``meta``); returns the first."""
+    out = docs / "results" / f"{meta['section']}.md"
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text("\n".join(lines))
+    out.with_suffix(".json").write_text(json.dumps(meta, indent=1, default=float) + "\n")
+    return out
 
 
 # --- Experiment 1 ---------------------------------------------------------------------------
@@ -203,8 +224,10 @@ def section_exp1(sweep_dir: Path | list[Path], docs: Path, seeds: Seeds, estimat
              f"{ref['lmds_time_to_estimate']}, EMDS {ref['emds_time_to_estimate']} (ratio "
              f"0.65); reach LMDS {ref['lmds_time_to_reach']}, EMDS {ref['emds_time_to_reach']}"
              " (ratio 0.70).")
-    lines = _header(f"Experiment 1: search and grasp by touch (attractor = particles' {estimate})",
-                    command, seeds, runs, commit, role)
+    meta = section_meta(f"exp1_{estimate}", "Experiment 1: search and grasp by touch "
+                        f"(attractor = particles' {estimate})", command, seeds, commit, role,
+                        len(runs), numerics=numerics_of(runs), numbers=numbers)
+    lines = header(meta)
     csv_path = write_trials_csv(runs, docs / "results" / f"exp1_{estimate}_trials.csv")
     restricted = ("Restricted means over every trial (not only those that got there; a trial "
                   f"that did not within {TRIAL_DURATION:.0f} s counts {TRIAL_DURATION:.0f} s), "
@@ -213,10 +236,7 @@ def section_exp1(sweep_dir: Path | list[Path], docs: Path, seeds: Seeds, estimat
                      *exp1_restricted_rows(numbers), "", paper, "",
                      f"Every trial's metrics: [`{csv_path.name}`](results/{csv_path.name}).", "",
                      f"![Experiment 1 box plots]({fig.name})", ""]
-    out = docs / "results" / f"exp1_{estimate}.md"
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text("\n".join(lines))
-    return out, numbers
+    return write_section(docs, meta, lines), numbers
 
 
 # --- Experiment 2 ---------------------------------------------------------------------------
@@ -268,23 +288,23 @@ def section_exp2(name: str, sweep_dir: Path | list[Path], docs: Path, seeds: See
         rows = exp2_rows(runs, ("emds", "ignore"), "ignore")
         paper = ("Paper: no numbers (Fig. 16: with h_s the robot detours round the obstacles "
                  "by the contact angle; with h = 0.5 it pushes them). p: against `ignore`.")
-    lines = _header(title, command, seeds, runs, commit, role) + rows + ["", paper, ""]
-    out = docs / "results" / f"{name}.md"
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text("\n".join(lines))
-    return out
+    meta = section_meta(name, title, command, seeds, commit, role, len(runs),
+                        numerics=numerics_of(runs))
+    return write_section(docs, meta, header(meta) + rows + ["", paper, ""])
 
 
 def section_fig1(docs: Path, command: str, commit: str, root: Path) -> Path:
     """Run the four Fig. 1 tasks and copy their figures into ``docs/``."""
     import shutil
 
-    lines = ["## Fig. 1: EMDS in 2-D (kinematic)", "", f"Command: `{command}`  ",
+    title = "Fig. 1: EMDS in 2-D (kinematic)"
+    tasks = ("fig1a", "fig1b", "fig1c", "fig1d")
+    lines = [f"## {title}", "", f"Command: `{command}`  ",
              f"Produced from commit `{commit}`. The paper's Fig. 1 (a)-(d): same settings "
              "(A = 10 I, phi_c = 81 deg; (c) phi_c = 90 deg; (d) the rotating A, 160 deg, "
              "speed x3).",
              ""]
-    for name in ("fig1a", "fig1b", "fig1c", "fig1d"):
+    for name in tasks:
         run_dir = root / name
         code = subprocess.run([sys.executable, "-m", "emds_lab.cli", f"task={name}",
                                f"hydra.run.dir={run_dir}"], capture_output=True,
@@ -298,22 +318,49 @@ def section_fig1(docs: Path, command: str, commit: str, root: Path) -> Path:
             shutil.copyfile(png, target)
             lines.append(f"![{name}]({target.name})")
         lines.append("")
-    out = docs / "results" / "fig1.md"
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text("\n".join(lines))
-    return out
+    meta = section_meta("fig1", title, command, None, commit, DEVELOPMENT, len(tasks))
+    return write_section(docs, meta, lines)
 
 
-def assemble(docs: Path, intro: str) -> Path:
-    """Join the sections present under ``docs/results/`` into ``docs/results.md``
-    (``notes.md`` is written by hand: what limits the results, with measurements)."""
-    parts = [intro.rstrip(), ""]
+def intro(docs: Path) -> str:
+    """The page's opening, from what each section recorded (:func:`section_meta`)."""
+    rows = ["| section | seeds | role | trials | commit |", "|---|---|---|---|---|"]
+    for name in SECTIONS:
+        path = docs / "results" / f"{name}.json"
+        if not path.is_file():
+            continue
+        m = json.loads(path.read_text())
+        r = None if m["seeds"] is None else Seeds.parse(m["seeds"])
+        seeds = "-" if r is None else f"{r.start}-{r.stop - 1}"
+        rows.append(f"| {m['title']} | {seeds} | {m['role']} | {m['trials']} | "
+                    f"`{m['commit']}` |")
+    return "\n".join([
+        "# Results", "",
+        "The paper's experiments run in this repository's simulation, regenerated by "
+        "`emds-lab-results` (README, \"Results\"); the metrics are defined in the README "
+        "(Experiment 1). Each section names the command, the seeds and the commit its trials "
+        "ran on:", "", *rows, "",
+        f"Seeds below {FIRST_HELD_OUT_SEED} are for development. A range is held out only when "
+        "each of its seeds was run once, on the commit its section names: "
+        "`docs/results/registry.json` lists every seed range a shipped figure reported and "
+        "each code state it ran on.", ""])
+
+
+def page(docs: Path) -> str:
+    """``docs/results.md``: the intro, then the sections present under ``docs/results/``
+    (``notes.md`` is rendered from ``docs/templates/notes.md``, :mod:`.pages`)."""
+    parts = [intro(docs).rstrip(), ""]
     for name in SECTIONS:
         path = docs / "results" / f"{name}.md"
         if path.is_file():
             parts += [path.read_text().rstrip(), ""]
+    return "\n".join(parts) + "\n"
+
+
+def assemble(docs: Path) -> Path:
+    """Write :func:`page` to ``docs/results.md``."""
     out = docs / "results.md"
-    out.write_text("\n".join(parts) + "\n")
+    out.write_text(page(docs))
     return out
 
 
@@ -346,7 +393,8 @@ def section_eq6(docs: Path, command: str, commit: str, seeds: Seeds) -> Path:
                         f"{r['mean_error']:.3f} | {r['p90_error']:.3f} | {skipped} |")
     finally:
         plant.close()
-    lines = ["## Eq. 6 on kinesthetic-style demonstrations", "", f"Command: `{command}`  ",
+    title = "Eq. 6 on kinesthetic-style demonstrations"
+    lines = [f"## {title}", "", f"Command: `{command}`  ",
              f"Seeds {seeds}; produced from commit `{commit}`. A scripted person guides the "
              "PyBullet arm along a detour path (minimum-jerk segments at jittered speeds, "
              "tremor, drift correction; `emds_lab.experiments.exp2.kinesthetic`), not the "
@@ -354,7 +402,6 @@ def section_eq6(docs: Path, command: str, commit: str, seeds: Seeds) -> Path:
              "is scored against the h the planned heading means. `unexplained`: no h brings "
              "G_x(h) within half the measured speed (the person's speed differs from the "
              "field's, e.g. at the stops between segments).", "", *rows, ""]
-    out = docs / "results" / "eq6.md"
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text("\n".join(lines))
-    return out
+    meta = section_meta("eq6", title, command, seeds, commit, DEVELOPMENT,
+                        seeds.stop - seeds.start)
+    return write_section(docs, meta, lines)
