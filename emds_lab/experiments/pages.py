@@ -5,10 +5,13 @@ A template is a Markdown file with fields ``{{ FILE#POINTER | FORMAT }}``:
 
 - ``FILE`` is a path relative to the repository root (``docs/bench/bench_lasa.json``);
 - ``POINTER`` is a JSON pointer (RFC 6901, ``/summary/test_rmse_mm``) into a JSON file, or
-  ``column=AGG`` over a CSV file's rows, optionally filtered (``grasped=mean?object=drill``;
-  ``AGG`` is one of ``mean``, ``sum``, ``count``, ``min``, ``max``);
-- ``FORMAT`` is a Python format spec (``.2f``, ``.1%``, ``,d``); without it the value is
-  written as it is.
+  ``column=AGG`` over a CSV file's rows, optionally filtered
+  (``grasped=mean?object=drill&failure!=``: ``KEY=VALUE`` keeps the rows that hold VALUE,
+  ``KEY!=VALUE`` those that do not, so ``KEY!=`` those where KEY is not empty; ``AGG`` is
+  one of ``mean``, ``sum``, ``count``, ``min``, ``max``);
+- ``FORMAT`` is a Python format spec (``.2f``, ``.1%``, ``,d``), optionally after a factor
+  the value is multiplied by first (``*100 .1f``: metres written in centimetres); without it
+  the value is written as it is.
 
 :func:`render` fills a template; :func:`render_all` writes each template of
 ``docs/templates/`` to the page it names in its first line (``<!-- page: README.md -->``),
@@ -66,7 +69,10 @@ def _csv_value(path: Path, spec: str, where: str) -> Any:
         rows = list(csv.DictReader(f))
     for cond in filter(None, filters.split("&")):
         key, _, want = cond.partition("=")
-        rows = [r for r in rows if r.get(key) == want]
+        if key.endswith("!"):  # KEY!=VALUE; KEY!= keeps the rows where KEY is not empty
+            rows = [r for r in rows if r.get(key[:-1]) != want]
+        else:
+            rows = [r for r in rows if r.get(key) == want]
     if agg == "count":
         return len(rows)
     if not rows or column not in rows[0]:
@@ -101,6 +107,9 @@ def render(text: str, root: Path) -> str:
         file, pointer, spec = m.group(1), m.group(2), m.group(3) or ""
         v = value(root, file, pointer)
         try:
+            if spec.startswith("*"):
+                factor, _, spec = spec[1:].partition(" ")
+                v = float(factor) * v
             return format(v, spec) if spec else str(v)
         except (TypeError, ValueError):
             raise PageError(f"{file}#{pointer}: cannot format {v!r} as {spec!r}") from None
