@@ -9,7 +9,7 @@ defaults:
   - plant: kinematic
   - estimator: null
   - object: null
-  - task: search_grasp  # issue 5: `emds-lab` alone runs one EMDS search-and-grasp trial
+  - task: search_grasp  # `emds-lab` alone runs one EMDS search-and-grasp trial
   - condition: null   # emds | lmds | ... (conf/condition/, @package _global_)
   - experiment: null  # study presets (conf/experiment/, @package _global_)
   - override hydra/launcher: local  # -m runs trials in parallel (joblib, all cores)

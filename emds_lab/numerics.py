@@ -4,11 +4,10 @@ the same trial bit for bit on any machine.
 Two libraries choose their code by the CPU they run on: OpenBLAS (numpy's and scipy's
 BLAS and LAPACK) picks kernels per CPU family, and numpy picks AVX-512 loops for some
 functions (``exp``, ``log``, ...) where the CPU has them. Their results differ in the last
-bits, and a contact-rich PyBullet trial turns last bits into a different trial: the
-shipped teacher samples, written on a machine with AVX-512, did not regenerate on one
-without it until this module pinned both (measured: the first differing sample 33 samples
-into the Exp. 1 teacher's first run; the Exp.-2b demonstration from its first sample on,
-by 4e-8; each OpenBLAS kernel family available on an AVX2 CPU gave its own numbers).
+bits, and a contact-rich PyBullet trial turns last bits into a different trial: without
+the pin, the shipped teacher and demonstration samples regenerate differently on a CPU with
+AVX-512 and on one without it, and each OpenBLAS kernel family an AVX2 CPU offers gives its
+own numbers.
 
 :func:`pin` sets, on an x86-64 CPU with AVX2 and FMA and unless already set,
 ``OPENBLAS_CORETYPE=Haswell`` and ``NPY_DISABLE_CPU_FEATURES`` to numpy's AVX-512 targets.

@@ -1,10 +1,10 @@
 """One thread for BLAS and OpenMP, so that a run's numbers do not depend on its caller.
 
 A multi-threaded BLAS sums in another order than a single-threaded one; the last-bit
-differences grow into another trajectory. Before this, a single run and
-``emds-lab-replay --check`` (two OpenBLAS threads on this 2-core machine) did not reproduce a
-sweep's trial (loky gives each worker one thread): every Exp.-2b seed differed. The models'
-matrices are small, so threads only contend anyway.
+differences grow into another trajectory, so a single run or ``emds-lab-replay --check``
+with two BLAS threads does not reproduce a sweep's trial, whose worker has one
+(``tests/tasks/test_blas_threads.py``). The models' matrices are small, so threads only
+contend anyway.
 
 numpy, scipy and scikit-learn each bundle their own BLAS or OpenMP library and read these
 variables only when that library loads, often lazily, inside a task's build. So

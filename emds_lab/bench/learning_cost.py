@@ -12,9 +12,9 @@ and times:
 - ``*_batch_1e5_s``: one ``EMDS.velocity`` call on 10^5 points (field plots, particle
   sweeps).
 
-BLAS is limited to one thread while timing (``blas_threads``): on this 2-core shared
-machine, multi-threaded OpenBLAS made the small matrix products of these models 10-20x
-slower under load. Prints nothing.
+BLAS is limited to one thread while timing (``blas_threads``): the products of these
+models are small, and on a loaded machine BLAS threads contend for the cores and make them
+slower. Prints nothing.
 """
 
 from __future__ import annotations

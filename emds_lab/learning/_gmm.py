@@ -11,8 +11,7 @@ of the precisions (LAPACK ``potrf`` and ``trtrs``, as scipy calls them), the sam
 log-sum-exp and the same stopping rule (change of the mean log-likelihood below
 ``tol``). With scikit-learn 1.9.1 the weights, means and covariances are bit-identical
 to ``GaussianMixture(K, covariance_type="full", reg_covar=..., random_state=seed)
-.fit(X)`` (``tests/learning/test_gmm.py``), and 1.87-1.91x faster (medians over SEDS's
-inputs on the learning benchmark's shapes).
+.fit(X)`` (``tests/learning/test_gmm.py``), without the per-call overhead.
 """
 
 from __future__ import annotations

@@ -1,10 +1,10 @@
 """L-BFGS-B, driven without ``scipy.optimize.minimize``'s per-call wrappers.
 
-A SEDS fit runs 22 L-BFGS-B optimisations and about 1,900 evaluations of a loss that takes
-about 0.4 ms. Outside the loss ``minimize`` spends another 127-138 microseconds per
-evaluation on this 2-core machine in its wrappers (``ScalarFunction``'s copies and
-``array_equal`` checks, ``MemoizeJac``, the array-API helpers, a result object per
-iteration); this driver 46-52. The SEDS fit is 1.13-1.19x faster.
+A SEDS fit runs about twenty L-BFGS-B optimisations and a few thousand evaluations of a
+cheap loss. Outside the loss ``minimize`` spends a sizeable fraction of that again per
+evaluation in its wrappers (``ScalarFunction``'s copies and ``array_equal`` checks,
+``MemoizeJac``, the array-API helpers, a result object per iteration); this driver skips
+them.
 
 :func:`minimize_lbfgsb` runs the loop of scipy's own ``_minimize_lbfgsb`` round the same
 compiled routine (``scipy.optimize._lbfgsb.setulb``, one L-BFGS-B step per call): the same

@@ -83,8 +83,8 @@ def log_resp(Z: np.ndarray, w: np.ndarray, mu: np.ndarray, C: np.ndarray):
 
 def objective(theta, Z, Y, lay: Layout, margin: float, scale: float, rate_cap: float):
     """Normalised MSE plus the rate-cap penalty, and its gradient with respect to theta:
-    the compiled :func:`._seds_kernel.objective_2d` in 2-D (5.5-20x faster than numpy on
-    these sizes), :func:`objective_batched` otherwise."""
+    the compiled :func:`._seds_kernel.objective_2d` in 2-D (faster than numpy at these
+    sizes), :func:`objective_batched` otherwise."""
     if lay.d == 2:
         return objective_2d(theta, Z, Y, lay.K, margin, scale, rate_cap)
     return objective_batched(theta, Z, Y, lay, margin, scale, rate_cap)
@@ -93,8 +93,8 @@ def objective(theta, Z, Y, lay: Layout, margin: float, scale: float, rate_cap: f
 def objective_batched(theta, Z, Y, lay: Layout, margin: float, scale: float,
                        rate_cap: float):
     """:func:`objective` for any d, by batched matrix products over the K components
-    (``(K, n, d)`` arrays): with d <= 3 these are several times faster than the
-    equivalent ``einsum`` calls."""
+    (``(K, n, d)`` arrays): with d <= 3 these are faster than the equivalent ``einsum``
+    calls."""
     d = lay.d
     w, mu, C, L, A = unpack(theta, lay, margin)
     l, U, Cinv = log_resp(Z, w, mu, C)

@@ -88,8 +88,8 @@ class IncrementalGP:
     def _unit_kernel(self, A: np.ndarray, Bs: np.ndarray, b_half: np.ndarray) -> np.ndarray:
         """``exp(-|a - b|^2 / (2 length_scale^2))``, shape (len(A), len(Bs)), from the
         scaled ``Bs = B / length_scale`` and ``b_half = -|Bs|^2 / 2``: one product and
-        in-place updates of one array. The exponential is most of what is left: predict
-        is 1.3-1.8x faster than with a kernel that makes a new array per step."""
+        in-place updates of one array, instead of a new array per step; the exponential
+        is most of what is left."""
         As = np.asarray(A, dtype=float) / self.length_scale
         E = As @ Bs.T
         E += (-0.5 * np.sum(As * As, axis=1))[:, None]
@@ -181,9 +181,9 @@ class IncrementalGP:
         directly, and the terms of support points more than sqrt(80) length scales away
         (kernel below 4.2e-18 of the signal variance) skipped. Within 1e-13 of the terms'
         magnitudes of the direct sum, and 1e-10 of ``predict`` (which expands the
-        squared distance; ``tests/learning/test_gp_mean.py``); 2-8x faster on GP-MDS's
-        batches (about 100 points, 400 support points; more the shorter the length
-        scale). A point with a NaN or inf coordinate gets NaN, as from ``predict``. GP-MDS
+        squared distance; ``tests/learning/test_gp_mean.py``); faster on GP-MDS's batches
+        (about 100 points, 400 support points), the more so the shorter the length
+        scale. A point with a NaN or inf coordinate gets NaN, as from ``predict``. GP-MDS
         calls this; ``predict`` stays numpy's, so the h_s activations of the shipped
         experiments keep their bits."""
         X = np.ascontiguousarray(X, dtype=float)

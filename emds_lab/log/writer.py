@@ -112,8 +112,7 @@ class RunLogger:
         Chunk compression.
     compression_level : int
         The compressor's level; 0 is its own default (zstd: 3). The default, 1, is zstd's
-        fastest: in a logged 30-s trial it writes 2 % more bytes than level 3 and spends
-        about 18 ms less (``emds-lab-bench trial``).
+        fastest, for a few per cent more bytes than level 3.
     background_flush : bool
         Also close chunks from a daemon thread while the run writes nothing.
     live_port : int, optional

@@ -134,7 +134,7 @@ def gp_activation(
     return model
 
 
-#: Fitted GP activations of this process, by samples and hyper-parameters. Experiment 1
-#: fits the same 1,197 teacher samples in every trial (an n^3 Cholesky, ~0.2-0.5 s): a
-#: sweep worker now fits them once. GPActivation is not changed by predicting.
+#: Fitted GP activations of this process, by samples and hyper-parameters. Every
+#: Experiment 1 trial uses the same teacher samples (an n^3 Cholesky to fit): a sweep
+#: worker fits them once. GPActivation is not changed by predicting.
 _GP_FITS: dict[tuple, GPActivation] = {}

@@ -213,8 +213,8 @@ def _setup_frozen() -> Iterator[None]:
     """Keep what exists before the loop out of the garbage collector's full passes.
 
     Everything alive when the loop starts (world, models, config: about 2e5 objects)
-    outlives it; each full collection walks all of it (70 ms on the reference machine,
-    about one per logged 30-s trial). ``gc.freeze`` parks those objects for the loop and
+    outlives it; each full collection walks all of it (about one per logged 30-s trial).
+    ``gc.freeze`` parks those objects for the loop and
     ``gc.unfreeze`` returns them after, so a sweep worker that runs many trials frees each
     trial's objects as before. Nothing is frozen if something else froze objects already.
     """

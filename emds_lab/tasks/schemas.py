@@ -326,7 +326,7 @@ class Config:
     _components_: ClassVar[dict[str, bool]] = {
         "task": False, "od": False, "modulation": False, "signal": False, "hs_model": False,
         "plant": False, "estimator": True}
-    # keys that logs of earlier emds_lab versions hold, null: accepted so that they replay
+    # keys that no config uses but older logs hold (null): accepted so that those logs replay
     _retired_: ClassVar[tuple[str, ...]] = ("teacher",)
 
 
