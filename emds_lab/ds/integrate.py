@@ -16,7 +16,8 @@ def integrate_step(
 
     Parameters
     ----------
-    field : callable (t, x (d,)) -> xdot (d,)
+    field : callable
+        ``field(t, x)``: the velocity, shape (d,), at time t and state x.
     t : float
     x : array, shape (d,)
     dt : float

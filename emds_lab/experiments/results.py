@@ -26,6 +26,7 @@ import numpy as np
 
 from emds_lab.sweep.runs import Run
 
+from .registry import DEVELOPMENT, FIRST_HELD_OUT_SEED
 from .statistics import (
     TRIAL_DURATION,
     censored,
@@ -35,7 +36,6 @@ from .statistics import (
     metric_values,
     p_text,
 )
-from .registry import DEVELOPMENT, FIRST_HELD_OUT_SEED
 from .study import Seeds, completed_runs, numerics_of
 
 #: The paper's Exp. 1 numbers (section IV-C, pooled over the objects): mean, std (s).

@@ -15,14 +15,18 @@ Demonstrated velocities (paper, section V-A.2, eq. 6)
     ``[G_x(h_a), G_x(h_b)]`` (the "interpolate between the two closest values" of the
     paper). Points where h cannot be read off are skipped, with a reason:
 
-    ``"small_f"``       ``|f(x)|`` below ``min_speed``: G_x is (nearly) 0 for every h;
-    ``"insensitive"``   G_x moves by less than ``min_sensitivity * |f(x)|`` over the whole
-                        grid (e.g. outside the modulated region): not injective;
-    ``"ambiguous"``     another grid value, not adjacent to the best one, is a local
-                        minimum of the distance within ``ambiguity_tol * |f(x)|`` of the best
-                        (two different h explain xdot equally well);
-    ``"unexplained"``   the best distance exceeds ``max_residual * |xdot|``: no h
-                        reproduces the demonstrated velocity.
+    ``"small_f"``
+        ``|f(x)|`` below ``min_speed``: G_x is (nearly) 0 for every h;
+    ``"insensitive"``
+        G_x moves by less than ``min_sensitivity * |f(x)|`` over the whole grid (e.g.
+        outside the modulated region): not injective;
+    ``"ambiguous"``
+        another grid value, not adjacent to the best one, is a local minimum of the
+        distance within ``ambiguity_tol * |f(x)|`` of the best (two different h explain
+        xdot equally well);
+    ``"unexplained"``
+        the best distance exceeds ``max_residual * |xdot|``: no h reproduces the
+        demonstrated velocity.
 """
 
 from __future__ import annotations

@@ -71,15 +71,19 @@ class ODLearnConfig:
 class GPMDSLearnConfig:
     """Keys of ``learn_gpmds`` (the GP-MDS hyper-parameters are those of :class:`.GPMDS`).
 
-    od_artifact: artifact of the original dynamics, unless an ``od`` object is passed.
-    length_scale, signal_std, noise_std, min_speed, identity_radius: numbers or "auto"
-        (chosen from the data, see :class:`.GPMDS`).
-    target_form: "complex" (2-D default) or "angle" (see :class:`.GPMDS`).
-    support: "dense" (default) or "sparse" (speed_threshold, angle_threshold; see
+    ``od_artifact``
+        artifact of the original dynamics, unless an ``od`` object is passed.
+    ``length_scale``, ``signal_std``, ``noise_std``, ``min_speed``, ``identity_radius``
+        numbers or "auto" (chosen from the data, see :class:`.GPMDS`).
+    ``target_form``
+        "complex" (2-D default) or "angle" (see :class:`.GPMDS`).
+    ``support``
+        "dense" (default) or "sparse" (``speed_threshold``, ``angle_threshold``; see
         :class:`.GPMDS`).
-    cut_width: a 2-D map with zeros scaled down near the curve that joins them, before
-        the rollout guard, in length scales (0: tried at full strength, shrunk as a whole
-        if refused; see :class:`.GPMDS`).
+    ``cut_width``
+        a 2-D map with zeros scaled down near the curve that joins them, before the
+        rollout guard, in length scales (0: tried at full strength, shrunk as a whole if
+        refused; see :class:`.GPMDS`).
     """
 
     demos: str = "???"
@@ -109,12 +113,15 @@ class GPMDSLearnConfig:
 class HsLearnConfig:
     """Keys of ``learn_hs``.
 
-    source: ``"samples"`` (teacher's (s, h) file ``samples``) or ``"velocities"``
-        (eq. 6 on ``demos``, which must record ``s``, with the EMDS of ``gpmds_artifact``
-        unless an ``emds`` object is passed).
-    grid: h values of the eq. 6 line search (null = 0, 0.1, ..., 1).
-    length_scale: null = from the data (marginal likelihood on the signal divided by its
-        std, so the fit does not depend on the signal's unit).
+    ``source``
+        ``"samples"`` (teacher's (s, h) file ``samples``) or ``"velocities"`` (eq. 6 on
+        ``demos``, which must record ``s``, with the EMDS of ``gpmds_artifact`` unless an
+        ``emds`` object is passed).
+    ``grid``
+        h values of the eq. 6 line search (null = 0, 0.1, ..., 1).
+    ``length_scale``
+        null = from the data (marginal likelihood on the signal divided by its std, so
+        the fit does not depend on the signal's unit).
     """
 
     source: str = "samples"

@@ -2,14 +2,18 @@
 
 Kinds:
 
-``stable_linear_ds``  :class:`.StableLinearDS` (arrays ``A``, ``attractor``)
-``seds``              :class:`.SEDS` (``priors``, ``means``, ``chol``, ``A``, ``attractor``)
-``linear_ds``         :class:`emds_lab.ds.LinearDS` (``A``, ``attractor``; param ``max_speed``)
-``gp_mds``            :class:`.GPMDS` (``gp.X``, ``gp.Y``, ``gp.L``, ``gp.w``, ``gp.alpha``
-                      and its original dynamics nested under ``od``)
-``gp_activation``     :class:`emds_lab.ds.GPActivation` (training samples ``S``, ``H`` and
-                      the exact fitted kernel values; rebuilt by a deterministic refit with
-                      those values fixed)
+``stable_linear_ds``
+    :class:`.StableLinearDS` (arrays ``A``, ``attractor``)
+``seds``
+    :class:`.SEDS` (``priors``, ``means``, ``chol``, ``A``, ``attractor``)
+``linear_ds``
+    :class:`emds_lab.ds.LinearDS` (``A``, ``attractor``; param ``max_speed``)
+``gp_mds``
+    :class:`.GPMDS` (``gp.X``, ``gp.Y``, ``gp.L``, ``gp.w``, ``gp.alpha`` and its original
+    dynamics nested under ``od``)
+``gp_activation``
+    :class:`emds_lab.ds.GPActivation` (training samples ``S``, ``H`` and the exact fitted
+    kernel values; rebuilt by a deterministic refit with those values fixed)
 
 Every kind reloads bit-identically: predictions of the loaded model equal the saved
 model's exactly.

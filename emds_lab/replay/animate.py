@@ -16,7 +16,7 @@ def animate_run(run_log: Any, path: str | Path, cfg: Any) -> Path:
     Parameters
     ----------
     run_log : RunLog
-    path : path
+    path : Path
         Checked by :func:`gif_path` before anything is drawn.
     cfg : DictConfig
         The log's checked config (:func:`emds_lab.replay.replay_config`).

@@ -93,7 +93,7 @@ def find_runs(sweep_dir: str | Path, exclude: Path | None = None) -> list[Run]:
 
     Parameters
     ----------
-    sweep_dir : path
+    sweep_dir : Path
     exclude : Path, optional
         A directory to leave out (the report's own output directory).
     """

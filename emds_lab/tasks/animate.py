@@ -69,7 +69,7 @@ def write_gif(fig: Figure, draw: Callable[[int], None], steps: np.ndarray,
         Of :data:`FRAME_SIZE`; ``draw`` updates its artists for step ``k``.
     steps : array of int, shape (n,)
         From :func:`frame_steps`.
-    path : path
+    path : Path
         Checked by :func:`gif_path`; the only file written.
     """
     from matplotlib.animation import PillowWriter
@@ -122,10 +122,10 @@ def animate_rollout(traj: Trajectory, path: str | Path, ds: EMDS | None = None,
     traj : Trajectory
         ``x`` of shape (T, d), d >= 2; a 3-D or higher state is shown on (x_1, x_2)
         without the field.
-    path : path
+    path : Path
         The GIF (:func:`write_gif`).
     ds : EMDS, optional
-        For a 2-D state: the modulation strength |M(x, 1) - I| as grey shading and the
+        For a 2-D state: the modulation strength ``|M(x, 1) - I|`` as grey shading and the
         field at h = 1 as streamlines behind the path.
     extent : [x0, x1, y0, y1], optional
         Axis limits; default the path and the attractor with a margin.

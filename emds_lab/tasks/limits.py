@@ -24,13 +24,13 @@ from typing import Any
 from .checks import Check, declared
 from .errors import ConfigError
 
-#: Longest simulated time of a run (s): one hour.
+#: Longest simulated time of a run in seconds, one hour.
 MAX_DURATION_S = 3600.0
 #: Shortest time step (s) of a plant or its physics.
 MIN_DT_S = 1e-5
 #: Most steps of a run at any one time step (``task.duration / dt``).
 MAX_STEPS = 10_000_000
-#: Memory a run may ask for (bytes): 2 GiB.
+#: Memory a run may ask for in bytes, 2 GiB.
 MEMORY_LIMIT_BYTES = 2 * 2**30
 #: Memory of one recorded loop step (the trajectory's rows: state, signal, extras) of a
 #: plant whose schema declares none (``_step_bytes_``).

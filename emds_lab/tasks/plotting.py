@@ -36,7 +36,7 @@ def rollout_extent(traj: Trajectory) -> list[float]:
 
 
 def draw_field(ax, ds: EMDS, extent: list[float]) -> None:
-    """The background of Fig. 1: the modulation strength |M(x, 1) - I| as grey shading and
+    """The background of Fig. 1: the modulation strength ``|M(x, 1) - I|`` as grey shading and
     streamlines of the field at h = 1, both named in the legend."""
     xs = np.linspace(extent[0], extent[1], 120)
     ys = np.linspace(extent[2], extent[3], 120)
@@ -55,7 +55,7 @@ def plot_rollout_2d(traj: Trajectory, ds: EMDS, path: Path, title: str = "",
                     extent: list[float] | None = None) -> Path:
     """The paper's Fig. 1 layout: field and trajectory coloured by s, s(t) and h_s(s(t)) below.
 
-    The grey background is the modulation strength |M(x, 1) - I| (the locality l(x));
+    The grey background is the modulation strength ``|M(x, 1) - I|`` (the locality l(x));
     streamlines show the modulated field at h = 1 (faint) and the arrows along the
     trajectory the actual velocity, coloured by s.
     """

@@ -153,7 +153,7 @@ def run_task(
     ----------
     cfg : DictConfig
         A composed config (``emds-lab`` composes it with Hydra; tests use ``compose``).
-    run_dir : path or None
+    run_dir : Path or None
         Where ``run.mcap``, ``metrics.json`` and plots go; None runs without writing files.
     write_log : bool, optional
         Overrides ``cfg.log.enabled``.

@@ -26,7 +26,7 @@ def animate_search(traj: Trajectory, path: str | Path, footprint: list[np.ndarra
     ----------
     traj : Trajectory
         See :func:`~emds_lab.experiments.exp1.plots.draw_search_view`.
-    path : path
+    path : Path
         The GIF (checked by :func:`~emds_lab.tasks.animate.gif_path`).
     footprint : list of array, shape (m, 2)
         :func:`~emds_lab.experiments.exp1.plots.object_footprint`.

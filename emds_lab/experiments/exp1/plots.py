@@ -30,7 +30,7 @@ def plot_fig7(traj: Trajectory, path: str | Path, title: str = "search_grasp",
     ----------
     traj : Trajectory
         Needs ``s`` (T, 1), ``h`` (T,) and ``extra["altitude"]`` (T,).
-    path : path
+    path : Path
         The PNG to write.
     tolerance : float
         Distance (m) at which the estimate and the hand count as arrived.
@@ -280,7 +280,7 @@ def plot_fig6(traj: Trajectory, path: str | Path, footprint: list[np.ndarray],
     ----------
     traj : Trajectory
         See :func:`draw_search_view`.
-    path : path
+    path : Path
         The PNG to write.
     footprint : list of array, shape (m, 2)
         :func:`object_footprint`.

@@ -234,7 +234,7 @@ def merge_samples(
 
     Parameters
     ----------
-    out : path
+    out : Path
         The merged file (e.g. ``emds_lab/data/exp1_teacher_samples.npz``).
     run_dirs : list of paths
         Run directories of ``task=teach_hs_exp1`` (each holds ``samples_file``).

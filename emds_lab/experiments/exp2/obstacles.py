@@ -14,7 +14,7 @@ force (the same thresholds as the signals by default) for the metrics, so the me
 depend on which s-source or h_s a condition selects. Per step they put into ``Step.extra``
 (hence the MCAP ``LoopState.extra`` and the Trajectory): ``altitude`` (0 at the start height,
 1 at ``z_safe``), ``progress`` (0 at the start, 1 at the target, along the path),
-``collision`` (0/1), ``force`` (|F|, N), ``displacement`` (sum over objects of the
+``collision`` (0/1), ``force`` (``|F|``, N), ``displacement`` (sum over objects of the
 horizontal distance from their initial position, m), ``distance`` (to the target, m),
 ``object<i>_x``, ``object<i>_y`` (object positions, m).
 """

@@ -3,12 +3,13 @@
 Both run the Exp. 2 task with h set at every step by a scripted person (or the PyBullet GUI
 slider when ``world.gui=true``) instead of h_s(s):
 
-``mode: teacher``       the (s, h) pairs of the slider are the samples (paper V-A.1);
-``mode: demonstrator``  only the motion is kept: h is recovered at each step from the
-                        measured velocity with the eq. 6 line search
-                        (:func:`emds_lab.learning.estimate_activation`, paper V-A.2), and
-                        the samples are (s, h_estimated). The true h is logged as
-                        ``extra.h_teacher`` so the recovery error is a metric.
+``mode: teacher``
+    the (s, h) pairs of the slider are the samples (paper V-A.1);
+``mode: demonstrator``
+    only the motion is kept: h is recovered at each step from the measured velocity with
+    the eq. 6 line search (:func:`emds_lab.learning.estimate_activation`, paper V-A.2), and
+    the samples are (s, h_estimated). The true h is logged as ``extra.h_teacher`` so the
+    recovery error is a metric.
 
 The run writes ``<task name>_samples.npz`` (arrays ``s``, ``h``) and a Fig. 9 / Fig. 15
 plot of the GP fitted on them.
