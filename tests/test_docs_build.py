@@ -26,3 +26,30 @@ def test_the_docs_build_with_warnings_as_errors(tmp_path):
     assert 'id="emds_lab.ds.emds.EMDS"' in api and "Parameters" in api
     learning = (tmp_path / "html" / "reference" / "api" / "learning.html").read_text()
     assert "set_fit_request" not in learning  # scikit-learn's generated setters are skipped
+
+
+def _api_reference():
+    spec = importlib.util.spec_from_file_location(
+        "api_reference", ROOT / "docs" / "_ext" / "api_reference.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_the_api_reference_lists_every_public_module_and_only_emds_labs_members():
+    import numpy as np
+
+    from emds_lab.learning.seds import SEDS
+
+    api = _api_reference()
+    ds = api.modules("emds_lab.ds")
+    assert ds[0] == "emds_lab.ds" and "emds_lab.ds.emds" in ds
+    assert not [m for m in ds if m.rsplit(".", 1)[1].startswith("_")]  # _arrays is private
+    assert "emds_lab.learning.gpmds.guard" in api.modules("emds_lab.learning")
+    page = api.render("The model", ("emds_lab.ds",))
+    assert ".. automodule:: emds_lab.ds.activation\n" in page and page.endswith("```\n")
+    # scikit-learn's generated setter on a class of emds_lab, and numpy's function: skipped
+    assert "set_fit_request" in vars(SEDS)
+    assert api.skip_member(None, "method", "set_fit_request", SEDS.set_fit_request, False, None)
+    assert api.skip_member(None, "function", "asarray", np.asarray, False, None)
+    assert api.skip_member(None, "class", "SEDS", SEDS, False, None) is None
