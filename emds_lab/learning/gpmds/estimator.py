@@ -304,7 +304,7 @@ class GPMDS(HyperParameterSearch, SupportSelection, ZeroCut, RolloutGuard, Artif
         return self.gp_.predict(self._gp_inputs(X), return_std=True)[1]
 
     def influence_bound(self, X: np.ndarray) -> np.ndarray:
-        """Upper bound of every |GP output| at X, shape (n,): how active the map still is
+        """Upper bound of every ``|GP output|`` at X, shape (n,): how active the map still is
         (2-D complex form: ``|M - I| = |p + i q| <= sqrt(2)`` times it, kappa clamp aside).
 
         ``signal_std^2 * sum_i max_j |alpha_ij| exp(-|x - x_i|^2 / (2 length_scale^2))``.
