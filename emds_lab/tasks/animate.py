@@ -130,7 +130,7 @@ def animate_rollout(traj: Trajectory, path: str | Path, ds: EMDS | None = None,
     extent : [x0, x1, y0, y1], optional
         Axis limits; default the path and the attractor with a margin.
     """
-    from .plotting import draw_field, rollout_extent
+    from .plotting import ATTRACTOR_STYLE, draw_field, rollout_extent, state_axes
 
     x = traj.x
     if x.ndim != 2 or x.shape[1] < 2:
@@ -143,14 +143,8 @@ def animate_rollout(traj: Trajectory, path: str | Path, ds: EMDS | None = None,
         draw_field(ax, ds, extent)
     (line,) = ax.plot([], [], color="k", lw=1.2, label="trajectory")
     (now,) = ax.plot([], [], marker="o", color="tab:red", linestyle="none", label="state now")
-    (goal,) = ax.plot([], [], marker="*", color="gold", markersize=14, markeredgecolor="k",
-                      linestyle="none", label="attractor")
-    ax.set_xlim(extent[:2])
-    ax.set_ylim(extent[2:])
-    ax.set_aspect("equal")
-    ax.set_xlabel("$x_1$ [-]")
-    ax.set_ylabel("$x_2$ [-]")
-    ax.legend(loc="upper right", fontsize=7, framealpha=0.8)
+    (goal,) = ax.plot([], [], **ATTRACTOR_STYLE)
+    state_axes(ax, extent)
     fig.tight_layout()
     if ds is not None and x.shape[1] == 2:
         freeze(fig, ax)

@@ -18,10 +18,9 @@ its key, the bound and the value, not a run that exhausts the memory or never en
 from __future__ import annotations
 
 from collections.abc import Iterator, Mapping
-from numbers import Real
 from typing import Any
 
-from .checks import Check, declared
+from .checks import Check, _get, _is_number, declared
 from .errors import ConfigError
 
 #: Longest simulated time of a run in seconds, one hour.
@@ -46,18 +45,6 @@ MAX_MAGNITUDE = 1e6
 DT_KEYS = ("plant.dt", "plant.world.dt", "plant.plant.control_period")
 #: Names of the numbers without a magnitude bound (a seed only names a random stream).
 UNBOUNDED_NAMES = ("seed",)
-
-
-def _is_number(value: Any) -> bool:
-    return isinstance(value, Real) and not isinstance(value, bool)
-
-
-def _get(node: Any, dotted: str) -> Any:
-    for part in dotted.split("."):
-        if not isinstance(node, Mapping) or part not in node:
-            return None
-        node = node[part]
-    return node
 
 
 def _gib(n_bytes: float) -> str:

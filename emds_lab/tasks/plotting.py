@@ -17,6 +17,21 @@ from emds_lab.ds import EMDS
 
 from .loop import Trajectory
 
+#: How the attractor is drawn in the 2-D state plots.
+ATTRACTOR_STYLE = dict(marker="*", color="gold", markersize=14, markeredgecolor="k",
+                       linestyle="none", label="attractor")
+
+
+def state_axes(ax, extent) -> None:
+    """Limits, equal aspect, labels and legend of a 2-D state plot over ``extent``
+    (x_min, x_max, y_min, y_max)."""
+    ax.set_xlim(extent[:2])
+    ax.set_ylim(extent[2:])
+    ax.set_aspect("equal")
+    ax.set_xlabel("$x_1$ [-]")
+    ax.set_ylabel("$x_2$ [-]")
+    ax.legend(loc="upper right", fontsize=7, framealpha=0.8)
+
 
 def locality_image(ds: EMDS, xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
     """How strongly the modulation acts at h = 1: ``|M - I|`` normalised to [0, 1], (ny, nx)."""
@@ -75,15 +90,9 @@ def plot_rollout_2d(traj: Trajectory, ds: EMDS, path: Path, title: str = "",
     q = ax.quiver(traj.x[idx, 0], traj.x[idx, 1], V[:, 0] * scale, V[:, 1] * scale, s[idx],
                   cmap="coolwarm", clim=(0, 1), angles="xy", scale_units="xy", scale=1.0,
                   pivot="tail", width=0.006)
-    ax.plot(*traj.attractor[-1, :2], marker="*", color="gold", markersize=14, markeredgecolor="k",
-            linestyle="none", label="attractor")
-    ax.set_xlim(extent[:2])
-    ax.set_ylim(extent[2:])
-    ax.set_aspect("equal")
-    ax.set_xlabel("$x_1$ [-]")
-    ax.set_ylabel("$x_2$ [-]")
+    ax.plot(*traj.attractor[-1, :2], **ATTRACTOR_STYLE)
+    state_axes(ax, extent)
     ax.set_title(title)
-    ax.legend(loc="upper right", fontsize=7, framealpha=0.8)
     fig.colorbar(q, ax=ax, label="s [-] (arrows: velocity)", shrink=0.8)
     _signal_axes(ax2, traj)
     return _save(fig, path)
