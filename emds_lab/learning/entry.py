@@ -222,10 +222,19 @@ def reproduction_report(field_fn, demos: list[Demonstration], attractor: np.ndar
     return out
 
 
+def _output(out_dir, name: str) -> Path:
+    """``out_dir / name``, refused unless ``name`` is a plain file name (nothing written
+    outside ``out_dir``)."""
+    if not isinstance(name, str) or name in ("", ".", "..") or Path(name).name != name \
+            or "\\" in name:
+        raise ValueError(f"artifact: expected a file name, not a path, got {name!r}")
+    return Path(out_dir) / name
+
+
 def _save(model, out_dir, name: str) -> Path | None:
     if out_dir is None:
         return None
-    return save_model(Path(out_dir) / name, model)
+    return save_model(_output(out_dir, name), model)
 
 
 def _figure(out_dir, name: str, draw) -> Path | None:
@@ -236,7 +245,7 @@ def _figure(out_dir, name: str, draw) -> Path | None:
     fig = Figure(figsize=(6, 5))
     ax = fig.subplots()
     draw(ax)
-    path = Path(out_dir) / f"{name}.png"
+    path = _output(out_dir, name).with_name(f"{name}.png")
     fig.savefig(path, dpi=120, bbox_inches="tight")
     return path
 

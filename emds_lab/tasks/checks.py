@@ -100,6 +100,10 @@ POSITIVE = gt(0)
 NONNEG = ge(0)
 COUNT = int_ge(1)
 UNIT = within(0.0, 1.0)
+#: A name that becomes a file in a run's folder: no path, so nothing lands outside it.
+FILE_NAME = Check(lambda v: isinstance(v, str) and v not in ("", ".", "..")
+                  and all(c.isalnum() or c in "_.-" for c in v),
+                  "a file name (letters, digits, '_', '.', '-'), not a path")
 
 
 def declared(schema: type, name: str) -> dict[str, Any]:

@@ -39,8 +39,8 @@ DATA_DIR = Path(__file__).resolve().parents[1] / "data"
 
 def data_path(name: str) -> str:
     """``${emds_data:NAME}`` in YAML: the path of a file shipped in emds_lab/data/."""
-    path = DATA_DIR / name
-    if not path.is_file():
+    path = (DATA_DIR / name).resolve()
+    if not path.is_relative_to(DATA_DIR.resolve()) or not path.is_file():
         shipped = sorted(p.name for p in DATA_DIR.glob("*")) if DATA_DIR.is_dir() else []
         raise ConfigError(f"${{emds_data:{name}}}", f"a file shipped in {DATA_DIR} "
                           f"({', '.join(shipped)})", f"${{emds_data:{name}}}")

@@ -19,7 +19,7 @@ from typing import Any
 from omegaconf import DictConfig, ListConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
-from .checks import check_consistency, check_finite, check_pairings, schema_checks
+from .checks import FILE_NAME, check_consistency, check_finite, check_pairings, schema_checks
 from .errors import ConfigError
 from .limits import check_limits
 from .schemas import SCHEMAS, Config
@@ -82,6 +82,16 @@ def validate(cfg: DictConfig) -> None:
     check_consistency(plain)
     check_pairings(plain, SCHEMAS)
     check_limits(plain, SCHEMAS)
+    check_output_names(plain)
+
+
+def check_output_names(plain: dict) -> None:
+    """The names a run turns into files (``task.name``: its figures; ``task.learn.artifact``:
+    the learned model) are plain file names, so every output stays in the run's folder."""
+    task = plain.get("task") if isinstance(plain.get("task"), dict) else {}
+    FILE_NAME("task.name", task.get("name"))
+    learn = task.get("learn") if isinstance(task.get("learn"), dict) else {}
+    FILE_NAME("task.learn.artifact", learn.get("artifact"))
 
 
 def check_host(cfg: DictConfig) -> None:
