@@ -88,7 +88,8 @@ def _cache_path(spec: ObjectSpec, spacing: float, pad: float) -> Path:
     key = repr((_FIELD_VERSION, spec.primitives, round(spacing, 9), round(pad, 9),
                 p.getAPIVersion())).encode()
     root = Path(os.environ.get("EMDS_LAB_CACHE", Path.home() / ".cache" / "emds_lab"))
-    return root / "fields" / f"{spec.name}-{hashlib.sha256(key).hexdigest()[:16]}.npz"
+    stem = "".join(c if c.isalnum() or c in "_-" else "_" for c in spec.name)[:64]  # a file name
+    return root / "fields" / f"{stem}-{hashlib.sha256(key).hexdigest()[:16]}.npz"
 
 
 _MEMORY: dict[Path, ObjectField] = {}
