@@ -80,6 +80,9 @@ class GPMDSLearnConfig:
     cut_width: a 2-D map with zeros scaled down near the curve that joins them, before
         the rollout guard, in length scales (0: tried at full strength, shrunk as a whole
         if refused; see :class:`.GPMDS`).
+    guard_method, guard_dt: integrator and step of the rollout guard and the held-out
+        rollouts ("euler" at "auto", the demonstrations' sampling step; a task that runs the
+        model on a plant sets guard_dt to the plant's control period; see :class:`.GPMDS`).
     """
 
     demos: str = "???"
@@ -99,6 +102,8 @@ class GPMDSLearnConfig:
     target_form: str = "complex"
     support: str = "dense"
     cut_width: float = 1.0
+    guard_method: str = "euler"
+    guard_dt: Any = "auto"
     velocity_window: int = 7
     holdout: list[int] = field(default_factory=list)
     artifact: str = "gp_mds"

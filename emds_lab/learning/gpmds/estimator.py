@@ -12,11 +12,13 @@ from threadpoolctl import threadpool_limits
 
 from emds_lab.ds import EMDS, Modulation
 
+from ..convergence import METHODS
 from .._od_base import check_points, check_xy, standardise
 from ..targets import reshaping_targets
 from ._params import AUTO, IDENTITY_FRACTION, check_od, is_auto, positive
 from .guard import RolloutGuard
-from .hyperparameters import HyperParameterSearch
+from .acceptance import HeldOutRollouts
+from .hyperparameters import HyperParameterSearch, held_out_folds
 from .rescue import fit_first_accepted
 from .state import ArtifactState
 from .support import SupportSelection
@@ -29,8 +31,8 @@ __all__ = ["GPMDS"]
 _MIN_SPEED_FRACTION = 0.01
 
 
-class GPMDS(HyperParameterSearch, SupportSelection, ZeroCut, RolloutGuard, ArtifactState,
-            BaseEstimator):
+class GPMDS(HyperParameterSearch, HeldOutRollouts, SupportSelection, ZeroCut, RolloutGuard,
+            ArtifactState, BaseEstimator):
     """Learned reshaping map (GP-MDS) on top of a fitted original dynamics.
 
     scikit-learn estimator: ``fit(X, y, groups=None)`` with positions X (n, d) and
@@ -76,6 +78,12 @@ class GPMDS(HyperParameterSearch, SupportSelection, ZeroCut, RolloutGuard, Artif
         whole-map factor (see :mod:`.zeros`); kept if the guards pass. With 0 the map is
         tried at full strength. Refused either way, the whole map is shrunk toward the OD
         until it has none (:mod:`.rescue`).
+    guard_method : {"euler", "rk4"}
+        Integrator of the rollout guard and of the held-out rollouts: explicit Euler is how
+        a controller runs the field (one evaluation per control period).
+    guard_dt : float or "auto"
+        Their step: "auto" the demonstrations' sampling step; a task that runs the model
+        on a plant passes the plant's control period.
 
     Attributes
     ----------
@@ -122,6 +130,8 @@ class GPMDS(HyperParameterSearch, SupportSelection, ZeroCut, RolloutGuard, Artif
         target_form: str = "complex",
         support: str = "dense",
         cut_width: float = 1.0,
+        guard_method: str = "euler",
+        guard_dt: float | str = AUTO,
     ) -> None:
         self.od = od
         self.length_scale = length_scale
@@ -139,6 +149,8 @@ class GPMDS(HyperParameterSearch, SupportSelection, ZeroCut, RolloutGuard, Artif
         self.target_form = target_form
         self.support = support
         self.cut_width = cut_width
+        self.guard_method = guard_method
+        self.guard_dt = guard_dt
 
     @property
     def dim(self) -> int:
@@ -160,6 +172,10 @@ class GPMDS(HyperParameterSearch, SupportSelection, ZeroCut, RolloutGuard, Artif
         if self.target_form not in ("complex", "angle"):
             raise ValueError(f"target_form must be 'complex' or 'angle', got "
                              f"{self.target_form!r}")
+        if self.guard_method not in METHODS:
+            raise ValueError(f"guard_method must be one of {METHODS}, got {self.guard_method!r}")
+        if not is_auto(self.guard_dt):
+            positive("guard_dt", self.guard_dt)
         if self.support not in ("dense", "sparse"):
             raise ValueError(f"support must be 'dense' or 'sparse', got {self.support!r}")
         if self.max_support is not None and not int(self.max_support) >= 0:
@@ -203,10 +219,16 @@ class GPMDS(HyperParameterSearch, SupportSelection, ZeroCut, RolloutGuard, Artif
             hp = self._marginal_likelihood(X, Y, tg.valid, L)
             self._set_cut(np.empty((0, d)), 1.0, 1.0)
             self.validation_ = {"od_velocity_error": None, "candidates": [], "chosen": None}
-            ranked = [(0, hp)]
+            ranked, verdict = [(0, hp)], None
+            self._od_held_out = None
             if self.validate and len(set(groups.tolist())) >= 2:
                 ranked = self._validated(hp, X, V, F, Y, tg.valid, groups)
-            fit_first_accepted(self, ranked, hp, X, V, F, Y, tg.valid, groups)
+                folds = held_out_folds(groups)
+
+                def verdict(c):
+                    return self._rollout_verdict(c, X, V, F, Y, tg.valid, groups, folds)
+            fit_first_accepted(self, ranked, hp, X, V, F, Y, tg.valid, groups, verdict)
+            self._od_held_out = None
         log.info("GP-MDS: %d support points of %d points (%d skipped), length scale %.4g, "
                  "signal std %.3g, noise std %.3g", self.n_support_, self.n_seen_,
                  self.n_skipped_, self.length_scale_, self.signal_std_, self.noise_std_)

@@ -3,7 +3,8 @@
 The length scale, signal and noise std first maximise the GP marginal likelihood of the
 targets. With validation, that choice and a grid round it are scored by the velocity
 error on held-out demonstrations (leave-demonstrations-out, at most 3 folds); only the
-candidates that beat the OD held out are kept, best first.
+candidates that beat the OD held out are kept, best first; their held-out rollouts are
+then checked too (:mod:`.acceptance`).
 """
 
 from __future__ import annotations
@@ -24,6 +25,14 @@ _ML_POINTS = 200  # points (at most, evenly spaced) the marginal likelihood is m
 _GRID = (0.05, 0.1, 0.2, 0.3)  # validated length scales, in units of L
 _NOISE_RATIOS = (0.3, 1.0, 3.0)  # validated noise stds, in units of the signal std
 _VERIFY = 3  # support="sparse": best-scored candidates (at most) built sparse on the folds
+
+
+def held_out_folds(groups: np.ndarray) -> list[np.ndarray]:
+    """Row masks of the held-out demonstrations of each fold: the demonstrations in order,
+    split into at most 3 contiguous folds."""
+    ids = list(dict.fromkeys(groups.tolist()))
+    return [np.isin(groups, [ids[i] for i in c])
+            for c in np.array_split(np.arange(len(ids)), min(len(ids), 3))]
 
 
 class HyperParameterSearch:
@@ -73,9 +82,7 @@ class HyperParameterSearch:
         held-out ones. With ``support="dense"`` that is the model used; with ``"sparse"`` the
         best-scored candidates (at most ``_VERIFY``) are then built by the greedy selection
         and scored again, in that order, until one beats the OD."""
-        ids = list(dict.fromkeys(groups.tolist()))
-        folds = [np.isin(groups, [ids[i] for i in c])
-                 for c in np.array_split(np.arange(len(ids)), min(len(ids), 3))]
+        folds = held_out_folds(groups)
         ls, sig, noise = hp
         L = self.data_length_scale_
         scales = [f * L for f in _GRID] if is_auto(self.length_scale) else [ls]
@@ -107,6 +114,8 @@ class HyperParameterSearch:
                             "dense_velocity_error": e, "velocity_error": results.get(i)}
                            for i, (c, e) in enumerate(zip(cands, dense))],
             "chosen": "od",
+            "rejected": [f"candidate {i}: held-out velocity error {results[i]:.4g} >= the "
+                         f"OD's {od_err:.4g}" for i in results if not results[i] < od_err],
         }
         log.info("GP-MDS validation: OD held-out error %.4g, dense %s, %s %s", od_err,
                  [round(e, 4) for e in dense], self.support,

@@ -31,7 +31,8 @@ class ArtifactState:
             "relative_to_attractor": bool(self.relative_to_attractor),
             "identity_radius": num(self.identity_radius), "validate": bool(self.validate),
             "target_form": str(self.target_form), "support": str(self.support),
-            "cut_width": float(self.cut_width),
+            "cut_width": float(self.cut_width), "guard_method": str(self.guard_method),
+            "guard_dt": num(self.guard_dt),
         }
 
     def fitted_values(self) -> dict[str, Any]:
