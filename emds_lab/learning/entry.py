@@ -74,7 +74,8 @@ class GPMDSLearnConfig:
     od_artifact: artifact of the original dynamics, unless an ``od`` object is passed.
     length_scale, signal_std, noise_std, min_speed, identity_radius: numbers or "auto"
         (chosen from the data, see :class:`.GPMDS`).
-    target_form: "complex" (2-D default) or "angle" (see :class:`.GPMDS`).
+    target_form: "auto" (2-D: "complex", 3-D: "velocity"), "complex", "angle" or
+        "velocity" (see :class:`.GPMDS`).
     support: "dense" (default) or "sparse" (speed_threshold, angle_threshold; see
         :class:`.GPMDS`).
     cut_width: a 2-D map with zeros scaled down near the curve that joins them, before
@@ -99,7 +100,7 @@ class GPMDSLearnConfig:
     relative_to_attractor: bool = False
     identity_radius: Any = "auto"
     validate: bool = True
-    target_form: str = "complex"
+    target_form: str = "auto"
     support: str = "dense"
     cut_width: float = 1.0
     guard_method: str = "euler"

@@ -173,7 +173,9 @@ def test_input_errors():
 @pytest.mark.parametrize("form", ["angle", "complex"])
 def test_partial_fit_puts_new_angles_on_the_model_branch(form):
     """A new demonstration rotating by 3.25 rad (raw atan2: -3.03) must not fight the model
-    (angle form: put on the model's branch; complex form: no branch at all)."""
+    (angle form: put on the model's branch; complex form: no branch at all). Without the
+    guards (``validate=False``): a map that turns the field by 3 rad sends rollouts from the
+    demonstration's start away from the attractor, and the guard refuses it."""
     od = LinearDS(np.eye(2), np.zeros(2))
     X1 = np.column_stack([np.linspace(0.5, 1.0, 30), np.zeros(30)])
     X2 = X1 + [0.0, 0.02]
@@ -183,7 +185,7 @@ def test_partial_fit_puts_new_angles_on_the_model_branch(form):
         F = od(X)
         return np.column_stack([c * F[:, 0] - s * F[:, 1], s * F[:, 0] + c * F[:, 1]])
 
-    m = GPMDS(od, length_scale=0.2, target_form=form).fit(X1, rotated(X1, 3.0))
+    m = GPMDS(od, length_scale=0.2, target_form=form, validate=False).fit(X1, rotated(X1, 3.0))
     m.partial_fit(X2, rotated(X2, 3.25))
     # The two nearly coincident demonstrations are blended on the same branch (between
     # 3.0 and 3.25); on different branches the GP would average 3.0 and -3.03 to about 0.

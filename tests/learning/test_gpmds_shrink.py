@@ -30,16 +30,28 @@ def loop_fit():
     return demos, (X, V, g), SEDS().fit(X, V, g)
 
 
+def _rescued(od, X, V, g, ladder=True, **kw):
+    """GP-MDS with the guards and rescues only: the held-out rollout check (of
+    :mod:`emds_lab.learning.gpmds.acceptance`, which refuses this draw's candidates: one
+    held-out rollout of each arrives late) off, and with ``ladder=False`` no identity ball
+    grown, so that a map refused by the guard is shrunk."""
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(GPMDS, "_rollout_verdict", lambda self, *a: None)
+        if not ladder:
+            mp.setattr(rescue, "_IDENTITY_LADDER", (rescue.IDENTITY_FRACTION,))
+        return GPMDS(od, **kw).fit(X, V, g)
+
+
 @pytest.fixture(scope="module")
 def loop_shrunk(loop_fit):
     demos, (X, V, g), od = loop_fit
-    return demos, (X, V, g), od, GPMDS(od, cut_width=0.0).fit(X, V, g)
+    return demos, (X, V, g), od, _rescued(od, X, V, g, ladder=False, cut_width=0.0)
 
 
 @pytest.fixture(scope="module")
 def loop_cut(loop_fit):
     demos, (X, V, g), od = loop_fit
-    return demos, (X, V, g), od, GPMDS(od).fit(X, V, g)
+    return demos, (X, V, g), od, _rescued(od, X, V, g)
 
 
 def _dtw(f, demos):

@@ -2,14 +2,17 @@
 
 A candidate that beats the OD's velocity error on held-out demonstrations (the folds of
 :mod:`.hyperparameters`) is also run: built on the other demonstrations, it is integrated
-as the guard integrates (``guard_method`` at ``guard_dt``) from each held-out
-demonstration's start, and so is the OD. It is kept only if
+as the guard integrates (``guard_method`` at ``guard_dt``; a 2-D map with zeros cut first,
+as the fit cuts it) from each held-out demonstration's start, and so is the OD fitted on all
+the demonstrations (which has seen the held-out ones: a conservative reference, where the
+velocity errors compare each fold's own OD). It is kept only if
 
 - the mean DTW distance of its rollouts (over each demonstration's duration) to the
   held-out demonstrations is at most ``_DTW_SLACK`` = 1.05 times the OD's, and
-- every rollout comes within 1 % of the data's extent of the attractor within
-  ``_ARRIVAL`` = 1.5 times its demonstration's duration (or, where the OD itself takes
-  longer, no later than the OD, and at most the guard's 3 durations).
+- every rollout comes within the identity ball (where the field is the OD's; at least 1 %
+  of the data's extent) of the attractor within
+  ``_ARRIVAL`` = 1.5 times the demonstrations' duration (the longest; where the OD itself
+  takes longer, no later than the OD, and at most the guard's 3 durations).
 
 Otherwise the next candidate is tried; why each was refused is recorded
 (``validation_["rejected"]``). A lower velocity error alone can come with rollouts that
@@ -25,6 +28,7 @@ import numpy as np
 from .._od_base import sampling_step
 from ..convergence import GUARD_HORIZON, GUARD_TOLERANCE, step
 from ..metrics import dtw_distance
+from .rescue import _ZERO_MARGIN
 
 _DTW_SLACK = 1.05  # a kept map's held-out DTW is at most this times the OD's
 _ARRIVAL = 1.5  # ... and it arrives within this many demonstration durations
@@ -65,28 +69,43 @@ class HeldOutRollouts:
                for j, (d, T) in enumerate(zip(demos, durations))]
         return np.array(dtw), arrival, durations
 
-    def _rollout_verdict(self, hp, X, V, F, Y, valid, groups, folds) -> str | None:
-        """None if the candidate ``hp``, built fold by fold, passes the held-out rollout
-        check (see :mod:`.acceptance`); else why not."""
+    def _cut_as_fitted(self, X: np.ndarray) -> None:
+        """Cut the current map near its zeros as the fit cuts it before the guards (2-D
+        complex form with ``cut_width`` > 0 and zeros on the grid over X; see :mod:`.zeros`)."""
+        factor = _ZERO_MARGIN * self._zero_free_scale(X)
+        if factor < _ZERO_MARGIN and self.cut_width > 0:
+            self._cut(X, factor)
+
+    def _rollout_verdict(self, hp, X, V, groups) -> str | None:
+        """None if the candidate ``hp``, built fold by fold (the folds of the validation,
+        each on its OD), passes the held-out rollout check (see :mod:`.acceptance`); else
+        why not."""
         h = self._guard_step(X, V, groups)
         self._demo_dt = sampling_step(X, V, groups)
         if not h or not self._demo_dt:
             return None
-        tol = GUARD_TOLERANCE * float(np.max(X.max(axis=0) - X.min(axis=0)))
+        # arrived: within the identity ball (where the field is the OD's) or 1 % of the extent
+        tol = max(GUARD_TOLERANCE * float(np.max(X.max(axis=0) - X.min(axis=0))),
+                  self.identity_radius_)
         od_runs = getattr(self, "_od_held_out", None)
         if od_runs is None:  # the OD's rollouts: the same for every candidate
-            od_runs = [self._run_held_out(self.od, X, groups, t, h, GUARD_HORIZON, tol)
-                       for t in folds]
+            od_runs = [self._run_held_out(self.od, X, groups, f.test, h, GUARD_HORIZON, tol)
+                       for f in self._folds]
             self._od_held_out = od_runs
         dtw, od_dtw, late = [], [], []
-        for t, (od_d, od_arr, durations) in zip(folds, od_runs):
-            self._build(X[~t], V[~t], F[~t], Y[~t], valid[~t], groups[~t], hp,
-                        support="dense")
-            velocity = self.as_emds().velocity_at_h
-            limit = np.minimum(np.maximum(_ARRIVAL, od_arr / durations),
-                               GUARD_HORIZON) * durations
-            d, arr, _ = self._run_held_out(lambda P: velocity(P, 1.0), X, groups, t, h,
-                                           float(np.max(limit / durations)), tol)
+        self.length_scale_ = hp[0]  # the cut's width is in its length scales
+        longest = self._demo_dt * max(int(np.sum(groups == g)) - 1
+                                      for g in set(groups.tolist()))
+        for f, (od_d, od_arr, durations) in zip(self._folds, od_runs):
+            limit = np.minimum(np.maximum(_ARRIVAL * longest, od_arr), GUARD_HORIZON * longest)
+            with self._using_od(f.od):
+                self._build(X[~f.test], V[~f.test], f.F, f.Y, f.valid, groups[~f.test], hp,
+                            support="dense")
+                self._cut_as_fitted(X[~f.test])
+                velocity = self.as_emds().velocity_at_h
+                d, arr, _ = self._run_held_out(lambda P: velocity(P, 1.0), X, groups, f.test,
+                                               h, float(np.max(limit) / np.max(durations)), tol)
+            self._set_cut(np.empty((0, X.shape[1])), 1.0, 1.0)
             dtw.extend(d)
             od_dtw.extend(od_d)
             late.extend(arr > limit * (1 + 1e-9))
@@ -96,5 +115,5 @@ class HeldOutRollouts:
                     f"{_DTW_SLACK:g})")
         if any(late):
             return (f"{int(np.sum(late))} of {len(late)} held-out rollouts arrive later than "
-                    f"{_ARRIVAL:g} times their demonstration's duration (and than the OD)")
+                    f"{_ARRIVAL:g} times the demonstrations' duration (and than the OD)")
         return None
