@@ -217,7 +217,7 @@ def guard_converges(
     method: str = "euler",
     extra_starts: np.ndarray | None = None,
     settle_radius: float = 0.0,
-    n_random: int = GUARD_STARTS,
+    n_random: int | None = None,
     seed: int = 0,
 ) -> ConvergenceReport:
     """Whether a field reaches its attractor when run as a controller runs it.
@@ -247,7 +247,7 @@ def guard_converges(
     settle_radius : float
         See :func:`converges` (a ball round the attractor known to be invariant).
     n_random, seed : int
-        Number and seed of the random starts.
+        Number (None: ``GUARD_STARTS`` = 100) and seed of the random starts.
 
     Returns
     -------
@@ -256,7 +256,7 @@ def guard_converges(
     """
     X = np.asarray(X, dtype=float)
     groups = np.asarray(groups)
-    starts = guard_starts(X, groups, n_random, seed)
+    starts = guard_starts(X, groups, GUARD_STARTS if n_random is None else n_random, seed)
     if extra_starts is not None and len(extra_starts):
         starts = np.vstack([starts, extra_starts])
     duration = dt * max(int(np.sum(groups == g)) - 1 for g in dict.fromkeys(groups.tolist()))

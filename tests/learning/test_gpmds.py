@@ -149,7 +149,10 @@ def test_three_dimensional_gpmds():
     demos = make_demonstrations(truth, circle_starts(6, dim=3), 0.05, 60)
     X, Xdot, groups = stack_demonstrations(demos)
     od = LinearDS(np.eye(3), np.zeros(3))
-    m = GPMDS(od, length_scale=0.2, speed_threshold=0.1, angle_threshold=0.1).fit(X, Xdot, groups)
+    # the truth turns the OD's field by an angle that depends on |x| only: the rotation
+    # vector form ("angle") carries that from one demonstration to its neighbours
+    m = GPMDS(od, length_scale=0.2, speed_threshold=0.1, angle_threshold=0.1,
+              target_form="angle").fit(X, Xdot, groups)
     before = relative_velocity_error(od, X, Xdot)
     after = relative_velocity_error(m.predict, X, Xdot)
     assert m.rotation(X[:5]).shape == (5, 3) and m.speed(X[:5]).shape == (5,)
