@@ -1,4 +1,5 @@
-"""``emds-lab-bench learning``: the learners on handwriting-like 2-D shapes, in mm and in m.
+"""``emds-lab-bench learning``: the learners on handwriting-like 2-D shapes, in mm and in m,
+and on human-like 3-D reaching motions, in m (``tasks_3d``, :func:`run_3d`).
 
 For each shape family of :func:`emds_lab.learning.synthetic.handwriting_demonstrations`
 (a loop, sharp corners, an S-curve; 7 noisy, time-warped demonstrations each), fit on
@@ -305,6 +306,9 @@ def run(quick: bool = False, blas_threads: int | None = 1) -> dict:
                                     "regression_floor": per_unit["floor"],
                                     "speed_dispersion": per_unit["dispersion"]}
         out["targets"] = _targets(out["shapes"])
+        out["tasks_3d"] = (run_3d(REPORTING_SEEDS_3D[:1], ["around"], n_starts=20) if quick
+                           else run_3d())
+        out["targets_3d"] = _targets_3d(out["tasks_3d"])
         out["cost"] = learning_cost.run(quick=True if quick else False, blas_threads=blas_threads)
     return out
 
@@ -344,6 +348,26 @@ def run_3d(seeds=REPORTING_SEEDS_3D, tasks=None, n_starts: int = 100,
                 "seds_gpmds_rejected": gp.validation_.get("rejected", []),
             }
     return out
+
+
+def _targets_3d(tasks: dict) -> dict:
+    """The 3-D set's targets, per task and draw and overall: SEDS + GP-MDS cuts SEDS's
+    held-out velocity RMSE by 15 %, its DTW is within 1.1 times SEDS's, it converges from at
+    least as many random starts as SEDS (Euler at 60 Hz, 30,000 steps), and where a
+    reference (k-NN average, GP regression) cuts SEDS's error by 20 % or more, it gets 60 %
+    of the larger of those cuts."""
+    res = {}
+    for key, r in tasks.items():
+        ref = max(r["knn_train_velocity_cut"], r["gpr_train_velocity_cut"])
+        res[key] = {
+            "velocity_cut_ge_15pct": r["seds_gpmds_velocity_cut"] >= 0.15,
+            "dtw_within_1_1": r["dtw_ratio"] <= 1.1,
+            "converges_like_seds": r["seds_gpmds"]["converged"] >= r["seds"]["converged"],
+            "reference_cut_60pct": ref < 0.2 or r["seds_gpmds_velocity_cut"] >= 0.6 * ref,
+        }
+    keys = next(iter(res.values())).keys() if res else []
+    res["all"] = {k: all(v[k] for v in res.values()) for k in keys}
+    return res
 
 
 def _targets(shapes: dict) -> dict:
