@@ -10,7 +10,8 @@ velocity errors compare each fold's own OD). It is kept only if
 - the mean DTW distance of its rollouts (over each demonstration's duration) to the
   held-out demonstrations is at most ``_DTW_SLACK`` = 1.05 times the OD's, and
 - every rollout comes within the identity ball (where the field is the OD's; at least 1 %
-  of the data's extent) of the attractor within
+  of the data's extent, and at least as far as its demonstration ends) of the attractor
+  within
   ``_ARRIVAL`` = 1.5 times the demonstrations' duration (the longest; where the OD itself
   takes longer, no later than the OD, and at most the guard's 3 durations).
 
@@ -43,10 +44,10 @@ class HeldOutRollouts:
     """The held-out rollout check of a candidate (mixin of GPMDS)."""
 
     def _run_held_out(self, field, X, groups, test, h, horizon, tol):
-        """``(dtw, arrival)`` per held-out demonstration of the fold ``test`` (a row mask):
-        the DTW of the rollout from its start over its duration, and the first time the
-        rollout is within ``tol`` of the attractor (inf: not within ``horizon`` times its
-        duration)."""
+        """``(dtw, arrival, duration)`` per held-out demonstration of the fold ``test`` (a
+        row mask): the DTW of the rollout from its start over its duration, and the first
+        time the rollout is within ``tol`` of the attractor, or as close as the
+        demonstration ends (inf: not within ``horizon`` times the longest duration)."""
         ids = list(dict.fromkeys(groups[test].tolist()))
         demos = [X[groups == g] for g in ids]
         durations = np.array([self._demo_dt * (len(d) - 1) for d in demos])
@@ -62,7 +63,9 @@ class HeldOutRollouts:
                 traj[k + 1:] = np.inf
                 break
         dist = np.linalg.norm(traj - x_star, axis=2)
-        inside = dist < tol
+        # arrived: as close as the demonstration's own end, at least within tol
+        ends = np.array([np.linalg.norm(d[-1] - x_star) for d in demos])
+        inside = dist < np.maximum(tol, ends)
         arrival = np.where(inside.any(axis=0), inside.argmax(axis=0) * h, np.inf)
         dtw = [dtw_distance(_thin(traj[: int(round(T / h)) + 1, j]), _thin(d))
                if np.all(np.isfinite(traj[: int(round(T / h)) + 1, j])) else np.inf
