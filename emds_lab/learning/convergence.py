@@ -1,12 +1,12 @@
 """Whether rollouts of a velocity field reach its attractor: the check every learner shares.
 
 :func:`converges` integrates a batch of starts and reports, per start, whether it reached
-the attractor, when, and how close it came. GP-MDS's rollout guard, SEDS's ``converged_``, the benchmarks'
-"random starts converge" counts and the tests all call it. :func:`guard_converges` is the
-check as a model is run: explicit Euler at the demonstrations' sampling step (or a
-controller's period), from the demonstrations' starts and seeded random starts in the
-data's box doubled, each required to reach the attractor within 3 times the longest
-demonstration's duration.
+the attractor, when, and how close it came. GP-MDS's rollout guard, SEDS's ``converged_``,
+the benchmarks' "random starts converge" counts and the tests all call it.
+:func:`guard_converges` is the check as a model is run: explicit Euler at the
+demonstrations' sampling step (or a controller's period), from the demonstrations' starts
+and seeded random starts in the data's box doubled, each required to reach the attractor
+within 3 times the longest demonstration's duration.
 """
 
 from __future__ import annotations

@@ -15,9 +15,10 @@ not at the training points: where the demonstrations start apart and the OD's fi
 across their bundle, a map fitted to ``(f(x_i), v_i)`` and applied to ``f(x)`` at a
 neighbouring x carries that variation into the prediction (on the development draws of
 ``emds-lab-bench learning``'s 3-D set, a k-NN average of the velocities cuts SEDS's
-held-out error several times more than the same average of the residuals). With ``"angle"`` (or ``"complex"``) the 3-D outputs are the
-reshaping targets of :mod:`emds_lab.learning.targets`, the rotation vector and kappa. In
-2-D (``target_form="complex"``, the default) they are ``(p, q)`` with
+held-out error several times more than the same average of the residuals). With
+``"angle"`` (or ``"complex"``) the 3-D outputs are the reshaping targets of
+:mod:`emds_lab.learning.targets`, the rotation vector and kappa. In 2-D
+(``target_form="complex"``, the default) they are ``(p, q)`` with
 ``1 + p + i q = (1 + kappa) e^{i phi}``, i.e. ``M = I + [[p, -q], [q, p]]``: no angle is
 unwrapped, so a noisy slow point cannot put a stretch of demonstration a full turn away
 from its neighbours (the ``"angle"`` form regresses the unwrapped angle instead).

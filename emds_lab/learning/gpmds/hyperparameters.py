@@ -4,8 +4,8 @@ The length scale, signal and noise std first maximise the GP marginal likelihood
 targets. With validation, that choice and a grid round it are scored by the velocity
 error on held-out demonstrations (leave-demonstrations-out, at most 3 folds; a learned OD
 refitted on each fold's other demonstrations, so that it too is scored on demonstrations it
-has not seen); only the candidates that beat the OD held out are kept, best first; their held-out rollouts are
-then checked too (:mod:`.acceptance`).
+has not seen); only the candidates that beat the OD held out are kept, best first; their
+held-out rollouts are then checked too (:mod:`.acceptance`).
 """
 
 from __future__ import annotations
