@@ -8,7 +8,7 @@ the demonstrations (which has seen the held-out ones: a conservative reference, 
 velocity errors compare each fold's own OD). It is kept only if
 
 - the mean DTW distance of its rollouts (over each demonstration's duration) to the
-  held-out demonstrations is at most ``_DTW_SLACK`` = 1.05 times the OD's, and
+  held-out demonstrations is at most ``DTW_SLACK`` = 1.05 times the OD's, and
 - every rollout comes within the identity ball (where the field is the OD's; at least 1 %
   of the data's extent, and at least as far as its demonstration ends) of the attractor
   within
@@ -29,9 +29,9 @@ import numpy as np
 from .._od_base import sampling_step
 from ..convergence import GUARD_HORIZON, GUARD_TOLERANCE, step
 from ..metrics import dtw_distance
+from ._params import DTW_SLACK
 from .rescue import _ZERO_MARGIN
 
-_DTW_SLACK = 1.05  # a kept map's held-out DTW is at most this times the OD's
 _ARRIVAL = 1.5  # ... and it arrives within this many demonstration durations
 _DTW_POINTS = 100  # points (at most, evenly spaced) of each curve the DTW compares
 
@@ -71,6 +71,20 @@ class HeldOutRollouts:
                if np.all(np.isfinite(traj[: int(round(T / h)) + 1, j])) else np.inf
                for j, (d, T) in enumerate(zip(demos, durations))]
         return np.array(dtw), arrival, durations
+
+    def _training_dtw_ratio(self, X: np.ndarray, V: np.ndarray, groups: np.ndarray) -> float:
+        """The mean DTW of the current map's rollouts from the training demonstrations'
+        starts (over their durations, integrated as the guard integrates) over the OD's
+        (1.0 when no step is known)."""
+        h = self._guard_step(X, V, groups)
+        self._demo_dt = sampling_step(X, V, groups)
+        if not h or not self._demo_dt:
+            return 1.0
+        every = np.ones(len(X), bool)
+        velocity = self.as_emds().velocity_at_h
+        od = self._run_held_out(self.od, X, groups, every, h, 1.0, 0.0)[0]
+        gp = self._run_held_out(lambda P: velocity(P, 1.0), X, groups, every, h, 1.0, 0.0)[0]
+        return float(np.mean(gp) / max(np.mean(od), 1e-300))
 
     def _cut_as_fitted(self, X: np.ndarray) -> None:
         """Cut the current map near its zeros as the fit cuts it before the guards (2-D
@@ -113,9 +127,9 @@ class HeldOutRollouts:
             od_dtw.extend(od_d)
             late.extend(arr > limit * (1 + 1e-9))
         ratio = float(np.mean(dtw) / max(np.mean(od_dtw), 1e-300))
-        if not ratio <= _DTW_SLACK:
+        if not ratio <= DTW_SLACK:
             return (f"held-out rollouts' DTW {ratio:.3g} times the OD's (at most "
-                    f"{_DTW_SLACK:g})")
+                    f"{DTW_SLACK:g})")
         if any(late):
             return (f"{int(np.sum(late))} of {len(late)} held-out rollouts arrive later than "
                     f"{_ARRIVAL:g} times the demonstrations' duration (and than the OD)")

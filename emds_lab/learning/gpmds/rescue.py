@@ -1,7 +1,8 @@
 """The rescue policy of GP-MDS: what is tried, in order, before a map is refused.
 
 A candidate whose held-out rollouts pass (:mod:`.acceptance`) is kept only if it passes the
-guards: a lower training velocity error than the OD's
+guards: a lower training velocity error than the OD's, rollouts from the training
+demonstrations' starts with a DTW within 1.05 times the OD's,
 and every rollout of the guard (:mod:`.guard`) reaching the attractor. It is put through
 them as fitted, or cut first if its ``1 + p + i q`` has zeros (:mod:`.zeros`); then the
 rescues of :data:`RESCUES` are applied in order until one version passes:
@@ -31,7 +32,7 @@ from typing import Any, Callable, Iterator
 import numpy as np
 
 from ..metrics import relative_velocity_error
-from ._params import IDENTITY_FRACTION, is_auto
+from ._params import DTW_SLACK, IDENTITY_FRACTION, is_auto
 
 log = logging.getLogger(__package__)
 
@@ -64,7 +65,7 @@ class Trial:
     label: str = ""
     cut: bool = False
     scale: float = 1.0
-    miss: float | None = field(default=None)
+    miss: float | None = field(default=None)  # None also: training rollouts worse
 
     @property
     def needs_cut(self) -> bool:
@@ -77,6 +78,12 @@ class Trial:
         if not err < self.od_error:
             self.reasons.append(f"{where}: training error {err:.4g} >= the OD's "
                                 f"{self.od_error:.4g}")
+            self.miss = None
+            return False
+        ratio = m._training_dtw_ratio(self.X, self.V, self.groups)
+        if not ratio <= DTW_SLACK:
+            self.reasons.append(f"{where}: rollouts from the training starts have a DTW "
+                                f"{ratio:.3g} times the OD's (at most {DTW_SLACK:g})")
             self.miss = None
             return False
         self.miss = m._rollout_miss(self.X, self.V, self.groups)
