@@ -31,7 +31,8 @@ Fit:
    are kept (:mod:`.hyperparameters`), and of those only the ones whose held-out rollouts
    are no worse than the OD's, in DTW and arrival time (:mod:`.acceptance`);
 2. the support set, dense or greedily sparse (:mod:`.support`);
-3. the guards: lower training error than the OD's and every rollout of
+3. the guards: lower training error than the OD's, rollouts from the training starts with
+   a DTW within 1.05 times the OD's, and every rollout of
    :mod:`.guard` reaching the attractor within 3 demonstration durations, integrated as the
    model is run (explicit Euler at the demonstrations' step or the plant's control period,
    ``guard_method``, ``guard_dt``); a map that fails is rescued in a fixed order
