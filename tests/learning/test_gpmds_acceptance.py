@@ -158,3 +158,29 @@ def test_seds_records_the_euler_check_at_the_demonstrations_step(around):
     _, _, (X, V, g), od = around
     again = guard_converges(od, X, g, sampling_step(X, V, g), attractor=od.attractor)
     assert 0.0 < od.converged_ <= 1.0 and od.converged_ == again.fraction
+
+
+def test_a_map_whose_training_rollouts_stray_is_not_kept(monkeypatch):
+    """The benchmark's loop on SEDS, guarded at 60 Hz as the benchmark runs it: the kept
+    map's rollouts from the test starts are no worse than SEDS's (within 5 %; before the
+    training rollouts were guarded, a map kept on this draw had 1.5 times SEDS's DTW);
+    with every version's training rollouts made 1.2 times the OD's DTW, nothing is kept
+    and each refusal says why."""
+    from emds_lab.learning.metrics import dtw_distance, reproduce
+
+    demos = handwriting_demonstrations("loop", np.random.default_rng(0), unit=1e-3)
+    X, V, g = stack_demonstrations(demos[:4])
+    od = SEDS().fit(X, V, g)
+    gp = GPMDS(od, guard_dt=1.0 / 60.0).fit(X, V, g)
+
+    def dtw(f):
+        return np.mean([dtw_distance(r, d.pos) for r, d in zip(reproduce(f, demos[4:]),
+                                                                demos[4:])])
+
+    assert gp.validation_["chosen"] != "od"
+    assert dtw(gp.predict) <= 1.05 * dtw(od.predict)
+    monkeypatch.setattr(HeldOutRollouts, "_training_dtw_ratio", lambda self, *a: 1.2)
+    refused = GPMDS(od, guard_dt=1.0 / 60.0).fit(X, V, g)
+    assert refused.validation_["chosen"] == "od" and refused.n_support_ == 0
+    assert any("rollouts from the training starts have a DTW 1.2 times" in r
+               for r in refused.validation_["rejected"]), refused.validation_
