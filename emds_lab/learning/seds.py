@@ -61,8 +61,8 @@ from ._od_base import (
 )
 from ._seds_objective import Layout, box_bounds, log_resp, lse, objective, unpack
 from .artifacts import ArtifactError, check_param, check_shape
-from .metrics import dtw_sum
 from .convergence import guard_converges
+from .metrics import dtw_sum
 from .stable_linear import resolve_margin
 
 log = logging.getLogger(__name__)

@@ -12,12 +12,12 @@ from threadpoolctl import threadpool_limits
 
 from emds_lab.ds import EMDS, Modulation
 
-from ..convergence import METHODS
 from .._od_base import check_points, check_xy, standardise
+from ..convergence import METHODS
 from ..targets import reshaping_targets
 from ._params import AUTO, IDENTITY_FRACTION, check_od, is_auto, positive
-from .guard import RolloutGuard
 from .acceptance import HeldOutRollouts
+from .guard import RolloutGuard
 from .hyperparameters import HyperParameterSearch
 from .rescue import fit_first_accepted
 from .state import ArtifactState
