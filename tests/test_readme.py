@@ -1,9 +1,13 @@
-"""Every example in README.md runs: each ```bash, ```yaml and ```python block.
+"""Every example of the documentation runs: each ```bash, ```yaml and ```python block.
 
-The blocks are found by parsing README.md, so a block added later is tested too. They run
-in README order in one scratch directory (``runs/`` is written there, as for a user), the
-CLIs as the console scripts of pyproject.toml. A ```yaml block whose header names a path
-(``# my_configs/task/x.yaml``) is written to that path, verbatim, for the commands after it.
+The pages are README.md and the pages of docs/ in the order of docs/index.md's tables of
+contents (:data:`PAGES`); their blocks are found by parsing them, so a block added later is
+tested too, and a page with blocks that no table of contents lists fails
+(:func:`test_every_page_with_examples_is_tested`). The blocks run in that order in one
+scratch directory (``runs/`` is written there, as for a user), the CLIs as the console
+scripts of pyproject.toml; a command shown on several pages runs once. A ```yaml block whose
+header names a path (``# my_configs/task/x.yaml``) is written to that path, verbatim, for the
+commands after it. Blocks that only show output are ```text or ```console and do not run.
 
 Most commands run exactly as written. The few that cannot are listed in :data:`SPECIAL`
 with what runs instead and why; the mapping is asserted, not assumed:
@@ -11,7 +15,7 @@ with what runs instead and why; the mapping is asserted, not assumed:
 - ``Reduced``: a study (hundreds of trials) runs as the same command plus overrides that
   keep a few trials; the full command's trial count is computed from the composed config
   (Hydra's basic sweeper splitting its ``hydra.sweeper.params`` and overrides) and must be
-  the number the README states.
+  the number the page states.
 - ``Smaller``: run with arguments appended that make it smaller (``emds-lab-bench``: the
   smallest benchmark, ``--quick``; tests/bench runs each benchmark ``--quick``);
   ``Benchmarks``: a command naming some benchmarks is checked to name ``emds-lab-bench``'s.
@@ -21,6 +25,9 @@ with what runs instead and why; the mapping is asserted, not assumed:
   command's config is composed with Hydra's API and the launcher checked.
 - ``SetUp``: ``pip install`` lines are run by CI itself (``.ci/run``): the line must be the
   one in ``.ci/run``; what follows ``&&`` runs unless it is ``pytest`` (this suite).
+- ``Venv``: creating and activating a virtual environment, which ``.ci/run`` does the same
+  way; the environment is created in the scratch directory (without pip) and its activation
+  script must exist (activating it would not outlast the command).
 - ``Watched``: a live run that waits for Foxglove (``log.live_wait_s``) runs as written
   while a loopback Foxglove WebSocket client (``tests/log/test_live.py``) connects to the
   port the run logs, subscribes, and must receive the run's messages.
@@ -30,7 +37,7 @@ it): another test of the fast tier runs the same code.
 
 A command not in the table must run as written within :data:`DEFAULT_TIMEOUT` seconds and
 must not contain a placeholder; a longer new example fails with a message saying to add it
-to the table. A table entry that no longer matches a README command fails too.
+to the table. A table entry that no longer matches a command of the pages fails too.
 """
 
 from __future__ import annotations
@@ -53,6 +60,7 @@ from emds_lab.sweep.progress import count_trials
 
 REPO = Path(__file__).resolve().parents[1]
 README = REPO / "README.md"
+DOCS = REPO / "docs"
 DEFAULT_TIMEOUT = 180.0  # s, for a command not in SPECIAL
 # s, for the studies and benchmarks run smaller: a hang guard, not a speed test (`emds-lab-bench
 # --quick` took 305 s alone, 380 s beside the other pytest-xdist worker and over 600 s on a
@@ -117,12 +125,18 @@ class SetUp:
 
 
 @dataclass
+class Venv:
+    """``python3 -m venv DIR && source DIR/bin/activate``: as .ci/run makes its environment."""
+
+
+@dataclass
 class Watched:
     """A live run waiting for Foxglove: a loopback client connects to the logged port."""
 
 
 SMALL_SWEEP = "task=fig1a task.plot=false seed=0,1"
 SPECIAL: dict[str, object] = {
+    "python3 -m venv .venv && source .venv/bin/activate": Venv(),
     "pip install -e '.[test]' && emds-lab": SetUp(),
     "pip install -e '.[test,ray]' && pytest": SetUp(),
     "emds-lab -m experiment=exp1": Reduced(
@@ -182,7 +196,7 @@ SPECIAL: dict[str, object] = {
                               "the head of the shipped file byte for byte"),
 }
 
-#: README commands whose blocks are in the slow tier, and the fast test that runs the same code
+#: Commands whose blocks are in the slow tier, and the fast test that runs the same code
 SLOW: dict[str, str] = {
     "emds-lab task=learn_od": "tests/tasks/test_learn_tasks.py (the same chain, and replay)",
     "emds-lab -m experiment=exp1": "tests/sweep (small sweeps and their reports)",
@@ -193,24 +207,50 @@ SLOW: dict[str, str] = {
 }
 
 
-# --- parsing README.md --------------------------------------------------------------------
+# --- parsing the pages -------------------------------------------------------------------
+LANGS = ("bash", "yaml", "python")
+FENCE = re.compile(r"^```(bash|yaml|python)\n(.*?)^```", re.S | re.M)
+
+
+def toctree_pages() -> list[Path]:
+    """The pages of docs/index.md's tables of contents, in order (generated ones left out:
+    a page listed that is not a file in docs/ is made by the documentation build)."""
+    index = (DOCS / "index.md").read_text()
+    pages = []
+    for body in re.findall(r"^```\{toctree\}\n(.*?)^```", index, re.S | re.M):
+        for entry in body.splitlines():
+            entry = entry.strip()
+            if entry and not entry.startswith(":") and (DOCS / f"{entry}.md").is_file():
+                pages.append(DOCS / f"{entry}.md")
+    return pages
+
+
+#: The pages whose blocks run, in this order: README.md, then the documentation's
+PAGES: list[Path] = [README, *toctree_pages()]
+
+
 @dataclass
 class Block:
+    page: str  # the page's path in the repository
     lang: str
     line: int
     text: str
 
     @property
     def id(self) -> str:
-        return f"L{self.line}-{self.lang}"
+        return f"{self.page}:L{self.line}-{self.lang}"
 
 
-def readme_blocks() -> list[Block]:
-    text = README.read_text()
-    blocks = []
-    for m in re.finditer(r"^```(bash|yaml|python)\n(.*?)^```", text, re.S | re.M):
-        blocks.append(Block(m.group(1), text.count("\n", 0, m.start()) + 1, m.group(2)))
-    return blocks
+def page_blocks(page: Path) -> list[Block]:
+    text = page.read_text()
+    name = page.relative_to(REPO).as_posix()
+    return [Block(name, m.group(1), text.count("\n", 0, m.start()) + 1, m.group(2))
+            for m in FENCE.finditer(text)]
+
+
+def documented_blocks() -> list[Block]:
+    """The blocks of every page of :data:`PAGES`, page by page, each in its page's order."""
+    return [block for page in PAGES for block in page_blocks(page)]
 
 
 def commands(block_text: str) -> list[str]:
@@ -255,7 +295,7 @@ class Workspace:
             return str(made[-1])
         pattern = f"runs/*/*_{what}" if kind == "run" else f"runs/*/{what}"
         found = sorted(self.root.glob(pattern), key=lambda p: p.stat().st_mtime)
-        assert found, f"{pattern} not found: run the whole README test module, in order"
+        assert found, f"{pattern} not found: run the whole module tests/test_readme.py, in order"
         return str(found[-1].relative_to(self.root))
 
     def argv(self, command: str) -> list[str]:
@@ -267,7 +307,7 @@ class Workspace:
             return [sys.executable, "-c", call, *words[1:]]
         if words[0] == "python":
             return [sys.executable, *words[1:]]
-        raise AssertionError(f"README command {command!r}: unknown program {words[0]!r}")
+        raise AssertionError(f"documented command {command!r}: unknown program {words[0]!r}")
 
     def run(self, command: str, timeout: float) -> subprocess.CompletedProcess:
         before = self._multirun_dirs()
@@ -275,7 +315,7 @@ class Workspace:
             proc = subprocess.run(self.argv(command), cwd=self.root, env=self.env, text=True,
                                   capture_output=True, timeout=timeout)
         except subprocess.TimeoutExpired:
-            pytest.fail(f"README command {command!r} took over {timeout:.0f} s: run it in a "
+            pytest.fail(f"documented command {command!r} took over {timeout:.0f} s: run it in a "
                         f"reduced form and list it in tests/test_readme.py SPECIAL")
         assert proc.returncode == 0, f"{command!r} exit {proc.returncode}:\n{proc.stderr[-3000:]}"
         for d in sorted(self._multirun_dirs() - before):
@@ -362,14 +402,26 @@ def _installs_at_least(ci_line: str, install: str) -> bool:
 
 
 def run_command(command: str, ws: Workspace) -> None:
-    if command in ws.done:  # the same example twice in the README: it ran already
+    if command in ws.done:  # the same example twice in the pages: it ran already
         return
     ws.done.add(command)
     special = SPECIAL.get(command)
     if special is None:
         assert not PLACEHOLDER.search(command), (
-            f"README command {command!r} has a placeholder: list it in SPECIAL")
+            f"documented command {command!r} has a placeholder: list it in SPECIAL")
         ws.run(command, DEFAULT_TIMEOUT)
+    elif isinstance(special, Venv):
+        create, _, activate = command.partition(" && ")
+        ci = (REPO / ".ci" / "run").read_text()
+        assert re.search(r"^python3 -m venv ", ci, re.M), ".ci/run makes no venv this way"
+        assert re.search(r"^source \S+/bin/activate", ci, re.M), ".ci/run activates no venv"
+        words = shlex.split(create)
+        assert words[:3] == ["python3", "-m", "venv"] and len(words) == 4, create
+        proc = subprocess.run([sys.executable, "-m", "venv", "--without-pip", words[3]],
+                              cwd=ws.root, capture_output=True, text=True, timeout=120)
+        assert proc.returncode == 0, proc.stderr
+        script = shlex.split(activate)
+        assert script[0] == "source" and (ws.root / script[1]).is_file(), activate
     elif isinstance(special, SetUp):
         install, _, then = command.partition(" && ")
         ci = (REPO / ".ci" / "run").read_text()
@@ -411,16 +463,25 @@ def workspace(tmp_path_factory) -> Workspace:
     return Workspace(tmp_path_factory.mktemp("readme"))
 
 
-BLOCKS = readme_blocks()
+BLOCKS = documented_blocks()
 
 
-def test_the_special_table_matches_the_readme():
+def test_the_special_table_matches_the_pages():
     found = {c for b in BLOCKS if b.lang == "bash" for c in commands(b.text)}
+    pages = ", ".join(p.relative_to(REPO).as_posix() for p in PAGES)
     stale = sorted(set(SPECIAL) - found)
-    assert not stale, f"SPECIAL lists commands that are not in README.md: {stale}"
+    assert not stale, f"SPECIAL lists commands that are in none of {pages}: {stale}"
     stale = sorted(set(SLOW) - found)
-    assert not stale, f"SLOW lists commands that are not in README.md: {stale}"
-    assert any(b.lang == "yaml" for b in BLOCKS) and any(b.lang == "bash" for b in BLOCKS)
+    assert not stale, f"SLOW lists commands that are in none of {pages}: {stale}"
+    readme = [b for b in BLOCKS if b.page == "README.md"]
+    assert any(b.lang == "yaml" for b in BLOCKS) and any(b.lang == "bash" for b in readme)
+
+
+def test_every_page_with_examples_is_tested():
+    """A page of docs/ with runnable blocks is in a table of contents, hence in PAGES."""
+    untested = sorted(p.relative_to(REPO).as_posix() for p in DOCS.rglob("*.md")
+                      if "_build" not in p.parts and p not in PAGES and FENCE.search(p.read_text()))
+    assert not untested, f"pages with runnable blocks that docs/index.md does not list: {untested}"
 
 
 def _tiered(block: Block):
@@ -429,7 +490,7 @@ def _tiered(block: Block):
 
 
 @pytest.mark.parametrize("block", [_tiered(b) for b in BLOCKS])
-def test_readme_block(block: Block, workspace: Workspace):
+def test_documented_block(block: Block, workspace: Workspace):
     if block.lang == "yaml":
         header = re.search(r"^#\s*(\S+\.yaml)\s*$", block.text, re.M)
         assert header, "a YAML example names the file it is saved as in a header comment"
