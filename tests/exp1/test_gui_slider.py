@@ -3,7 +3,7 @@ dragged with the mouse by xdotool while a teaching run records (issue 13, point 
 
 Needs Xvfb and xdotool (``apt-get install -y xvfb xauth xdotool``; .ci/run installs them
 when it runs as root); skipped with the reason where they are missing. With
-``EMDS_GUI_SCREENSHOT=docs/gui_slider.png`` the test also saves the screenshot the README
+``EMDS_GUI_SCREENSHOT=docs/gui_slider.png`` the test also saves the screenshot docs/robot.md
 shows.
 """
 

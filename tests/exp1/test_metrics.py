@@ -1,4 +1,4 @@
-"""The Experiment 1 metrics as the README defines them, on constructed trajectories."""
+"""The Experiment 1 metrics as docs/experiments.md defines them, on constructed trajectories."""
 
 import numpy as np
 import pytest
