@@ -167,9 +167,11 @@ def test_metadata_bombs_end_in_seconds_with_exit_2(kind, mode, fig1a_run, base_y
 
 
 @pytest.mark.parametrize("name", ["{outside}/abs_escape", "../../rel_escape", "..", "a/../../b",
-                                  "\x1b[31mred", "/", "~/home_escape", ".hidden"])
-def test_plot_writes_only_inside_the_named_folder(name, fig1a_run, base_yaml, tmp_path,
-                                                  capsys):
+                                  "\x1b[31mred", "/", "~/home_escape"])
+def test_a_task_name_that_is_not_a_file_name_is_refused_before_plotting(
+        name, fig1a_run, base_yaml, tmp_path, capsys):
+    """The log's ``task.name`` names its figures: a path (or a name with control
+    characters) is refused by the config check, one line, exit 2, nothing written."""
     outside = tmp_path / "elsewhere"
     outside.mkdir()
     out = tmp_path / "deep" / "er" / "out"
@@ -177,14 +179,27 @@ def test_plot_writes_only_inside_the_named_folder(name, fig1a_run, base_yaml, tm
     log = rewrite(fig1a_run / "run.mcap", tmp_path / "names.mcap", crafted)
     before = {p for p in tmp_path.rglob("*")}
     code = main([str(log), "--plot", str(out)])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert "task.name" in err and "not a path" in err and len(err.strip().splitlines()) == 1
+    new = {p for p in tmp_path.rglob("*")} - before
+    assert not [p for p in new if p.is_file()]
+    assert not any(outside.iterdir())
+
+
+def test_plot_of_a_hidden_name_writes_only_visible_files_inside_the_folder(
+        fig1a_run, base_yaml, tmp_path, capsys):
+    out = tmp_path / "deep" / "er" / "out"
+    crafted = base_yaml.replace("name: fig1a", 'name: ".hidden"')
+    log = rewrite(fig1a_run / "run.mcap", tmp_path / "names.mcap", crafted)
+    before = {p for p in tmp_path.rglob("*")}
+    code = main([str(log), "--plot", str(out)])
     capsys.readouterr()
     assert code == 0
-    new = {p for p in tmp_path.rglob("*")} - before
-    written = [p for p in new if p.is_file()]
+    written = [p for p in {p for p in tmp_path.rglob("*")} - before if p.is_file()]
     assert written, "no figure was drawn"
     for path in written:
         assert path.resolve().is_relative_to(out.resolve()), f"{path} is outside {out}"
-    assert not any(outside.iterdir())
     assert not any(p.name.startswith(".") for p in written)
 
 
