@@ -177,6 +177,7 @@ def test_animate_refuses_a_bad_target_in_one_line(exp1_run, tmp_path, target, me
     assert not list(tmp_path.iterdir())
 
 
+@pytest.mark.slow
 def test_rollouts_animate_and_other_logs_give_one_line(tmp_path):
     rollout = tmp_path / "fig1a"
     proc = run("emds_lab.cli.main", "task=fig1a", "task.duration=0.2", f"hydra.run.dir={rollout}",

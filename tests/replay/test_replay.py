@@ -50,6 +50,7 @@ def test_truncated_log_is_salvaged_and_checked(cli, run_dir, tmp_path):
     assert json.loads(proc.stdout)["salvaged"] is True
 
 
+@pytest.mark.slow
 def test_check_of_a_cut_log_says_its_rows_are_reproduced(cli, run_dir, tmp_path):
     """A killed run's log holds fewer rows and no metrics: no match, but every row it
     holds is reproduced, and the report says so instead of a bare row count."""
