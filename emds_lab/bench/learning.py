@@ -1,4 +1,5 @@
-"""``emds-lab-bench learning``: the learners on handwriting-like 2-D shapes, in mm and in m.
+"""``emds-lab-bench learning``: the learners on handwriting-like 2-D shapes, in mm and in m,
+and on human-like 3-D reaching motions, in m (``tasks_3d``, :func:`run_3d`).
 
 For each shape family of :func:`emds_lab.learning.synthetic.handwriting_demonstrations`
 (a loop, sharp corners, an S-curve; 7 noisy, time-warped demonstrations each), fit on
@@ -11,8 +12,10 @@ demonstrations 0-3 and test on 4-6, with default hyper-parameters only, for the 
 - ``dtw``: mean DTW distance (m) of RK4 rollouts at the demos' step from the held-out
   starts to the held-out demonstrations;
 - ``converged``: fraction of random starts (uniform in the data's bounding box doubled
-  about its centre) within 1 % of the data's extent from the attractor after 10 times the
-  longest demonstration's duration;
+  about its centre) that come within 1 % of the data's extent from the attractor, run as a
+  controller runs the field: explicit Euler at ``CONTROL_DT`` (60 Hz), at most
+  ``MAX_STEPS`` = 30,000 steps (``arrival_s``: the latest arrival of those that converged);
+  the GP-MDS rows are fitted with that step as their guard's (``guard_dt``);
 - ``regression_floor``: held-out velocity RMSE (m/s) of plain GP regression of velocity
   on position, fitted on the training demonstrations (``gpr_train``) and, in-sample, on
   all 7 (``gpr_all``): how far any smooth autonomous field can go on these test points
@@ -53,7 +56,12 @@ from emds_lab.learning.gpmds import GPMDS
 from emds_lab.learning.metrics import dtw_distance, reproduce, speed_dispersion
 from emds_lab.learning.seds import SEDS
 from emds_lab.learning.stable_linear import StableLinearDS
-from emds_lab.learning.synthetic import SHAPES, handwriting_demonstrations
+from emds_lab.learning.synthetic import (
+    SHAPES,
+    TASKS_3D,
+    handwriting_demonstrations,
+    reaching_demonstrations,
+)
 
 from . import learning_cost
 
@@ -61,6 +69,8 @@ MODELS = ("linear", "seds", "seds_gpmds", "linear_gpmds")
 _FLOOR_RMSE = ("gpr_train", "gpr_all", "knn_train", "population")  # entries in m/s
 _KNN_GRID = (5, 10, 20, 40)  # k of the training demonstrations' local average (knn_train)
 UNITS = {"mm": 1.0, "m": 1e-3}
+CONTROL_DT = 1.0 / 60.0  # the controllers' period the fields are checked at (60 Hz)
+MAX_STEPS = 30_000  # the most steps a random start may take to converge
 FIT_REPEATS = 3  # fits per model whose least CPU time is ``fit_s`` (see the module docstring)
 
 
@@ -86,7 +96,7 @@ def _fit_models(train, repeats: int = FIT_REPEATS) -> dict:
         runs = []
         for _ in range(max(1, int(repeats))):
             od, od_s = _timed(lambda: cls().fit(X, V, g))
-            gp, gp_s = _timed(lambda: GPMDS(od).fit(X, V, g))
+            gp, gp_s = _timed(lambda: GPMDS(od, guard_dt=CONTROL_DT).fit(X, V, g))
             runs.append((od, od_s, gp, (od_s[0] + gp_s[0], od_s[1] + gp_s[1])))
         for r in runs[1:]:
             for i in (0, 2):
@@ -217,7 +227,7 @@ def _distance_weighted(dist: np.ndarray, ind: np.ndarray, V: np.ndarray) -> np.n
     return out
 
 
-def _evaluate(model, fit_s, test, all_pos, starts01, horizon_steps, dt, unit) -> dict:
+def _evaluate(model, fit_s, test, all_pos, starts01, duration, unit) -> dict:
     Xt, Vt, _ = stack_demonstrations(test)
     P = model.predict(Xt)
     cos = np.sum(P * Vt, axis=1) / np.maximum(
@@ -228,29 +238,31 @@ def _evaluate(model, fit_s, test, all_pos, starts01, horizon_steps, dt, unit) ->
     extent = float(np.max(hi - lo))
     X0 = centre + (2.0 * starts01 - 1.0) * half
     attractor = model.od.attractor if isinstance(model, GPMDS) else model.attractor
-    report = converges(model, X0, dt, attractor=attractor, tolerance=0.01 * extent,
-                       max_steps=horizon_steps)
+    report = converges(model, X0, CONTROL_DT, attractor=attractor, tolerance=0.01 * extent,
+                       max_steps=MAX_STEPS, method="euler", stop_early=duration)
     to_m = 1e-3 / unit
+    arrived = report.time[report.reached]
     return {"velocity_rmse": _rmse(P, Vt) * to_m,
             "direction_error": float(np.mean(np.abs(1.0 - cos))),
             "dtw": float(np.mean(dtw)) * to_m,
             "converged": report.fraction,
+            "arrival_s": float(np.max(arrived)) if arrived.size else None,
             "fit_s": float(fit_s[0]), "fit_wall_s": float(fit_s[1]),
             "fit_s_runs": [float(t) for t in fit_s[2]]}
 
 
 def fit_and_evaluate(demos, starts01: np.ndarray, unit: float,
-                     repeats: int = FIT_REPEATS) -> tuple[dict, dict]:
-    """Fit every model of :data:`MODELS` on demonstrations 0-3 (``repeats`` times, see
-    :func:`_fit_models`) and evaluate it on 4-6: ``(models, figures per model)`` (see the
-    module docstring; ``unit``: positions are in mm times ``unit``)."""
-    test = demos[4:]
+                     repeats: int = FIT_REPEATS, n_train: int = 4) -> tuple[dict, dict]:
+    """Fit every model of :data:`MODELS` on the first ``n_train`` demonstrations
+    (``repeats`` times, see :func:`_fit_models`) and evaluate it on the others: ``(models,
+    figures per model)`` (see the module docstring; ``unit``: positions are in mm times
+    ``unit``)."""
+    test = demos[n_train:]
     all_pos = np.concatenate([d.pos for d in demos])
-    dt = float(np.mean(np.diff(demos[0].t)))
-    horizon = int(10 * max(d.t[-1] for d in demos) / dt)
-    models = _fit_models(demos[:4], repeats)
+    duration = max(d.t[-1] - d.t[0] for d in demos)
+    models = _fit_models(demos[:n_train], repeats)
     return models, {name: _evaluate(models[name][0], models[name][1], test, all_pos, starts01,
-                                    horizon, dt, unit) for name in MODELS}
+                                    duration, unit) for name in MODELS}
 
 
 def _rel(a: float, b: float) -> float:
@@ -294,8 +306,68 @@ def run(quick: bool = False, blas_threads: int | None = 1) -> dict:
                                     "regression_floor": per_unit["floor"],
                                     "speed_dispersion": per_unit["dispersion"]}
         out["targets"] = _targets(out["shapes"])
+        out["tasks_3d"] = (run_3d(REPORTING_SEEDS_3D[:1], ["around"], n_starts=20) if quick
+                           else run_3d())
+        out["targets_3d"] = _targets_3d(out["tasks_3d"])
         out["cost"] = learning_cost.run(quick=True if quick else False, blas_threads=blas_threads)
     return out
+
+
+#: draws of :func:`.reaching_demonstrations` per 3-D task: the defaults were developed on
+#: the development draws; the reporting draws were run once, for the figures
+DEVELOPMENT_SEEDS_3D = (0, 1, 2)
+REPORTING_SEEDS_3D = (9001, 9002)
+
+
+def run_3d(seeds=REPORTING_SEEDS_3D, tasks=None, n_starts: int = 100,
+           repeats: int = 1) -> dict:
+    """The learners on the 3-D reaching tasks of :data:`.TASKS_3D`, in metres: per task and
+    draw (``seeds``), fit on the first ``n // 2 + 1`` of its 5-9 demonstrations and test on
+    the others, the figures of :func:`fit_and_evaluate`, the references ``gpr_train`` and
+    ``knn_train`` (:func:`_regression_floor`) and the cuts in SEDS's held-out velocity RMSE
+    (``*_velocity_cut``); ``dtw_ratio``: SEDS + GP-MDS's DTW over SEDS's."""
+    out = {}
+    for task in (TASKS_3D if tasks is None else tasks):
+        for seed in seeds:
+            demos = reaching_demonstrations(task, np.random.default_rng(seed), unit=1e-3)
+            n_train = len(demos) // 2 + 1
+            starts01 = np.random.default_rng(1).uniform(0.0, 1.0, (n_starts, 3))
+            models, fig = fit_and_evaluate(demos, starts01, 1e-3, repeats, n_train)
+            floor = _regression_floor(demos[:n_train], demos, demos[n_train:],
+                                      in_sample=False)
+            seds = fig["seds"]["velocity_rmse"]
+            gp = models["seds_gpmds"][0]
+            out[f"{task}[{seed}]"] = {
+                **{k: fig[k] for k in MODELS}, "floor": floor, "n_demos": len(demos),
+                "seds_gpmds_velocity_cut": 1.0 - fig["seds_gpmds"]["velocity_rmse"] / seds,
+                "gpr_train_velocity_cut": 1.0 - floor["gpr_train"] / seds,
+                "knn_train_velocity_cut": 1.0 - floor["knn_train"] / seds,
+                "dtw_ratio": fig["seds_gpmds"]["dtw"] / fig["seds"]["dtw"],
+                "seds_converged_fit": models["seds"][0].converged_,
+                "seds_gpmds_chosen": gp.validation_.get("chosen"),
+                "seds_gpmds_rejected": gp.validation_.get("rejected", []),
+            }
+    return out
+
+
+def _targets_3d(tasks: dict) -> dict:
+    """The 3-D set's targets, per task and draw and overall: SEDS + GP-MDS cuts SEDS's
+    held-out velocity RMSE by 15 %, its DTW is within 1.1 times SEDS's, it converges from at
+    least as many random starts as SEDS (Euler at 60 Hz, 30,000 steps), and where a
+    reference (k-NN average, GP regression) cuts SEDS's error by 20 % or more, it gets 60 %
+    of the larger of those cuts."""
+    res = {}
+    for key, r in tasks.items():
+        ref = max(r["knn_train_velocity_cut"], r["gpr_train_velocity_cut"])
+        res[key] = {
+            "velocity_cut_ge_15pct": r["seds_gpmds_velocity_cut"] >= 0.15,
+            "dtw_within_1_1": r["dtw_ratio"] <= 1.1,
+            "converges_like_seds": r["seds_gpmds"]["converged"] >= r["seds"]["converged"],
+            "reference_cut_60pct": ref < 0.2 or r["seds_gpmds_velocity_cut"] >= 0.6 * ref,
+        }
+    keys = next(iter(res.values())).keys() if res else []
+    res["all"] = {k: all(v[k] for v in res.values()) for k in keys}
+    return res
 
 
 def _targets(shapes: dict) -> dict:

@@ -26,7 +26,7 @@ from .activation_learning import (
     save_activation_samples,
 )
 from .artifacts import ArtifactError, load_artifact, save_artifact
-from .convergence import ConvergenceReport, converges
+from .convergence import ConvergenceReport, converges, guard_converges
 from .demonstrations import (
     Demonstration,
     DemonstrationError,
@@ -65,6 +65,7 @@ __all__ = [
     "DemonstrationError",
     "GPMDS", "GPMDSLearnConfig", "HsLearnConfig", "IncrementalGP", "LearnResult",
     "ODLearnConfig", "SEDS", "StableLinearDS", "converges", "dtw_distance", "estimate_activation",
+    "guard_converges",
     "estimate_velocities", "fit_activation_from_samples", "fit_activation_from_velocities",
     "fit_gpmds_from_config", "fit_hs_from_config", "fit_od", "fit_od_from_config",
     "load_activation", "load_gpmds_modulation", "load_od",

@@ -1,9 +1,12 @@
 """Whether rollouts of a velocity field reach its attractor: the check every learner shares.
 
 :func:`converges` integrates a batch of starts and reports, per start, whether it reached
-the attractor, when, and how close it came. GP-MDS's rollout guard, the benchmarks'
-"random starts converge" counts and the tests all call it; what differs between them is
-spelled out in its arguments (integrator, step schedule, early stops).
+the attractor, when, and how close it came. GP-MDS's rollout guard, SEDS's ``converged_``,
+the benchmarks' "random starts converge" counts and the tests all call it.
+:func:`guard_converges` is the check as a model is run: explicit Euler at the
+demonstrations' sampling step (or a controller's period), from the demonstrations' starts
+and seeded random starts in the data's box doubled, each required to reach the attractor
+within 3 times the longest demonstration's duration.
 """
 
 from __future__ import annotations
@@ -13,9 +16,12 @@ from typing import Any, Callable
 
 import numpy as np
 
-__all__ = ["ConvergenceReport", "converges"]
+__all__ = ["ConvergenceReport", "converges", "guard_converges", "guard_starts"]
 
 METHODS = ("rk4", "euler")
+GUARD_STARTS = 100  # seeded random starts of :func:`guard_converges`
+GUARD_HORIZON = 3.0  # its horizon, in longest demonstration durations
+GUARD_TOLERANCE = 0.01  # its tolerance, as a fraction of the data's extent
 _CHECK_EVERY = 20  # steps between the checks that every start is within the tolerance
 _MERGE = 20.0  # handed-over starts within settle_radius / _MERGE of each other go on as one
 
@@ -92,7 +98,7 @@ def converges(
     tolerance: float,
     max_time: float | None = None,
     max_steps: int | None = None,
-    method: str = "rk4",
+    method: str = "euler",
     coarse_step: float | None = None,
     handoff_radius: float = 0.0,
     settle_radius: float = 0.0,
@@ -107,15 +113,17 @@ def converges(
         ``predict`` (a fitted learner) is called through it. Rows are independent.
     starts : array, shape (n, d)
     dt : float
-        Integration step (e.g. the demonstrations' sampling step).
+        Integration step: the step the field will be run with (the demonstrations'
+        sampling step, or a controller's period).
     attractor : array, shape (d,)
     tolerance : float
         A start converged if it ends within this distance of the attractor.
     max_time, max_steps : float or int
         Horizon: ``ceil(max_time / step)`` steps, or ``max_steps`` steps of ``dt``
         (exactly one of the two).
-    method : {"rk4", "euler"}
-        Classical Runge-Kutta or explicit Euler.
+    method : {"euler", "rk4"}
+        Explicit Euler (how a controller runs a field: one evaluation per period) or
+        classical Runge-Kutta.
     coarse_step : float, optional
         Step used until a start comes within ``handoff_radius``; from its last position
         outside that radius it goes on at ``dt`` (starts within ``settle_radius / 20`` of
@@ -175,6 +183,89 @@ def converges(
     return record.report(miss)
 
 
+def step(f: Callable[[np.ndarray], np.ndarray], P: np.ndarray, h: float,
+         method: str = "euler") -> np.ndarray:
+    """One step h of ``method`` ("euler" or "rk4") of the field f from positions P (n, d)."""
+    k1 = f(P)
+    if method == "euler":
+        return P + h * k1
+    k2 = f(P + 0.5 * h * k1)
+    k3 = f(P + 0.5 * h * k2)
+    k4 = f(P + h * k3)
+    return P + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+
+
+def guard_starts(X: np.ndarray, groups: np.ndarray, n_random: int = GUARD_STARTS,
+                 seed: int = 0) -> np.ndarray:
+    """The starts of :func:`guard_converges`, shape (n_demos + n_random, d): each
+    demonstration's first point, then ``n_random`` uniform in the box of X doubled about
+    its centre (``numpy.random.default_rng(seed)``)."""
+    lo, hi = X.min(axis=0), X.max(axis=0)
+    rng = np.random.default_rng(seed)
+    box = 0.5 * (lo + hi) + rng.uniform(-1, 1, (int(n_random), X.shape[1])) * (hi - lo)
+    firsts = [np.flatnonzero(groups == g)[0] for g in dict.fromkeys(groups.tolist())]
+    return np.vstack([X[firsts], box])
+
+
+def guard_converges(
+    field: Any,
+    X: np.ndarray,
+    groups: np.ndarray,
+    dt: float,
+    *,
+    attractor: np.ndarray,
+    method: str = "euler",
+    extra_starts: np.ndarray | None = None,
+    settle_radius: float = 0.0,
+    n_random: int | None = None,
+    seed: int = 0,
+) -> ConvergenceReport:
+    """Whether a field reaches its attractor when run as a controller runs it.
+
+    Every start of :func:`guard_starts` (and ``extra_starts``) is integrated at step dt
+    (explicit Euler by default) for ``GUARD_HORIZON`` = 3 times the longest demonstration's
+    duration and must end within ``GUARD_TOLERANCE`` = 1 % of the data's extent (the
+    largest side of the box of X) of the attractor, or within ``settle_radius``. The
+    integration stops once every start is in, or once every start still out moves too
+    little, over a demonstration's duration, to arrive in the time left.
+
+    Parameters
+    ----------
+    field : callable or estimator
+        As for :func:`converges`.
+    X : array, shape (n, d)
+        Stacked demonstration positions (rows of one demonstration consecutive).
+    groups : array, shape (n,)
+        Demonstration id per row.
+    dt : float
+        The step the field is run with: the demonstrations' sampling step, or the
+        controller's period.
+    attractor : array, shape (d,)
+    method : {"euler", "rk4"}
+    extra_starts : array, shape (m, d), optional
+        More starts (e.g. round the places a learned map could trap rollouts).
+    settle_radius : float
+        See :func:`converges` (a ball round the attractor known to be invariant).
+    n_random, seed : int
+        Number (None: ``GUARD_STARTS`` = 100) and seed of the random starts.
+
+    Returns
+    -------
+    ConvergenceReport
+        One row per start, in the order of :func:`guard_starts` then ``extra_starts``.
+    """
+    X = np.asarray(X, dtype=float)
+    groups = np.asarray(groups)
+    starts = guard_starts(X, groups, GUARD_STARTS if n_random is None else n_random, seed)
+    if extra_starts is not None and len(extra_starts):
+        starts = np.vstack([starts, extra_starts])
+    duration = dt * max(int(np.sum(groups == g)) - 1 for g in dict.fromkeys(groups.tolist()))
+    extent = float(np.max(X.max(axis=0) - X.min(axis=0)))
+    return converges(field, starts, dt, attractor=attractor, tolerance=GUARD_TOLERANCE * extent,
+                     max_time=GUARD_HORIZON * max(duration, dt), method=method,
+                     settle_radius=settle_radius, stop_early=max(duration, dt))
+
+
 def _stuck(P, before, dist, tol, windows_left, every=True) -> float | None:
     """The verdict without the remaining steps, when it cannot change: every start farther
     than ``tol`` from the attractor moved, over the last window, too little to come within
@@ -206,14 +297,7 @@ class _Run:
     record: _Record
 
     def step(self, P: np.ndarray, h: float) -> np.ndarray:
-        f = self.field
-        k1 = f(P)
-        if self.method == "euler":
-            return P + h * k1
-        k2 = f(P + 0.5 * h * k1)
-        k3 = f(P + 0.5 * h * k2)
-        k4 = f(P + h * k3)
-        return P + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        return step(self.field, P, h, self.method)
 
     def __call__(self, P, ids, h, handoff, every, t0):
         """``(miss, handed, handed_ids, handed_times)``: integrate at step h; a start is

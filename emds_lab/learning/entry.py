@@ -76,7 +76,8 @@ class GPMDSLearnConfig:
     ``length_scale``, ``signal_std``, ``noise_std``, ``min_speed``, ``identity_radius``
         numbers or "auto" (chosen from the data, see :class:`.GPMDS`).
     ``target_form``
-        "complex" (2-D default) or "angle" (see :class:`.GPMDS`).
+        "auto" (2-D: "complex", 3-D: "velocity"), "complex", "angle" or "velocity" (see
+        :class:`.GPMDS`).
     ``support``
         "dense" (default) or "sparse" (``speed_threshold``, ``angle_threshold``; see
         :class:`.GPMDS`).
@@ -84,6 +85,10 @@ class GPMDSLearnConfig:
         a 2-D map with zeros scaled down near the curve that joins them, before the
         rollout guard, in length scales (0: tried at full strength, shrunk as a whole if
         refused; see :class:`.GPMDS`).
+    ``guard_method``, ``guard_dt``
+        integrator and step of the rollout guard and the held-out rollouts ("euler" at
+        "auto", the demonstrations' sampling step; a task that runs the model on a plant
+        sets ``guard_dt`` to the plant's control period; see :class:`.GPMDS`).
     """
 
     demos: str = "???"
@@ -100,9 +105,11 @@ class GPMDSLearnConfig:
     relative_to_attractor: bool = False
     identity_radius: Any = "auto"
     validate: bool = True
-    target_form: str = "complex"
+    target_form: str = "auto"
     support: str = "dense"
     cut_width: float = 1.0
+    guard_method: str = "euler"
+    guard_dt: Any = "auto"
     velocity_window: int = 7
     holdout: list[int] = field(default_factory=list)
     artifact: str = "gp_mds"

@@ -61,6 +61,7 @@ from ._od_base import (
 )
 from ._seds_objective import Layout, box_bounds, log_resp, lse, objective, unpack
 from .artifacts import ArtifactError, check_param, check_shape
+from .convergence import guard_converges
 from .metrics import dtw_sum
 from .stable_linear import resolve_margin
 
@@ -167,6 +168,9 @@ class SEDS(LearnedOD):
         Final normalised MSE (standardised units).
     n_iter_ : int
     n_features_in_ : int
+    converged_ : float or None
+        Fraction of the starts of :func:`.convergence.guard_converges` (explicit Euler at
+        the demonstrations' sampling step) that reach the attractor; None without groups.
     """
 
     kind = "seds"
@@ -267,6 +271,8 @@ class SEDS(LearnedOD):
         self.loss_ = float(res.fun)
         self.n_iter_ = int(res.nit)
         self._prepare()
+        self.converged_ = None if not dt else guard_converges(
+            self, X, groups, dt, attractor=x_star).fraction
         log.info("SEDS K=%d fitted: normalised MSE %.4g after %d iterations (%s)",
                  K, res.fun, res.nit, res.message)
         return self

@@ -6,11 +6,12 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from emds_lab.ds import rollout
+from emds_lab.ds import rodrigues, rollout
 
 from .demonstrations import Demonstration
 
-__all__ = ["make_demonstrations", "CurvedDS"]
+__all__ = ["make_demonstrations", "CurvedDS", "handwriting_demonstrations",
+           "reaching_demonstrations"]
 
 
 def make_demonstrations(
@@ -155,6 +156,74 @@ def handwriting_demonstrations(
         ang = np.deg2rad(rng.uniform(-5.0, 5.0))
         R = np.array([[np.cos(ang), -np.sin(ang)], [np.sin(ang), np.cos(ang)]])
         pos = rng.uniform(0.95, 1.05) * _path(name, u) @ R.T
+        pos = pos + rng.normal(0.0, noise_mm, pos.shape)
+        demos.append(Demonstration.from_arrays(t, pos * unit, source=f"{name}[{i}]"))
+    return demos
+
+
+# -- reaching motions in 3-D, demonstrated by hand (the learning benchmark's 3-D data) -------
+TASKS_3D: dict[str, np.ndarray] = {
+    # way points in mm, ending at the attractor (0, 0, 0)
+    "over": np.array([[-300.0, -80.0, 40.0], [-230.0, -40.0, 170.0], [-110.0, 0.0, 210.0],
+                      [-20.0, 10.0, 120.0], [0.0, 0.0, 0.0]]),
+    "around": np.array([[-250.0, 150.0, 60.0], [-80.0, 230.0, 90.0], [90.0, 150.0, 110.0],
+                        [110.0, 30.0, 60.0], [0.0, 0.0, 0.0]]),
+    "corkscrew": np.array([[-280.0, 0.0, 200.0], [-200.0, 90.0, 130.0],
+                           [-120.0, 0.0, 80.0], [-60.0, -70.0, 50.0], [-15.0, 0.0, 15.0],
+                           [0.0, 0.0, 0.0]]),
+    "insert": np.array([[-150.0, -250.0, 150.0], [-20.0, -160.0, 120.0], [30.0, -60.0, 60.0],
+                        [0.0, -40.0, 10.0], [0.0, -15.0, 0.0], [0.0, 0.0, 0.0]]),
+}
+
+
+def _curve(P: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """Natural cubic spline through the way points P (m, d) by chord length, at u in [0, 1]."""
+    from scipy.interpolate import CubicSpline
+
+    chord = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(P, axis=0), axis=1))]
+    return CubicSpline(chord / chord[-1], P, bc_type="natural")(u)
+
+
+def reaching_demonstrations(
+    name: str, rng: np.random.Generator, n_demos: int | None = None, rate: float = 60.0,
+    duration: float = 4.0, noise_mm: float = 0.5, start_spread: float = 0.15,
+    unit: float = 1.0,
+) -> list[Demonstration]:
+    """Human-like demonstrations of a 3-D reaching motion of :data:`TASKS_3D`.
+
+    Each demonstration starts somewhere in a region round the task's first way point (an
+    offset of up to ``start_spread`` times the path's size, fading along the path as
+    ``(1 - u)^2``) and ends at the attractor, the origin; the whole path is turned by up to
+    8 degrees and scaled by up to 8 % about it. It is traversed with a bell-shaped speed
+    profile (at rest at both ends) times a hesitation (the speed drops by 30-80 % round a
+    random moment and picks up again), under a random monotone time warp, in a duration
+    varying by +-25 % round ``duration``, sampled at ``rate`` Hz, with Gaussian position
+    noise of ``noise_mm``. ``n_demos`` None: 5 to 9, drawn. Positions in mm times ``unit``,
+    times in seconds.
+    """
+    P = TASKS_3D[name]
+    size = float(np.max(np.linalg.norm(P - P[-1], axis=1)))
+    n = int(rng.integers(5, 10)) if n_demos is None else int(n_demos)
+    demos = []
+    for i in range(n):
+        T = duration * rng.uniform(0.75, 1.25)
+        t = np.arange(int(round(T * rate)) + 1) / rate
+        s = t / t[-1]
+        a = rng.uniform(-0.5, 0.5)
+        s = s + a * s * (1.0 - s)  # monotone time warp (|a| < 1)
+        # speed along the path: bell (minimum jerk) times a hesitation; u = its integral
+        dip = 1.0 - rng.uniform(0.3, 0.8) * np.exp(-0.5 * ((s - rng.uniform(0.25, 0.75))
+                                                          / rng.uniform(0.05, 0.12)) ** 2)
+        speed = 30.0 * s**2 * (1.0 - s) ** 2 * dip
+        u = np.r_[0.0, np.cumsum(0.5 * (speed[1:] + speed[:-1]) * np.diff(s))]
+        u /= u[-1]
+        offset = rng.normal(0.0, 1.0, 3)
+        offset *= start_spread * size * rng.uniform() ** (1 / 3) / np.linalg.norm(offset)
+        axis = rng.normal(0.0, 1.0, 3)
+        axis *= np.deg2rad(rng.uniform(0.0, 8.0)) / np.linalg.norm(axis)
+        R = rodrigues(axis[None, :])[0]
+        path = _curve(P, u) + (1.0 - u)[:, None] ** 2 * offset
+        pos = rng.uniform(0.92, 1.08) * path @ R.T
         pos = pos + rng.normal(0.0, noise_mm, pos.shape)
         demos.append(Demonstration.from_arrays(t, pos * unit, source=f"{name}[{i}]"))
     return demos

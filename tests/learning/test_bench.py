@@ -35,6 +35,13 @@ def test_handwriting_benchmark_quick_is_unit_invariant_json(monkeypatch):
     # GP-MDS never worse than its OD on the held-out demonstrations of this shape
     assert shape["m"]["seds_gpmds"]["velocity_rmse"] <= shape["m"]["seds"]["velocity_rmse"]
     assert shape["m"]["linear_gpmds"]["velocity_rmse"] <= shape["m"]["linear"]["velocity_rmse"]
+    # the 3-D set (one task and draw with quick): the same figures, the Euler check at 60 Hz
+    (task, row), = out["tasks_3d"].items()
+    assert task == "around[9001]" and 5 <= row["n_demos"] <= 9
+    assert row["seds"]["converged"] == 1.0 and 0.0 < row["seds_converged_fit"] <= 1.0
+    assert row["seds_gpmds"]["velocity_rmse"] <= row["seds"]["velocity_rmse"]
+    assert set(out["targets_3d"]["all"]) == {"velocity_cut_ge_15pct", "dtw_within_1_1",
+                                             "converges_like_seds", "reference_cut_60pct"}
 
 
 @pytest.mark.bench

@@ -149,7 +149,10 @@ def test_three_dimensional_gpmds():
     demos = make_demonstrations(truth, circle_starts(6, dim=3), 0.05, 60)
     X, Xdot, groups = stack_demonstrations(demos)
     od = LinearDS(np.eye(3), np.zeros(3))
-    m = GPMDS(od, length_scale=0.2, speed_threshold=0.1, angle_threshold=0.1).fit(X, Xdot, groups)
+    # the truth turns the OD's field by an angle that depends on |x| only: the rotation
+    # vector form ("angle") carries that from one demonstration to its neighbours
+    m = GPMDS(od, length_scale=0.2, speed_threshold=0.1, angle_threshold=0.1,
+              target_form="angle").fit(X, Xdot, groups)
     before = relative_velocity_error(od, X, Xdot)
     after = relative_velocity_error(m.predict, X, Xdot)
     assert m.rotation(X[:5]).shape == (5, 3) and m.speed(X[:5]).shape == (5,)
@@ -173,7 +176,9 @@ def test_input_errors():
 @pytest.mark.parametrize("form", ["angle", "complex"])
 def test_partial_fit_puts_new_angles_on_the_model_branch(form):
     """A new demonstration rotating by 3.25 rad (raw atan2: -3.03) must not fight the model
-    (angle form: put on the model's branch; complex form: no branch at all)."""
+    (angle form: put on the model's branch; complex form: no branch at all). Without the
+    guards (``validate=False``): a map that turns the field by 3 rad sends rollouts from the
+    demonstration's start away from the attractor, and the guard refuses it."""
     od = LinearDS(np.eye(2), np.zeros(2))
     X1 = np.column_stack([np.linspace(0.5, 1.0, 30), np.zeros(30)])
     X2 = X1 + [0.0, 0.02]
@@ -183,7 +188,7 @@ def test_partial_fit_puts_new_angles_on_the_model_branch(form):
         F = od(X)
         return np.column_stack([c * F[:, 0] - s * F[:, 1], s * F[:, 0] + c * F[:, 1]])
 
-    m = GPMDS(od, length_scale=0.2, target_form=form).fit(X1, rotated(X1, 3.0))
+    m = GPMDS(od, length_scale=0.2, target_form=form, validate=False).fit(X1, rotated(X1, 3.0))
     m.partial_fit(X2, rotated(X2, 3.25))
     # The two nearly coincident demonstrations are blended on the same branch (between
     # 3.0 and 3.25); on different branches the GP would average 3.0 and -3.03 to about 0.

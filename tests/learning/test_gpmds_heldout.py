@@ -16,7 +16,7 @@ from emds_lab.learning import (
 )
 from emds_lab.learning import convergence as convergence_module
 from emds_lab.learning.gp import IncrementalGP
-from emds_lab.learning.gpmds import guard, rescue
+from emds_lab.learning.gpmds import rescue
 from emds_lab.learning.synthetic import handwriting_demonstrations
 
 
@@ -74,7 +74,7 @@ def test_a_weaker_guard_keeps_a_map_that_traps_starts(loop, monkeypatch):
     forever."""
     demos, (X, V, g), _, od = loop
     monkeypatch.setattr(GPMDS, "_zero_starts", lambda self, X: np.empty((0, 2)))
-    monkeypatch.setattr(guard, "_GUARD_STARTS", 16)
+    monkeypatch.setattr(convergence_module, "GUARD_STARTS", 16)
     monkeypatch.setattr(rescue, "_GUARD_TRIES", 4)
     monkeypatch.setattr(rescue, "_IDENTITY_LADDER", (rescue.IDENTITY_FRACTION,))
     # the sparse map of the hyper-parameters the former validation chose

@@ -12,7 +12,7 @@ import pytest
 
 from emds_lab.learning import GPMDS, SEDS, converges, load_model, save_model, stack_demonstrations
 from emds_lab.learning.gp import IncrementalGP
-from emds_lab.learning.gpmds import guard, rescue, zeros
+from emds_lab.learning.gpmds import rescue, zeros
 from emds_lab.learning.metrics import dtw_distance, relative_velocity_error, reproduce
 from emds_lab.learning.synthetic import handwriting_demonstrations
 
@@ -34,16 +34,28 @@ def loop_fit():
     return demos, (X, V, g), SEDS(n_init=1).fit(X, V, g)
 
 
+def _rescued(od, X, V, g, ladder=True, **kw):
+    """GP-MDS with the guards and rescues only: the held-out rollout check (of
+    :mod:`emds_lab.learning.gpmds.acceptance`, which refuses this draw's candidates: one
+    held-out rollout of each arrives late) off, and with ``ladder=False`` no identity ball
+    grown, so that a map refused by the guard is shrunk."""
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(GPMDS, "_rollout_verdict", lambda self, *a: None)
+        if not ladder:
+            mp.setattr(rescue, "_IDENTITY_LADDER", (rescue.IDENTITY_FRACTION,))
+        return GPMDS(od, **kw).fit(X, V, g)
+
+
 @pytest.fixture(scope="module")
 def loop_shrunk(loop_fit):
     demos, (X, V, g), od = loop_fit
-    return demos, (X, V, g), od, GPMDS(od, cut_width=0.0).fit(X, V, g)
+    return demos, (X, V, g), od, _rescued(od, X, V, g, ladder=False, cut_width=0.0)
 
 
 @pytest.fixture(scope="module")
 def loop_cut(loop_fit):
     demos, (X, V, g), od = loop_fit
-    return demos, (X, V, g), od, GPMDS(od).fit(X, V, g)
+    return demos, (X, V, g), od, _rescued(od, X, V, g)
 
 
 def _dtw(f, demos):
@@ -230,42 +242,35 @@ def test_a_map_with_a_zero_is_cut_even_where_the_guard_would_keep_it():
 
 @pytest.fixture(scope="module")
 def loop_104():
-    """Loop draw 104: a reporting seed of ``learning_draws``, where a trap in the identity
-    blend was found (26 of its 100 random starts stopped 4.6 mm from the attractor), with
-    the stored SEDS fit on which it was found (``data/loop104_seds``: SEDS with the
-    contraction margin ``0.3 / T`` on demonstrations 0-3; the default's fit has no trap)."""
+    """Loop draw 104, where a trap beside a close pair of zeros of 1 + p + i q, 1.6 identity
+    radii from the attractor, was stepped over by coarse RK4 steps (26 of 100 random starts
+    stopped 4.6 mm from the attractor), with the stored SEDS fit it was found on
+    (``data/loop104_seds``: SEDS with the contraction margin ``0.3 / T`` on demonstrations
+    0-3; the default's fit has no trap)."""
     demos = handwriting_demonstrations("loop", np.random.default_rng(104), unit=1e-3)
     X, V, g = stack_demonstrations(demos[:4])
     return demos, (X, V, g), load_model(Path(__file__).parent / "data" / "loop104_seds.json")
 
 
 def _bench_converged(gp, demos) -> float:
-    """The benchmark's check: 100 random starts (box doubled, seed 1), RK4 at the
-    demonstrations' step for 10 durations, within 1 % of the extent."""
+    """The benchmark's check: 100 random starts (box doubled, seed 1), explicit Euler at
+    60 Hz for at most 30,000 steps, within 1 % of the extent."""
     P = np.vstack([d.pos for d in demos])
     lo, hi = P.min(axis=0), P.max(axis=0)
     X0 = 0.5 * (lo + hi) + (2 * np.random.default_rng(1).uniform(0, 1, (100, 2)) - 1) * (hi - lo)
-    dt = float(np.median(np.diff(demos[0].t)))
-    return converges(gp, X0, dt, attractor=gp.od.attractor, tolerance=0.01 * np.max(hi - lo),
-                     max_steps=10 * max(len(d) for d in demos)).fraction
+    return converges(gp, X0, 1.0 / 60.0, attractor=gp.od.attractor,
+                     tolerance=0.01 * np.max(hi - lo), max_steps=30_000, method="euler",
+                     stop_early=max(d.t[-1] for d in demos)).fraction
 
 
 @pytest.mark.slow
-def test_a_trap_in_the_identity_blend_is_seen_at_the_demonstrations_step(loop_104, monkeypatch):
-    """The guard's coarse steps (4 samples each here) jump over a trap beside a close pair
-    of zeros of 1 + p + i q 1.6 identity radii from the attractor; integrated at the
-    demonstrations' step from the blend's edge on, the starts that reach it are caught,
-    the identity ball is grown past it and every random start converges. With the
-    hand-off off (``_HANDOFF = 1``, the former guard) the map is kept with the trap."""
+def test_the_map_kept_on_the_trap_draw_passes_the_benchmarks_euler_check(loop_104):
+    """Guarded with explicit Euler at the demonstrations' step, the map kept on this draw
+    lets every random start of the benchmark's check converge."""
     demos, (X, V, g), od = loop_104
     gp = GPMDS(od).fit(X, V, g)
-    assert any("did not all converge" in r for r in gp.validation_.get("rejected", []))
-    assert gp.identity_radius_ >= 0.1 * gp.data_length_scale_ * (1 - 1e-12)  # the ladder's 10 %
+    assert gp.validation_["chosen"] != "od", gp.validation_
     assert _bench_converged(gp, demos) == 1.0
-    monkeypatch.setattr(guard, "_HANDOFF", 1.0)
-    former = GPMDS(od).fit(X, V, g)
-    assert "rejected" not in former.validation_
-    assert _bench_converged(former, demos) < 0.9
 
 
 @pytest.mark.parametrize("which", ["loop_cut", "loop_shrunk"])

@@ -73,7 +73,15 @@ def sshape_sparse(sshape):
     X, V, g = stack_demonstrations(demos[:4])
     # cut_width=0: at full strength, as when the ladder was found (this map has zeros of
     # 1 + p + i q; by default it is cut first, and the cut map passes with the 5 % ball)
-    return demos, od, GPMDS(od, cut_width=0.0, **SSHAPE_SPARSE).fit(X, V, g)
+    with pytest.MonkeyPatch.context() as mp:
+        _guards_only(mp)
+        return demos, od, GPMDS(od, cut_width=0.0, **SSHAPE_SPARSE).fit(X, V, g)
+
+
+def _guards_only(mp):
+    """The rescue tests below are about the guards and rescues: the held-out rollout check
+    (``emds_lab.learning.gpmds.acceptance``) off."""
+    mp.setattr(GPMDS, "_rollout_verdict", lambda self, *a: None)
 
 
 @pytest.mark.slow
@@ -113,6 +121,7 @@ def test_rollouts_start_round_the_zeros_where_a_map_traps_starts(snake, monkeypa
     ``SNAKE_SPARSE``, where this was found.)"""
 
     demos, (X, V, g), od = snake
+    _guards_only(monkeypatch)
     gp = GPMDS(od, cut_width=0.0, **SNAKE_SPARSE).fit(X, V, g)
     assert gp.validation_["chosen"] != "od" and gp.n_support_ > 0, gp.validation_
     assert gp.validation_["output_scale"] < 1.0 and gp._zero_starts(X).size == 0
@@ -123,6 +132,7 @@ def test_rollouts_start_round_the_zeros_where_a_map_traps_starts(snake, monkeypa
     assert kept.n_support_ > 0 and kept.validation_["output_scale"] == 1.0, kept.validation_
     assert _converged_fraction(kept, demos) < 1.0
     monkeypatch.undo()
+    _guards_only(monkeypatch)
     zeros = kept._zero_starts(X).reshape(-1, 8, 2).mean(axis=1)
     assert zeros.size and np.min(np.linalg.norm(zeros - [0.0373, 0.0263], axis=1)) < 0.002
 
@@ -148,7 +158,9 @@ def test_a_given_identity_radius_is_never_grown(sshape_sparse):
     demos, od, _ = sshape_sparse
     X, V, g = stack_demonstrations(demos[:4])
     radius = 0.05 * float(np.sqrt(np.mean(np.sum((X - od.attractor) ** 2, axis=1))))  # 5 % of L
-    gp = GPMDS(od, identity_radius=radius, cut_width=0.0, **SSHAPE_SPARSE).fit(X, V, g)
+    with pytest.MonkeyPatch.context() as mp:
+        _guards_only(mp)
+        gp = GPMDS(od, identity_radius=radius, cut_width=0.0, **SSHAPE_SPARSE).fit(X, V, g)
     assert gp.identity_radius_ == radius
     # the cycle stays at full strength; the map is kept only shrunk (measured: to 0.12)
     assert gp.validation_["chosen"] != "od" and gp.validation_["output_scale"] < 0.5

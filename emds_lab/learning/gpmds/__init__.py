@@ -6,9 +6,19 @@ top of a given, fitted original dynamics (OD) f. It plugs into
 to ``[kappa_min, kappa_max]`` (kappa_min > -1), so ``det M > 0``.
 
 Model: independent zero-mean GPs with a squared-exponential kernel, one support set and
-one Cholesky factor for all outputs, regress the reshaping targets of
-:mod:`emds_lab.learning.targets`. In 3-D the outputs are the rotation vector and kappa. In
-2-D (``target_form="complex"``) they are ``(p, q)`` with
+one Cholesky factor for all outputs. In 3-D (``target_form="velocity"``, the default) they
+regress the demonstrated velocity (in units of the RMS speed s) and the constant 1, giving
+``g(x)`` and ``r(x)``; the reshaped velocity is ``s g(x) + (1 - r(x)) f(x)``, the GP's
+velocity near the data and the OD's away from it, and M(x) is the rotation and speed
+factor that take f(x) there. The residuals are thus taken against f at the query point,
+not at the training points: where the demonstrations start apart and the OD's field varies
+across their bundle, a map fitted to ``(f(x_i), v_i)`` and applied to ``f(x)`` at a
+neighbouring x carries that variation into the prediction (on the development draws of
+``emds-lab-bench learning``'s 3-D set, a k-NN average of the velocities cuts SEDS's
+held-out error several times more than the same average of the residuals). With
+``"angle"`` (or ``"complex"``) the 3-D outputs are the reshaping targets of
+:mod:`emds_lab.learning.targets`, the rotation vector and kappa. In 2-D
+(``target_form="complex"``, the default) they are ``(p, q)`` with
 ``1 + p + i q = (1 + kappa) e^{i phi}``, i.e. ``M = I + [[p, -q], [q, p]]``: no angle is
 unwrapped, so a noisy slow point cannot put a stretch of demonstration a full turn away
 from its neighbours (the ``"angle"`` form regresses the unwrapped angle instead).
@@ -16,11 +26,16 @@ from its neighbours (the ``"angle"`` form regresses the unwrapped angle instead)
 Fit:
 
 1. hyper-parameters by marginal likelihood, then, with ``validate=True``, a grid scored
-   on held-out demonstrations; only candidates better than the OD held out are kept
-   (:mod:`.hyperparameters`);
+   on held-out demonstrations (a learned OD refitted on each fold, so that it too is
+   scored on demonstrations it has not seen); only candidates better than the OD held out
+   are kept (:mod:`.hyperparameters`), and of those only the ones whose held-out rollouts
+   are no worse than the OD's, in DTW and arrival time (:mod:`.acceptance`);
 2. the support set, dense or greedily sparse (:mod:`.support`);
-3. the guards: lower training error than the OD's and every rollout of
-   :mod:`.guard` reaching the attractor; a map that fails is rescued in a fixed order
+3. the guards: lower training error than the OD's, rollouts from the training starts with
+   a DTW within 1.05 times the OD's, and every rollout of
+   :mod:`.guard` reaching the attractor within 3 demonstration durations, integrated as the
+   model is run (explicit Euler at the demonstrations' step or the plant's control period,
+   ``guard_method``, ``guard_dt``); a map that fails is rescued in a fixed order
    (cut near the zeros of ``1 + p + i q``, larger identity ball, shrink toward the OD;
    :mod:`.rescue`, :mod:`.zeros`); if none passes, the model is the OD itself. So GP-MDS
    is never worse than its OD on the data it could check.

@@ -12,6 +12,8 @@ from .._od_base import LearnedOD
 AUTO = "auto"
 #: identity radius (units of L) of ``identity_radius="auto"`` before any rescue grows it
 IDENTITY_FRACTION = 0.05
+#: a kept map's rollouts have a mean DTW to the demonstrations at most this times the OD's
+DTW_SLACK = 1.05
 
 
 def is_auto(v: Any) -> bool:

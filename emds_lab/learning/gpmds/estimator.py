@@ -13,8 +13,10 @@ from threadpoolctl import threadpool_limits
 from emds_lab.ds import EMDS, Modulation
 
 from .._od_base import check_points, check_xy, standardise
+from ..convergence import METHODS
 from ..targets import reshaping_targets
 from ._params import AUTO, IDENTITY_FRACTION, check_od, is_auto, positive
+from .acceptance import HeldOutRollouts
 from .guard import RolloutGuard
 from .hyperparameters import HyperParameterSearch
 from .rescue import fit_first_accepted
@@ -27,10 +29,16 @@ log = logging.getLogger(__package__)
 __all__ = ["GPMDS"]
 
 _MIN_SPEED_FRACTION = 0.01
+# the 3-D velocity form learns nothing where the demonstrations move slower than this
+# fraction of their RMS speed: there (at rest at both ends) the demonstrated directions are
+# noise, and a map learning them traps rollouts short of the attractor; the OD's field is
+# kept. Chosen on the development draws of ``emds-lab-bench learning``'s 3-D set.
+_VELOCITY_MIN_SPEED_FRACTION = 0.25
+TARGET_FORMS = (AUTO, "complex", "angle", "velocity")
 
 
-class GPMDS(HyperParameterSearch, SupportSelection, ZeroCut, RolloutGuard, ArtifactState,
-            BaseEstimator):
+class GPMDS(HyperParameterSearch, HeldOutRollouts, SupportSelection, ZeroCut, RolloutGuard,
+            ArtifactState, BaseEstimator):
     """Learned reshaping map (GP-MDS) on top of a fitted original dynamics.
 
     scikit-learn estimator: ``fit(X, y, groups=None)`` with positions X (n, d) and
@@ -49,7 +57,7 @@ class GPMDS(HyperParameterSearch, SupportSelection, ZeroCut, RolloutGuard, Artif
         ``support="sparse"``: angle error (rad) above which a point joins the model.
     min_speed : float or "auto"
         Points with ``|f(x)|`` or ``|xdot|`` below this are skipped (no direction);
-        "auto": 1 % of the RMS demonstrated speed.
+        "auto": 1 % of the RMS demonstrated speed (3-D velocity form: 25 %).
     kappa_min, kappa_max : float
         Clamp of kappa, applied to the targets and by the Modulation.
     max_support : int, optional
@@ -60,9 +68,11 @@ class GPMDS(HyperParameterSearch, SupportSelection, ZeroCut, RolloutGuard, Artif
         M = I within this distance of the attractor (see :mod:`emds_lab.learning.gpmds`).
     validate : bool
         Check the hyper-parameters on held-out demonstrations (never worse than the OD).
-    target_form : {"complex", "angle"}
-        2-D GP outputs: ``(p, q)`` of ``1 + p + i q = (1 + kappa) e^{i phi}`` or the
-        unwrapped angle and kappa (see :mod:`emds_lab.learning.gpmds`); 3-D ignores it.
+    target_form : {"auto", "complex", "angle", "velocity"}
+        GP outputs. 2-D: ``(p, q)`` of ``1 + p + i q = (1 + kappa) e^{i phi}`` ("auto",
+        "complex") or the unwrapped angle and kappa ("angle"). 3-D: the demonstrated
+        velocity and a constant ("auto", "velocity"), or the rotation vector and kappa
+        ("complex", "angle"); see :mod:`emds_lab.learning.gpmds`.
     support : {"dense", "sparse"}
         Support set of :meth:`fit`: every 2nd valid point (at most ``max_support``,
         default 1,000), or the greedy selection of Kronander et al. with the thresholds
@@ -76,6 +86,12 @@ class GPMDS(HyperParameterSearch, SupportSelection, ZeroCut, RolloutGuard, Artif
         whole-map factor (see :mod:`.zeros`); kept if the guards pass. With 0 the map is
         tried at full strength. Refused either way, the whole map is shrunk toward the OD
         until it has none (:mod:`.rescue`).
+    guard_method : {"euler", "rk4"}
+        Integrator of the rollout guard and of the held-out rollouts: explicit Euler is how
+        a controller runs the field (one evaluation per control period).
+    guard_dt : float or "auto"
+        Their step: "auto" the demonstrations' sampling step; a task that runs the model
+        on a plant passes the plant's control period.
 
     Attributes
     ----------
@@ -84,6 +100,8 @@ class GPMDS(HyperParameterSearch, SupportSelection, ZeroCut, RolloutGuard, Artif
         The values used.
     data_length_scale_ : float
         L, the RMS distance of the training points to the attractor.
+    velocity_scale_ : float
+        s, the RMS demonstrated speed (the 3-D velocity form's targets are in units of s).
     validation_ : dict
         Held-out velocity errors of the OD and of each candidate, what was chosen, the
         identity radius, the factor the map was shrunk by (``output_scale``, 1 at full
@@ -119,9 +137,11 @@ class GPMDS(HyperParameterSearch, SupportSelection, ZeroCut, RolloutGuard, Artif
         relative_to_attractor: bool = False,
         identity_radius: float | str = AUTO,
         validate: bool = True,
-        target_form: str = "complex",
+        target_form: str = AUTO,
         support: str = "dense",
         cut_width: float = 1.0,
+        guard_method: str = "euler",
+        guard_dt: float | str = AUTO,
     ) -> None:
         self.od = od
         self.length_scale = length_scale
@@ -139,6 +159,8 @@ class GPMDS(HyperParameterSearch, SupportSelection, ZeroCut, RolloutGuard, Artif
         self.target_form = target_form
         self.support = support
         self.cut_width = cut_width
+        self.guard_method = guard_method
+        self.guard_dt = guard_dt
 
     @property
     def dim(self) -> int:
@@ -157,9 +179,13 @@ class GPMDS(HyperParameterSearch, SupportSelection, ZeroCut, RolloutGuard, Artif
             raise ValueError(
                 f"need -1 < kappa_min <= 0 <= kappa_max, got {self.kappa_min}, {self.kappa_max}"
             )
-        if self.target_form not in ("complex", "angle"):
-            raise ValueError(f"target_form must be 'complex' or 'angle', got "
+        if self.target_form not in TARGET_FORMS:
+            raise ValueError(f"target_form must be one of {TARGET_FORMS}, got "
                              f"{self.target_form!r}")
+        if self.guard_method not in METHODS:
+            raise ValueError(f"guard_method must be one of {METHODS}, got {self.guard_method!r}")
+        if not is_auto(self.guard_dt):
+            positive("guard_dt", self.guard_dt)
         if self.support not in ("dense", "sparse"):
             raise ValueError(f"support must be 'dense' or 'sparse', got {self.support!r}")
         if self.max_support is not None and not int(self.max_support) >= 0:
@@ -186,27 +212,36 @@ class GPMDS(HyperParameterSearch, SupportSelection, ZeroCut, RolloutGuard, Artif
             raise ValueError(f"X must have shape (n, {d}) like the OD, got {X.shape}")
         if d not in (2, 3):
             raise ValueError(f"GP-MDS needs d = 2 or 3, got d = {d}")
+        if d == 2 and self.target_form == "velocity":
+            raise ValueError("target_form 'velocity' is the 3-D form; in 2-D use 'auto', "
+                             "'complex' or 'angle'")
         groups = np.zeros(len(X), int) if groups is None else groups
         self.n_features_in_ = d
         L = float(np.sqrt(np.mean(np.sum((X - od.attractor) ** 2, axis=1))))
         speed = float(np.sqrt(np.mean(np.sum(V * V, axis=1))))
         self.data_length_scale_ = L
+        self.velocity_scale_ = speed
         # GP inputs in units of L when the length scale is chosen from the data (unit
         # invariance); a given length scale is in the units of X and used as it is.
         self.input_scale_ = L if is_auto(self.length_scale) else 1.0
-        self.min_speed_ = (_MIN_SPEED_FRACTION * speed if is_auto(self.min_speed)
-                           else float(self.min_speed))
+        fraction = _VELOCITY_MIN_SPEED_FRACTION if self._velocity else _MIN_SPEED_FRACTION
+        self.min_speed_ = fraction * speed if is_auto(self.min_speed) else float(self.min_speed)
         self.identity_radius_ = (IDENTITY_FRACTION * L if is_auto(self.identity_radius)
                                  else float(self.identity_radius))
         with threadpool_limits(limits=1, user_api="blas"):
             F, tg, Y = self._training_targets(X, V, groups)
-            hp = self._marginal_likelihood(X, Y, tg.valid, L)
+            hp = self._marginal_likelihood(X, Y[:, :3] if self._velocity else Y, tg.valid, L)
             self._set_cut(np.empty((0, d)), 1.0, 1.0)
             self.validation_ = {"od_velocity_error": None, "candidates": [], "chosen": None}
-            ranked = [(0, hp)]
+            ranked, verdict = [(0, hp)], None
+            self._od_held_out = None
             if self.validate and len(set(groups.tolist())) >= 2:
                 ranked = self._validated(hp, X, V, F, Y, tg.valid, groups)
-            fit_first_accepted(self, ranked, hp, X, V, F, Y, tg.valid, groups)
+
+                def verdict(c):
+                    return self._rollout_verdict(c, X, V, groups)
+            fit_first_accepted(self, ranked, hp, X, V, F, Y, tg.valid, groups, verdict)
+            self._od_held_out = self._folds = None
         log.info("GP-MDS: %d support points of %d points (%d skipped), length scale %.4g, "
                  "signal std %.3g, noise std %.3g", self.n_support_, self.n_seen_,
                  self.n_skipped_, self.length_scale_, self.signal_std_, self.noise_std_)
@@ -264,7 +299,11 @@ class GPMDS(HyperParameterSearch, SupportSelection, ZeroCut, RolloutGuard, Artif
 
     @property
     def _complex(self) -> bool:
-        return self.n_features_in_ == 2 and self.target_form == "complex"
+        return self.n_features_in_ == 2 and self.target_form in (AUTO, "complex")
+
+    @property
+    def _velocity(self) -> bool:
+        return self.n_features_in_ == 3 and self.target_form in (AUTO, "velocity")
 
     def _training_targets(self, X: np.ndarray, V: np.ndarray, groups: np.ndarray):
         """``(F, tg, Y)``: the OD's velocities at X, the reshaping targets and the GP
@@ -272,10 +311,14 @@ class GPMDS(HyperParameterSearch, SupportSelection, ZeroCut, RolloutGuard, Artif
         flip a support-point decision through the last bits of the targets)."""
         F = self.od(X)
         tg = reshaping_targets(F, V, groups, self.min_speed_)
-        return F, tg, np.round(self._targets(F, tg), 9)
+        return F, tg, np.round(self._targets(F, tg, None, V), 9)
 
-    def _targets(self, F: np.ndarray, tg, rotation: np.ndarray | None = None) -> np.ndarray:
-        """GP targets (n, n_out): ``(p, q)`` (complex form, 2-D) or ``(rotation, kappa)``."""
+    def _targets(self, F: np.ndarray, tg, rotation: np.ndarray | None = None,
+                 V: np.ndarray | None = None) -> np.ndarray:
+        """GP targets (n, n_out): ``(p, q)`` (complex form, 2-D), ``(v / s, 1)`` (velocity
+        form, 3-D; s = ``velocity_scale_``) or ``(rotation, kappa)``."""
+        if self._velocity:
+            return np.column_stack([V / self.velocity_scale_, np.ones(len(V))])
         kappa = np.clip(tg.kappa, self.kappa_min, self.kappa_max)
         rot = tg.rotation if rotation is None else rotation
         if not self._complex:
@@ -283,9 +326,20 @@ class GPMDS(HyperParameterSearch, SupportSelection, ZeroCut, RolloutGuard, Artif
         z = np.where(tg.valid, (1.0 + kappa) * np.exp(1j * rot), 1.0)  # M = z, |z| clamped
         return np.column_stack([z.real - 1.0, z.imag])
 
+    def _velocity_from(self, Y: np.ndarray, F: np.ndarray) -> np.ndarray:
+        """Velocity form: the reshaped velocity ``s g(x) + (1 - r(x)) f(x)`` from the GP
+        outputs Y = (g, r) (n, 4) and the OD's velocities F (n, 3) at the same points."""
+        r = np.clip(Y[:, 3], 0.0, 1.0)
+        return self.velocity_scale_ * Y[:, :3] + (1.0 - r)[:, None] * F
+
     def evaluate(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(rotation(X), speed(X))`` from one GP evaluation (used by the Modulation)."""
         Y = self._outputs(X)
+        if self._velocity:  # the rotation and speed factor that take f(x) to that velocity
+            X = np.asarray(X, dtype=float)
+            F = self.od(X + self.od.attractor if self.relative_to_attractor else X)
+            tg = reshaping_targets(F, self._velocity_from(Y, F), None, 0.0)
+            return tg.rotation, tg.kappa
         if self._complex:
             return np.arctan2(Y[:, 1], 1.0 + Y[:, 0]), np.hypot(1.0 + Y[:, 0], Y[:, 1]) - 1.0
         return (Y[:, 0] if self.n_features_in_ == 2 else Y[:, :3]), Y[:, -1]

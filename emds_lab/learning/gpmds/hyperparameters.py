@@ -2,19 +2,25 @@
 
 The length scale, signal and noise std first maximise the GP marginal likelihood of the
 targets. With validation, that choice and a grid round it are scored by the velocity
-error on held-out demonstrations (leave-demonstrations-out, at most 3 folds); only the
-candidates that beat the OD held out are kept, best first.
+error on held-out demonstrations (leave-demonstrations-out, at most 3 folds; a learned OD
+refitted on each fold's other demonstrations, so that it too is scored on demonstrations it
+has not seen); only the candidates that beat the OD held out are kept, best first; their
+held-out rollouts are then checked too (:mod:`.acceptance`).
 """
 
 from __future__ import annotations
 
 import logging
 import warnings
+from contextlib import contextmanager
+from dataclasses import dataclass
+from typing import Any, Iterator
 
 import numpy as np
+from sklearn.base import clone
 from sklearn.exceptions import ConvergenceWarning
 
-from .._od_base import standardise
+from .._od_base import LearnedOD, standardise
 from ..metrics import relative_velocity_error
 from ._params import is_auto
 
@@ -23,11 +29,63 @@ log = logging.getLogger(__package__)
 _ML_POINTS = 200  # points (at most, evenly spaced) the marginal likelihood is maximised on
 _GRID = (0.05, 0.1, 0.2, 0.3)  # validated length scales, in units of L
 _NOISE_RATIOS = (0.3, 1.0, 3.0)  # validated noise stds, in units of the signal std
+_FOLD_OD_ITER = 100  # iterations (at most) of a learned OD refitted on a fold
 _VERIFY = 3  # support="sparse": best-scored candidates (at most) built sparse on the folds
+
+
+@dataclass(frozen=True)
+class Fold:
+    """One fold of the held-out validation: the held-out rows (``test``, a mask), the OD
+    the other demonstrations give, and its velocities, GP targets and valid points on them."""
+
+    test: np.ndarray
+    od: Any
+    F: np.ndarray
+    Y: np.ndarray
+    valid: np.ndarray
+
+
+def held_out_folds(groups: np.ndarray) -> list[np.ndarray]:
+    """Row masks of the held-out demonstrations of each fold: the demonstrations in order,
+    split into at most 3 contiguous folds."""
+    ids = list(dict.fromkeys(groups.tolist()))
+    return [np.isin(groups, [ids[i] for i in c])
+            for c in np.array_split(np.arange(len(ids)), min(len(ids), 3))]
 
 
 class HyperParameterSearch:
     """Marginal likelihood and held-out scoring of the hyper-parameters (mixin of GPMDS)."""
+
+    @contextmanager
+    def _using_od(self, od) -> Iterator[None]:
+        """``self.od`` is ``od`` within the block."""
+        kept, self.od = self.od, od
+        try:
+            yield
+        finally:
+            self.od = kept
+
+    def _fold(self, X, V, F, Y, valid, groups, test) -> Fold:
+        """The fold that holds out the rows ``test``. A learned OD (fitted on these
+        demonstrations) is refitted on the others, so that it is scored on demonstrations
+        it has not seen, like the candidates: the same estimator with its attractor and
+        number of components kept, one initialisation and at most ``_FOLD_OD_ITER``
+        iterations (an estimate of the OD's held-out error, not the OD used). A given OD
+        (not learned) is used as it is."""
+        train = ~test
+        od = self.od
+        if not isinstance(od, LearnedOD):
+            return Fold(test, od, F[train], Y[train], valid[train])
+        params = od.get_params()
+        fixed = {"attractor_init": np.asarray(od.attractor, dtype=float),
+                 "n_components": getattr(od, "n_components_", None), "n_init": 1,
+                 "max_iter": min(int(params.get("max_iter", _FOLD_OD_ITER)), _FOLD_OD_ITER)}
+        od_fold = clone(od).set_params(**{k: v for k, v in fixed.items()
+                                          if k in params and v is not None})
+        od_fold.fit(X[train], V[train], groups[train])
+        with self._using_od(od_fold):
+            F_fold, tg, Y_fold = self._training_targets(X[train], V[train], groups[train])
+        return Fold(test, od_fold, F_fold, Y_fold, tg.valid)
 
     def _marginal_likelihood(self, X, Y, valid, L) -> tuple[float, float, float]:
         """(length_scale, signal_std, noise_std): given ones, the rest by marginal likelihood
@@ -73,22 +131,22 @@ class HyperParameterSearch:
         held-out ones. With ``support="dense"`` that is the model used; with ``"sparse"`` the
         best-scored candidates (at most ``_VERIFY``) are then built by the greedy selection
         and scored again, in that order, until one beats the OD."""
-        ids = list(dict.fromkeys(groups.tolist()))
-        folds = [np.isin(groups, [ids[i] for i in c])
-                 for c in np.array_split(np.arange(len(ids)), min(len(ids), 3))]
+        self._folds = [self._fold(X, V, F, Y, valid, groups, t) for t in held_out_folds(groups)]
         ls, sig, noise = hp
         L = self.data_length_scale_
         scales = [f * L for f in _GRID] if is_auto(self.length_scale) else [ls]
         noises = [r * sig for r in _NOISE_RATIOS] if is_auto(self.noise_std) else [noise]
         cands = [hp] + [(a, sig, b) for a in scales for b in noises if (a, sig, b) != hp]
-        od_err = float(np.mean([relative_velocity_error(self.od, X[t], V[t]) for t in folds]))
+        od_err = float(np.mean([relative_velocity_error(f.od, X[f.test], V[f.test])
+                                for f in self._folds]))
 
         def held_out(c, support) -> float:
             errs = []
-            for t in folds:
-                self._build(X[~t], V[~t], F[~t], Y[~t], valid[~t], groups[~t], c,
-                            support=support)
-                errs.append(relative_velocity_error(self.predict, X[t], V[t]))
+            for f in self._folds:
+                with self._using_od(f.od):
+                    self._build(X[~f.test], V[~f.test], f.F, f.Y, f.valid, groups[~f.test], c,
+                                support=support)
+                    errs.append(relative_velocity_error(self.predict, X[f.test], V[f.test]))
             return float(np.mean(errs))
 
         dense = [held_out(c, "dense") for c in cands]
@@ -103,10 +161,13 @@ class HyperParameterSearch:
                     break  # only the first candidate that beats the OD goes to the guards
         self.validation_ = {
             "od_velocity_error": od_err,
+            "od_refitted": any(f.od is not self.od for f in self._folds),
             "candidates": [{"length_scale": c[0], "signal_std": c[1], "noise_std": c[2],
                             "dense_velocity_error": e, "velocity_error": results.get(i)}
                            for i, (c, e) in enumerate(zip(cands, dense))],
             "chosen": "od",
+            "rejected": [f"candidate {i}: held-out velocity error {results[i]:.4g} >= the "
+                         f"OD's {od_err:.4g}" for i in results if not results[i] < od_err],
         }
         log.info("GP-MDS validation: OD held-out error %.4g, dense %s, %s %s", od_err,
                  [round(e, 4) for e in dense], self.support,

@@ -1,6 +1,8 @@
 """The rescue policy of GP-MDS: what is tried, in order, before a map is refused.
 
-A map is kept only if it passes the guards: a lower training velocity error than the OD's
+A candidate whose held-out rollouts pass (:mod:`.acceptance`) is kept only if it passes the
+guards: a lower training velocity error than the OD's, rollouts from the training
+demonstrations' starts with a DTW within 1.05 times the OD's,
 and every rollout of the guard (:mod:`.guard`) reaching the attractor. It is put through
 them as fitted, or cut first if its ``1 + p + i q`` has zeros (:mod:`.zeros`); then the
 rescues of :data:`RESCUES` are applied in order until one version passes:
@@ -30,14 +32,15 @@ from typing import Any, Callable, Iterator
 import numpy as np
 
 from ..metrics import relative_velocity_error
-from ._params import IDENTITY_FRACTION, is_auto
+from ._params import DTW_SLACK, IDENTITY_FRACTION, is_auto
 
 log = logging.getLogger(__package__)
 
 # identity radii (units of L) tried in turn while rollouts from random starts do not all
 # converge (identity_radius="auto"): a cycle round the attractor lies inside a larger ball
 _IDENTITY_LADDER = (IDENTITY_FRACTION, 0.1, 0.2, 0.4)
-_GUARD_TRIES = 1  # candidates (best held-out error first) put through the guards
+_GUARD_TRIES = 2  # candidates (best held-out error first) put through the guards
+_ROLLOUT_TRIES = 4  # candidates (best held-out error first) whose held-out rollouts are run
 _ZERO_MARGIN = 0.9  # a refused map is shrunk to this fraction of its zero-free scale
 
 
@@ -62,7 +65,7 @@ class Trial:
     label: str = ""
     cut: bool = False
     scale: float = 1.0
-    miss: float | None = field(default=None)
+    miss: float | None = field(default=None)  # None also: training rollouts worse
 
     @property
     def needs_cut(self) -> bool:
@@ -75,6 +78,12 @@ class Trial:
         if not err < self.od_error:
             self.reasons.append(f"{where}: training error {err:.4g} >= the OD's "
                                 f"{self.od_error:.4g}")
+            self.miss = None
+            return False
+        ratio = m._training_dtw_ratio(self.X, self.V, self.groups)
+        if not ratio <= DTW_SLACK:
+            self.reasons.append(f"{where}: rollouts from the training starts have a DTW "
+                                f"{ratio:.3g} times the OD's (at most {DTW_SLACK:g})")
             self.miss = None
             return False
         self.miss = m._rollout_miss(self.X, self.V, self.groups)
@@ -140,14 +149,29 @@ RESCUES = (Rescue("cut", _cut), Rescue("identity_ball", _identity_ball),
 RESCUE_NAMES = tuple(r.name for r in RESCUES)
 
 
-def fit_first_accepted(model, ranked, hp_ml, X, V, F, Y, valid, groups) -> None:
+def fit_first_accepted(model, ranked, hp_ml, X, V, F, Y, valid, groups,
+                       verdict: Callable[[tuple], str | None] | None = None) -> None:
     """Build ``model`` with the first candidate of ``ranked`` ((index, hp) pairs, best
-    held-out error first) that passes the guards as fitted or after a rescue; none passes:
-    no support point (with the best candidate's, else ``hp_ml``'s, hyper-parameters)."""
-    reasons: list[str] = []
+    held-out error first) that passes ``verdict`` (the held-out rollouts of
+    :mod:`.acceptance`: None, else why not; at most ``_ROLLOUT_TRIES`` candidates asked)
+    and then the guards as fitted or after a rescue (at most ``_GUARD_TRIES``); none
+    passes: no support point (with the best candidate's, else ``hp_ml``'s,
+    hyper-parameters)."""
+    reasons: list[str] = list(model.validation_.pop("rejected", []))
     first_radius = model.identity_radius_
     model.rescue_ = None
-    for index, hp in ranked[:_GUARD_TRIES]:
+    asked = guarded = 0
+    for index, hp in ranked:
+        if guarded >= _GUARD_TRIES or asked >= _ROLLOUT_TRIES:
+            break
+        if verdict is not None:
+            asked += 1
+            why = verdict(hp)
+            if why is not None:
+                reasons.append(f"candidate {index}: {why}")
+                log.info("GP-MDS: %s", reasons[-1])
+                continue
+        guarded += 1
         model.length_scale_, model.signal_std_, model.noise_std_ = hp
         model._build(X, V, F, Y, valid, groups, hp)
         if not (model.validate and model.n_support_):

@@ -31,7 +31,8 @@ class ArtifactState:
             "relative_to_attractor": bool(self.relative_to_attractor),
             "identity_radius": num(self.identity_radius), "validate": bool(self.validate),
             "target_form": str(self.target_form), "support": str(self.support),
-            "cut_width": float(self.cut_width),
+            "cut_width": float(self.cut_width), "guard_method": str(self.guard_method),
+            "guard_dt": num(self.guard_dt),
         }
 
     def fitted_values(self) -> dict[str, Any]:
@@ -44,6 +45,7 @@ class ArtifactState:
                 "min_speed_fitted": float(self.min_speed_),
                 "identity_radius_fitted": float(self.identity_radius_),
                 "data_length_scale": float(self.data_length_scale_),
+                "velocity_scale": float(self.velocity_scale_),
                 "rescue": self.rescue_,
                 "validation": self.validation_}
 
@@ -92,6 +94,7 @@ class ArtifactState:
             params, "identity_radius_fitted", where,
             0.0 if is_auto(model.identity_radius) else model.identity_radius, positive=False))
         model.data_length_scale_ = check_param(params, "data_length_scale", where, 1.0)
+        model.velocity_scale_ = check_param(params, "velocity_scale", where, 1.0)
         model.validation_ = params.get("validation")
         model.rescue_ = params.get("rescue")
         if model.rescue_ is not None and model.rescue_ not in RESCUE_NAMES:

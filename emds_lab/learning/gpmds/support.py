@@ -51,7 +51,7 @@ class SupportSelection:
         Fh, Vh = _unit_rows(F), _unit_rows(V)
         for g in dict.fromkeys(groups.tolist()):
             idx = np.flatnonzero(groups == g)
-            self._select(Xin[idx], Y[idx], Fh[idx], Vh[idx], valid[idx], max_support)
+            self._select(Xin[idx], Y[idx], Fh[idx], Vh[idx], valid[idx], max_support, F[idx])
 
     @staticmethod
     def _dense_points(Xin, Y, valid, max_support=None) -> tuple[np.ndarray, np.ndarray]:
@@ -63,14 +63,14 @@ class SupportSelection:
             idx = idx[np.linspace(0, idx.size - 1, cap).round().astype(int)]
         return Xin[idx], Y[idx]
 
-    def _select(self, Xin, Y, Fh, Vh, valid, max_support) -> None:
+    def _select(self, Xin, Y, Fh, Vh, valid, max_support, F) -> None:
         self.n_seen_ += len(Xin)
         self.n_skipped_ += int(np.sum(~valid))
         for i in np.flatnonzero(valid):
             if max_support is not None and self.gp_.n_support >= int(max_support):
                 break
             pred = self.gp_.predict_one(Xin[i])
-            if self._mispredicted(pred, Y[i], Fh[i], Vh[i]):
+            if self._mispredicted(pred, Y[i], Fh[i], Vh[i], F[i]):
                 self.gp_.add(Xin[i], Y[i], update_alpha=False)
                 self.gp_.update_alpha()
 
@@ -84,12 +84,20 @@ class SupportSelection:
             # angle form: put the unwrapped angles on the model's branch (median difference)
             pred = self.gp_.predict(Xin[valid])[:, 0]
             rot = rot + 2.0 * np.pi * np.round(np.median(pred - rot[valid]) / (2.0 * np.pi))
-        Y = np.round(self._targets(F, tg, rot), 9)  # as in fit
+        Y = np.round(self._targets(F, tg, rot, V), 9)  # as in fit
         Fh, Vh = _unit_rows(F), _unit_rows(V)
-        self._select(Xin, Y, Fh, Vh, tg.valid, self.max_support)
+        self._select(Xin, Y, Fh, Vh, tg.valid, self.max_support, F)
 
     def _mispredicted(self, pred: np.ndarray, y: np.ndarray, f_hat: np.ndarray,
-                      v_hat: np.ndarray) -> bool:
+                      v_hat: np.ndarray, f: np.ndarray) -> bool:
+        if self._velocity:  # the velocity the map gives at this point against v = s y
+            w = self._velocity_from(pred[None, :], f[None, :])[0]
+            v = self.velocity_scale_ * y[:3]
+            if abs(np.linalg.norm(w) - np.linalg.norm(v)) / np.linalg.norm(v) \
+                    > self.speed_threshold:
+                return True
+            cos = w @ v_hat / max(float(np.linalg.norm(w)), 1e-300)
+            return float(np.arccos(np.clip(cos, -1.0, 1.0))) > self.angle_threshold
         if self._complex:  # compare speed factors and wrapped angles of 1 + p + i q
             zp, z = complex(1.0 + pred[0], pred[1]), complex(1.0 + y[0], y[1])
             k_pred = min(max(abs(zp) - 1.0, self.kappa_min), self.kappa_max)
