@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from emds_lab.learning import GPMDS, SEDS, converges, load_model, save_model, stack_demonstrations
+from emds_lab.learning._od_base import attractor_from, data_scales
 from emds_lab.learning.gp import IncrementalGP
 from emds_lab.learning.gpmds import rescue, zeros
 from emds_lab.learning.metrics import dtw_distance, relative_velocity_error, reproduce
@@ -27,11 +28,13 @@ def _rmse(P, V):
 
 @pytest.fixture(scope="module")
 def loop_fit():
-    """SEDS from one start (``n_init=1``) on the loop: the fit whose GP-MDS map has zeros
-    (the default's best of 3 starts gives another map, refused cut and kept shrunk)."""
+    """SEDS from one start (``n_init=1``) with the contraction margin ``0.3 / T`` (T the
+    demonstrations' time scale) on the loop: the fit this scenario was found on, whose
+    GP-MDS map has zeros (the default SEDS gives another map)."""
     demos = handwriting_demonstrations("loop", np.random.default_rng(DEV_SEED), unit=1e-3)
     X, V, g = stack_demonstrations(demos[:4])
-    return demos, (X, V, g), SEDS(n_init=1).fit(X, V, g)
+    _, T = data_scales(X - attractor_from(None, X, g), V)
+    return demos, (X, V, g), SEDS(n_init=1, margin=0.3 / T).fit(X, V, g)
 
 
 def _rescued(od, X, V, g, ladder=True, **kw):
