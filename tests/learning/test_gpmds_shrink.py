@@ -249,7 +249,8 @@ def loop_104():
     radii from the attractor, was stepped over by coarse RK4 steps (26 of 100 random starts
     stopped 4.6 mm from the attractor), with the stored SEDS fit it was found on
     (``data/loop104_seds``: SEDS with the contraction margin ``0.3 / T`` on demonstrations
-    0-3; the default's fit has no trap)."""
+    0-3, stored with that margin as a number, so that the fold refits of the validation
+    use it too; the default's fit has no trap)."""
     demos = handwriting_demonstrations("loop", np.random.default_rng(104), unit=1e-3)
     X, V, g = stack_demonstrations(demos[:4])
     return demos, (X, V, g), load_model(Path(__file__).parent / "data" / "loop104_seds.json")
