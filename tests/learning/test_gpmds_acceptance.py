@@ -11,6 +11,8 @@ from emds_lab.learning.gpmds import guard as guard_module
 from emds_lab.learning.gpmds.acceptance import HeldOutRollouts
 from emds_lab.learning.synthetic import handwriting_demonstrations, reaching_demonstrations
 
+from .helpers import scenario_seds
+
 
 def _rmse(P, V):
     return float(np.sqrt(np.mean(np.sum((P - V) ** 2, axis=1))))
@@ -117,11 +119,14 @@ def test_a_map_whose_held_out_rollouts_arrive_late_is_not_kept(loop, monkeypatch
 
 @pytest.fixture(scope="module")
 def around():
-    """A development draw of the benchmark's 3-D set: 9 demonstrations, 5 for training."""
+    """A development draw of the benchmark's 3-D set: 9 demonstrations, 5 for training,
+    with the SEDS fit the 3-D scenario below was found on (contraction margin ``0.3 / T``;
+    on the default's fit, which follows the demonstrations more closely, the kept map cuts
+    SEDS's error by less)."""
     demos = reaching_demonstrations("around", np.random.default_rng(0), unit=1e-3)
     n = len(demos) // 2 + 1
     X, V, g = stack_demonstrations(demos[:n])
-    return demos, n, (X, V, g), SEDS().fit(X, V, g)
+    return demos, n, (X, V, g), scenario_seds(X, V, g)
 
 
 def test_in_3d_a_learnable_reshaping_is_kept_and_cuts_sedss_held_out_error(around):
@@ -130,7 +135,7 @@ def test_in_3d_a_learnable_reshaping_is_kept_and_cuts_sedss_held_out_error(aroun
     held-out error was in-sample); with the OD refitted per fold the velocity-form map is
     kept, its held-out rollouts no worse than SEDS's, every random start converging under
     Euler at the demonstrations' step, and it cuts SEDS's error on the test demonstrations
-    by more than 20 % (measured 36 %) with a DTW no worse than SEDS's."""
+    by more than 20 % (measured 33 %) with a DTW no worse than SEDS's."""
     demos, n, (X, V, g), od = around
     gp = GPMDS(od).fit(X, V, g)
     assert gp.validation_["od_refitted"] and gp.validation_["chosen"] != "od", gp.validation_

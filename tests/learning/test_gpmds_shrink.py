@@ -10,13 +10,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from emds_lab.learning import GPMDS, SEDS, converges, load_model, save_model, stack_demonstrations
-from emds_lab.learning._od_base import attractor_from, data_scales
+from emds_lab.learning import GPMDS, converges, load_model, save_model, stack_demonstrations
 from emds_lab.learning.gp import IncrementalGP
 from emds_lab.learning.gpmds import rescue, zeros
 from emds_lab.learning.metrics import dtw_distance, relative_velocity_error, reproduce
 from emds_lab.learning.synthetic import handwriting_demonstrations
 
+from .helpers import scenario_seds
 from .test_gpmds_heldout import _converged_fraction
 
 DEV_SEED = 208  # a development draw of the benchmark's loop (never a reported one)
@@ -33,8 +33,7 @@ def loop_fit():
     GP-MDS map has zeros (the default SEDS gives another map)."""
     demos = handwriting_demonstrations("loop", np.random.default_rng(DEV_SEED), unit=1e-3)
     X, V, g = stack_demonstrations(demos[:4])
-    _, T = data_scales(X - attractor_from(None, X, g), V)
-    return demos, (X, V, g), SEDS(n_init=1, margin=0.3 / T).fit(X, V, g)
+    return demos, (X, V, g), scenario_seds(X, V, g, n_init=1)
 
 
 def _rescued(od, X, V, g, ladder=True, **kw):
