@@ -3,10 +3,9 @@
 A candidate that beats the OD's velocity error on held-out demonstrations (the folds of
 :mod:`.hyperparameters`) is also run: built on the other demonstrations, it is integrated
 as the guard integrates (``guard_method`` at ``guard_dt``; a 2-D map with zeros cut first,
-as the fit cuts it) from each held-out demonstration's start, and so is the fold's OD (the
-OD it reshapes, as the velocity errors compare it; the OD fitted on all the demonstrations
-has seen the held-out ones, and SEDS chooses among its starts by the rollouts from them). It
-is kept only if
+as the fit cuts it) from each held-out demonstration's start, and so is the OD fitted on all
+the demonstrations (which has seen the held-out ones: a conservative reference, where the
+velocity errors compare each fold's own OD). It is kept only if
 
 - the mean DTW distance of its rollouts (over each demonstration's duration) to the
   held-out demonstrations is at most ``DTW_SLACK`` = 1.05 times the OD's, and
@@ -106,12 +105,9 @@ class HeldOutRollouts:
         tol = max(GUARD_TOLERANCE * float(np.max(X.max(axis=0) - X.min(axis=0))),
                   self.identity_radius_)
         od_runs = getattr(self, "_od_held_out", None)
-        if od_runs is None:  # each fold's OD's rollouts: the same for every candidate
-            od_runs = []
-            for f in self._folds:
-                with self._using_od(f.od):
-                    od_runs.append(self._run_held_out(f.od, X, groups, f.test, h,
-                                                      GUARD_HORIZON, tol))
+        if od_runs is None:  # the OD's rollouts: the same for every candidate
+            od_runs = [self._run_held_out(self.od, X, groups, f.test, h, GUARD_HORIZON, tol)
+                       for f in self._folds]
             self._od_held_out = od_runs
         dtw, od_dtw, late = [], [], []
         self.length_scale_ = hp[0]  # the cut's width is in its length scales
