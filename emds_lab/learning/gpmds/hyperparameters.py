@@ -29,7 +29,6 @@ log = logging.getLogger(__package__)
 _ML_POINTS = 200  # points (at most, evenly spaced) the marginal likelihood is maximised on
 _GRID = (0.05, 0.1, 0.2, 0.3)  # validated length scales, in units of L
 _NOISE_RATIOS = (0.3, 1.0, 3.0)  # validated noise stds, in units of the signal std
-_FOLD_OD_ITER = 100  # iterations (at most) of a learned OD refitted on a fold
 _VERIFY = 3  # support="sparse": best-scored candidates (at most) built sparse on the folds
 
 
@@ -69,17 +68,17 @@ class HyperParameterSearch:
         """The fold that holds out the rows ``test``. A learned OD (fitted on these
         demonstrations) is refitted on the others, so that it is scored on demonstrations
         it has not seen, like the candidates: the same estimator with its attractor and
-        number of components kept, one initialisation and at most ``_FOLD_OD_ITER``
-        iterations (an estimate of the OD's held-out error, not the OD used). A given OD
-        (not learned) is used as it is."""
+        number of components kept, fitted as the OD was (its starts, its iterations and
+        its choice among the starts), so that the candidates of the fold reshape an OD
+        made as the OD is (an estimate of the OD's held-out error, not the OD used). A
+        given OD (not learned) is used as it is."""
         train = ~test
         od = self.od
         if not isinstance(od, LearnedOD):
             return Fold(test, od, F[train], Y[train], valid[train])
         params = od.get_params()
         fixed = {"attractor_init": np.asarray(od.attractor, dtype=float),
-                 "n_components": getattr(od, "n_components_", None), "n_init": 1,
-                 "max_iter": min(int(params.get("max_iter", _FOLD_OD_ITER)), _FOLD_OD_ITER)}
+                 "n_components": getattr(od, "n_components_", None)}
         od_fold = clone(od).set_params(**{k: v for k, v in fixed.items()
                                           if k in params and v is not None})
         od_fold.fit(X[train], V[train], groups[train])
