@@ -135,7 +135,7 @@ def test_in_3d_a_learnable_reshaping_is_kept_and_cuts_sedss_held_out_error(aroun
     held-out error was in-sample); with the OD refitted per fold the velocity-form map is
     kept, its held-out rollouts no worse than SEDS's, every random start converging under
     Euler at the demonstrations' step, and it cuts SEDS's error on the test demonstrations
-    by more than 20 % (measured 33 %) with a DTW no worse than SEDS's."""
+    by more than 20 % (measured 37 %) with a DTW no worse than SEDS's."""
     demos, n, (X, V, g), od = around
     gp = GPMDS(od).fit(X, V, g)
     assert gp.validation_["od_refitted"] and gp.validation_["chosen"] != "od", gp.validation_

@@ -82,7 +82,7 @@ def test_scaling_the_targets_scales_the_mean_and_keeps_the_variance():
 def test_a_loop_map_refused_for_its_zeros_is_kept_shrunk(loop_shrunk):
     """Full strength: starts trapped inside the loop, refused. Shrunk: kept, with no zero
     left, every random start (another seed than the guard's) converging, a lower held-out
-    error and a DTW no worse than SEDS's (measured: cut 15 %, DTW 0.74 x SEDS's)."""
+    error and a DTW no worse than SEDS's (measured: cut 12 %, DTW 0.97 x SEDS's)."""
     demos, (X, V, g), od, gp = loop_shrunk
     scale = gp.validation_["output_scale"]
     assert gp.validation_["chosen"] != "od" and gp.n_support_ > 0, gp.validation_
@@ -104,7 +104,7 @@ def test_a_loop_map_with_zeros_is_cut_before_the_guard_and_kept(loop_cut, loop_s
     q = 0, p < -1 before the guard sees it, and kept at the first guard (nothing
     rejected) with no zero left, every random start (another seed than the guard's)
     converging and a DTW no worse than SEDS's; it cuts SEDS's held-out error by more than
-    30 % and more than the shrunk map (measured: 48 % and 15 %)."""
+    30 % and more than the shrunk map (measured: 46 % and 12 %)."""
     demos, (X, V, g), od, gp = loop_cut
     cut = gp.validation_["cut"]
     assert gp.validation_["chosen"] != "od" and gp.validation_["output_scale"] == 1.0

@@ -144,7 +144,7 @@ def test_gpmds_on_real_data_cuts_the_held_out_error_with_no_worse_rollouts(sshap
     def rmse(f):
         return float(np.sqrt(np.mean(np.sum((f(Xt) - Vt) ** 2, axis=1))))
 
-    assert rmse(gp.predict) < 0.7 * rmse(od.predict)  # measured 0.39 x (sparse support: 0.56 x)
+    assert rmse(gp.predict) < 0.7 * rmse(od.predict)  # measured 0.53 x
 
     def dtw(f):
         return np.mean([dtw_distance(r, d.pos) for r, d in zip(reproduce(f, demos[4:]),
