@@ -10,12 +10,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from emds_lab.learning import GPMDS, SEDS, converges, load_model, save_model, stack_demonstrations
+from emds_lab.learning import GPMDS, converges, load_model, save_model, stack_demonstrations
 from emds_lab.learning.gp import IncrementalGP
 from emds_lab.learning.gpmds import rescue, zeros
 from emds_lab.learning.metrics import dtw_distance, relative_velocity_error, reproduce
 from emds_lab.learning.synthetic import handwriting_demonstrations
 
+from .helpers import scenario_seds
 from .test_gpmds_heldout import _converged_fraction
 
 DEV_SEED = 208  # a development draw of the benchmark's loop (never a reported one)
@@ -27,11 +28,12 @@ def _rmse(P, V):
 
 @pytest.fixture(scope="module")
 def loop_fit():
-    """SEDS from one start (``n_init=1``) on the loop: the fit whose GP-MDS map has zeros
-    (the default's best of 3 starts gives another map, refused cut and kept shrunk)."""
+    """SEDS from one start (``n_init=1``) with the contraction margin ``0.3 / T`` (T the
+    demonstrations' time scale) on the loop: the fit this scenario was found on, whose
+    GP-MDS map has zeros (the default SEDS gives another map)."""
     demos = handwriting_demonstrations("loop", np.random.default_rng(DEV_SEED), unit=1e-3)
     X, V, g = stack_demonstrations(demos[:4])
-    return demos, (X, V, g), SEDS(n_init=1).fit(X, V, g)
+    return demos, (X, V, g), scenario_seds(X, V, g, n_init=1)
 
 
 def _rescued(od, X, V, g, ladder=True, **kw):
@@ -80,7 +82,7 @@ def test_scaling_the_targets_scales_the_mean_and_keeps_the_variance():
 def test_a_loop_map_refused_for_its_zeros_is_kept_shrunk(loop_shrunk):
     """Full strength: starts trapped inside the loop, refused. Shrunk: kept, with no zero
     left, every random start (another seed than the guard's) converging, a lower held-out
-    error and a DTW no worse than SEDS's (measured: cut 15 %, DTW 0.74 x SEDS's)."""
+    error and a DTW no worse than SEDS's (measured: cut 12 %, DTW 0.97 x SEDS's)."""
     demos, (X, V, g), od, gp = loop_shrunk
     scale = gp.validation_["output_scale"]
     assert gp.validation_["chosen"] != "od" and gp.n_support_ > 0, gp.validation_
@@ -102,7 +104,7 @@ def test_a_loop_map_with_zeros_is_cut_before_the_guard_and_kept(loop_cut, loop_s
     q = 0, p < -1 before the guard sees it, and kept at the first guard (nothing
     rejected) with no zero left, every random start (another seed than the guard's)
     converging and a DTW no worse than SEDS's; it cuts SEDS's held-out error by more than
-    30 % and more than the shrunk map (measured: 48 % and 15 %)."""
+    30 % and more than the shrunk map (measured: 46 % and 12 %)."""
     demos, (X, V, g), od, gp = loop_cut
     cut = gp.validation_["cut"]
     assert gp.validation_["chosen"] != "od" and gp.validation_["output_scale"] == 1.0
@@ -246,7 +248,8 @@ def loop_104():
     radii from the attractor, was stepped over by coarse RK4 steps (26 of 100 random starts
     stopped 4.6 mm from the attractor), with the stored SEDS fit it was found on
     (``data/loop104_seds``: SEDS with the contraction margin ``0.3 / T`` on demonstrations
-    0-3; the default's fit has no trap)."""
+    0-3, stored with that margin as a number, so that the fold refits of the validation
+    use it too; the default's fit has no trap)."""
     demos = handwriting_demonstrations("loop", np.random.default_rng(104), unit=1e-3)
     X, V, g = stack_demonstrations(demos[:4])
     return demos, (X, V, g), load_model(Path(__file__).parent / "data" / "loop104_seds.json")
