@@ -33,6 +33,18 @@ def test_every_template_renders_to_its_committed_page():
         assert page.read_text() == text, f"{page.relative_to(ROOT)} {RERENDER}"
 
 
+def test_a_template_keeps_its_pages_runnable_blocks_as_written():
+    """The commands ``tests/test_readme.py`` runs are those of the template: no field in them."""
+    block = re.compile(r"^```(?:bash|yaml|python)\n.*?^```$", re.M | re.S)
+    blocks = 0
+    for tpl in sorted((DOCS / "templates").glob("*.md")):
+        text = tpl.read_text()
+        page = ROOT / pages.PAGE.match(text).group(1)
+        assert block.findall(text) == block.findall(page.read_text()), tpl.name
+        blocks += len(block.findall(text))
+    assert blocks, "no template holds a runnable block"
+
+
 def test_the_results_page_is_its_sections_under_an_intro_from_their_json():
     assert (DOCS / "results.md").read_text() == R.page(DOCS), f"docs/results.md {RERENDER}"
     metas = _metas()

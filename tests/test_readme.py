@@ -478,9 +478,11 @@ def test_the_special_table_matches_the_pages():
 
 
 def test_every_page_with_examples_is_tested():
-    """A page of docs/ with runnable blocks is in a table of contents, hence in PAGES."""
+    """A page of docs/ with runnable blocks is in a table of contents, hence in PAGES (a
+    template of docs/templates/ is tested as the page it renders to)."""
     untested = sorted(p.relative_to(REPO).as_posix() for p in DOCS.rglob("*.md")
-                      if "_build" not in p.parts and p not in PAGES and FENCE.search(p.read_text()))
+                      if not {"_build", "templates"} & set(p.relative_to(DOCS).parts)
+                      and p not in PAGES and FENCE.search(p.read_text()))
     assert not untested, f"pages with runnable blocks that docs/index.md does not list: {untested}"
 
 
