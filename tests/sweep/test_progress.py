@@ -125,6 +125,7 @@ def _single_run(tmp_path, stderr_tty: bool, ci: bool = False) -> str:
     return b"".join(chunks).decode(errors="replace")
 
 
+@pytest.mark.slow
 def test_a_single_run_draws_its_bar_in_a_terminal_only(tmp_path):
     drawn = _single_run(tmp_path, stderr_tty=True)
     assert "4.00/4.00 s plant time" in drawn and "100%" in drawn, drawn[-500:]

@@ -58,6 +58,7 @@ def test_the_sweep_machinery_uses_no_private_hydra_api():
             assert "hydra._internal" not in path.read_text(), path
 
 
+@pytest.mark.slow
 def test_every_job_config_equals_hydras_composition():
     sweep = ["object=cylinder,cross", "condition=emds,lmds", "seed=range(3)",
              "task.duration=2.5,3", "log.enabled=false"]
