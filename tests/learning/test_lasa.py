@@ -102,9 +102,9 @@ def test_gpmds_grows_the_identity_ball_until_no_start_circles_the_attractor(ssha
 
 @pytest.fixture(scope="module")
 def snake():
-    """LASA's Snake in metres with a stored SEDS fit (``data/snake_seds``: SEDS() on
-    demonstrations 0-3 as fitted in round 9). The guard is tested on that OD, not on a fresh
-    fit: SEDS's optimum moves with rounding (the 2-D objective written out entry by entry
+    """LASA's Snake in metres with a stored SEDS fit (``data/snake_seds``: SEDS with the
+    contraction margin 0.3 / T on demonstrations 0-3). The guard is tested on that OD, not
+    on a fresh fit: SEDS's optimum moves with rounding (the 2-D objective written out entry by entry
     gave another local optimum here, on which no map traps a start)."""
     demos = lasa_demonstrations("Snake", unit=1e-3)
     X, V, g = stack_demonstrations(demos[:4])
