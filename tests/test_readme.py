@@ -204,8 +204,6 @@ SLOW: dict[str, str] = {
         "tests/exp1/test_teachers_reproducible.py (the first exp1 teaching run)",
     "emds-lab-results exp1 --seeds 6000:6050": "tests/sweep/test_results_page.py",
     "emds-lab log.live=true log.live_port=0 log.live_wait_s=30": "tests/log/test_live.py",
-    "emds-lab-replay runs/<date>/<time>_fig1a --animate fig1a.gif":
-        "tests/exp1/test_fig6_animate.py (a GIF of a rollout and of a search) and tests/replay",
 }
 
 
