@@ -198,7 +198,8 @@ SPECIAL: dict[str, object] = {
 
 #: Commands whose blocks are in the slow tier, and the fast test that runs the same code
 SLOW: dict[str, str] = {
-    "emds-lab task=learn_od": "tests/tasks/test_learn_tasks.py (the same chain, and replay)",
+    "emds-lab task=learn_od": "tests/tasks/test_learn_tasks.py (the same chain, and replay)"
+                              " and tests/learning/test_entry.py (the fits from configs)",
     "emds-lab -m experiment=exp1": "tests/sweep (small sweeps and their reports)",
     "python -m emds_lab.experiments.teachers all --check":
         "tests/exp1/test_teachers_reproducible.py (the first exp1 teaching run)",

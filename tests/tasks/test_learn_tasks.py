@@ -2,9 +2,12 @@
 
 import json
 
+import pytest
+
 from emds_lab.learning import load_model
 
 
+@pytest.mark.slow
 def test_learn_chain_od_gpmds_hs_then_rollout(cli, tmp_path):
     runs = {}
     for task, extra in [
